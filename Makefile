@@ -1,0 +1,118 @@
+# multiact — build, test, bench.
+#   make            library, CLI and examples
+#   make test       fixtures from PyTorch + every test
+#   make asan       the tests under AddressSanitizer + UndefinedBehaviorSanitizer
+#   make bench      speed and memory against PyTorch on this machine
+#   make deps       Debian packages that building and testing need
+#
+# Variables (override on the command line):
+#   ARCH=-march=native   target ISA for the whole build; ARCH= gives a portable
+#                        baseline build that runs the scalar kernels.
+#   MA_DISPATCH=1        portable build that picks AVX2/AVX-512 kernels at run time.
+#   BUILD=build          output folder.
+# -ffast-math stays off: padded keys are masked with -inf before softmax and
+# the parity tests compare against IEEE arithmetic.
+
+CXX      ?= g++
+AR       ?= ar
+PY       ?= /usr/bin/python3
+BUILD    ?= build
+ARCH     ?= -march=native
+OPT      ?= -O2
+SAN      ?=
+WARN     := -Wall -Wextra -Wpedantic -Wshadow -Werror
+CXXFLAGS := -std=c++17 $(OPT) $(ARCH) $(WARN) -pthread $(SAN) $(EXTRA_CXXFLAGS)
+LDFLAGS  := -pthread $(SAN)
+
+ifeq ($(MA_DISPATCH),1)
+  ARCH := 
+  CXXFLAGS += -DMA_DISPATCH=1
+endif
+
+LIB_SRC  := $(wildcard src/*.cpp)
+CLI_SRC  := $(wildcard src/cli/*.cpp)
+TEST_SRC := $(wildcard test/*.cpp)
+EX_SRC   := $(wildcard examples/*.cpp)
+BENCH_SRC:= $(wildcard bench/*.cpp)
+
+LIB_OBJ  := $(LIB_SRC:%.cpp=$(BUILD)/obj/%.o)
+CLI_OBJ  := $(CLI_SRC:%.cpp=$(BUILD)/obj/%.o)
+TEST_OBJ := $(TEST_SRC:%.cpp=$(BUILD)/obj/%.o)
+EX_BIN   := $(EX_SRC:examples/%.cpp=$(BUILD)/examples/%)
+BENCH_BIN:= $(BENCH_SRC:bench/%.cpp=$(BUILD)/bench/%)
+
+LIB      := $(BUILD)/libmultiact.a
+CLI      := $(BUILD)/multiact
+TESTBIN  := $(BUILD)/test_multiact
+FIXDIR   := $(BUILD)/fixtures
+
+.PHONY: all lib cli examples test test-cpp test-py fixtures asan bench deps clean check-header
+all: lib cli examples
+
+lib: $(LIB)
+cli: $(CLI)
+examples: $(EX_BIN)
+
+# Per-ISA kernel files get their ISA flags only in a run-time dispatch build.
+ifeq ($(MA_DISPATCH),1)
+$(BUILD)/obj/src/%_avx2.o:   ISAFLAGS := -mavx2 -mfma -mf16c
+$(BUILD)/obj/src/%_avx512.o: ISAFLAGS := -mavx512f -mavx512bw -mavx512vl -mavx512dq -mfma -mf16c
+endif
+
+$(BUILD)/obj/%.o: %.cpp
+	@mkdir -p $(dir $@)
+	$(CXX) $(CXXFLAGS) $(ISAFLAGS) -MMD -MP -c $< -o $@
+
+$(LIB): $(LIB_OBJ)
+	@mkdir -p $(dir $@)
+	rm -f $@
+	$(AR) rcs $@ $^
+
+# The CLI may use stb (libstb-dev) for PNG; the library never does.
+$(CLI): $(CLI_OBJ) $(LIB)
+	$(CXX) $(CXXFLAGS) -o $@ $(CLI_OBJ) $(LIB) $(LDFLAGS)
+
+$(BUILD)/examples/%: examples/%.cpp $(LIB) multiact.hpp
+	@mkdir -p $(dir $@)
+	$(CXX) $(CXXFLAGS) -I. -o $@ $< $(LIB) $(LDFLAGS)
+
+$(BUILD)/bench/%: bench/%.cpp $(LIB)
+	@mkdir -p $(dir $@)
+	$(CXX) $(CXXFLAGS) -I. -o $@ $< $(LIB) $(LDFLAGS)
+
+$(TESTBIN): $(TEST_OBJ) $(LIB)
+	$(CXX) $(CXXFLAGS) -o $@ $(TEST_OBJ) $(LIB) $(LDFLAGS)
+
+# Fixtures: every test/ref/gen_*.py writes its files under $(FIXDIR)/<name>/
+# from PyTorch modules on seeded weights. Regenerated when a script changes.
+FIX_SCRIPTS := $(wildcard test/ref/gen_*.py)
+FIX_STAMPS  := $(FIX_SCRIPTS:test/ref/gen_%.py=$(FIXDIR)/%/.stamp)
+$(FIXDIR)/%/.stamp: test/ref/gen_%.py $(wildcard test/ref/*.py) $(wildcard weights_converter/*.py)
+	@mkdir -p $(dir $@)
+	$(PY) $< --out $(dir $@)
+	@touch $@
+fixtures: $(FIX_STAMPS)
+
+test-py:
+	$(PY) -m unittest discover -s weights_converter -p 'test_*.py'
+
+test-cpp: $(TESTBIN) fixtures
+	MA_FIXTURES=$(FIXDIR) $(TESTBIN) $(TEST_ARGS)
+
+test: test-py test-cpp
+
+asan:
+	$(MAKE) BUILD=build-asan OPT="-O1 -g" SAN="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all" test-cpp
+
+bench: $(BENCH_BIN) $(CLI) fixtures
+	$(PY) bench/run.py --build $(BUILD)
+
+deps:
+	apt-get update -qq
+	DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
+	    g++ make doctest-dev libstb-dev python3-torch python3-numpy libopenblas0-openmp nodejs npm
+
+clean:
+	rm -rf build build-asan
+
+-include $(LIB_OBJ:.o=.d) $(CLI_OBJ:.o=.d) $(TEST_OBJ:.o=.d)

@@ -1,0 +1,169 @@
+// multiact.hpp — the one header a user of multiact includes.
+//
+// multiact turns a composite prompt ("a person walks backward while waving his
+// right hand") into human motion with MDM + DistilBERT and MultiAct's
+// inference-time attention guidance, on a CPU, with no dependencies.
+//
+// Thread-safety contract
+//   * ma_model is immutable after ma_model_load: share one across threads.
+//   * ma_session is mutable per-run state (arenas, thread pool, RNG): use one
+//     session from one thread at a time; create one session per worker.
+//   * No global state: every callback and buffer belongs to a model or session.
+//   * Same model + same seed + same params => bit-identical output, whatever
+//     n_threads is.
+//
+// Minimal use
+//   ma_error err;
+//   ma_model* m = ma_model_load("models/demo.mact", ma_model_default_params(), &err);
+//   if (!m) { fprintf(stderr, "%s\n", err.message); return 1; }
+//   ma_session* s = ma_session_create(m, ma_session_default_params(), &err);
+//   ma_generate_params gp = ma_generate_default_params();
+//   std::vector<float> joints(gp.n_frames * MA_N_JOINTS * 3);
+//   const char* prompt = "a person walks backward while waving his right hand";
+//   uint64_t seed = 10;
+//   if (ma_generate(s, &prompt, &seed, 1, &gp, nullptr, joints.data(), &err) != MA_OK) ...
+//   ma_session_free(s); ma_model_free(m);
+//
+// Every create/load has a matching free. Functions that can fail return an
+// ma_status and, when given a non-null ma_error*, fill it with a message that
+// names what is wrong. Nothing aborts on bad input.
+#pragma once
+
+#include <stddef.h>
+#include <stdint.h>
+
+#define MA_VERSION_MAJOR 0
+#define MA_VERSION_MINOR 1
+#define MA_VERSION_PATCH 0
+
+#define MA_N_FEATURES 263   // HumanML3D feature width
+#define MA_N_JOINTS   22    // HumanML3D skeleton
+#define MA_MAX_FRAMES 196   // 9.8 s at 20 fps
+#define MA_FPS        20
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+// ------------------------------------------------------------------ status
+// Values are stable: append only.
+typedef enum ma_status {
+    MA_OK                = 0,
+    MA_ERR_INVALID_ARG   = 1,   // a parameter is out of range or null
+    MA_ERR_IO            = 2,   // open/read/write failed
+    MA_ERR_FORMAT        = 3,   // a file is malformed (bad magic, counts, offsets, truncation)
+    MA_ERR_VERSION       = 4,   // a file format version this build does not read
+    MA_ERR_CHECKSUM      = 5,   // stored checksum does not match the contents
+    MA_ERR_MODEL         = 6,   // tensors/metadata missing or of the wrong shape/type
+    MA_ERR_OUT_OF_MEMORY = 7,   // an arena or allocation is exhausted
+    MA_ERR_TEXT          = 8,   // prompt is empty, not UTF-8, or too long
+    MA_ERR_CANCELLED     = 9,   // the progress callback asked to stop
+    MA_ERR_UNSUPPORTED   = 10,  // feature not compiled in / not available on this CPU
+    MA_STATUS_COUNT
+} ma_status;
+
+typedef struct ma_error {
+    ma_status status;
+    char      message[512];
+} ma_error;
+
+const char* ma_status_string(ma_status st);
+const char* ma_version_string(void);
+// Compiled kernel set, e.g. "avx2+fma", "avx512", "neon", "scalar".
+const char* ma_kernel_name(void);
+
+// ------------------------------------------------------------------ model
+typedef struct ma_model ma_model;
+
+typedef struct ma_model_params {
+    int use_mmap;         // map the file where the platform can (default 1)
+    int verify_checksum;  // check the container checksum at load (default 1)
+} ma_model_params;
+
+ma_model_params ma_model_default_params(void);
+ma_model*       ma_model_load(const char* path, ma_model_params params, ma_error* err);
+void            ma_model_free(ma_model* model);
+
+typedef struct ma_model_info {
+    char     architecture[64];  // e.g. "mdm.trans_dec+distilbert"
+    char     weight_type[16];   // storage type of the matrices: f32/f16/bf16/q8_0
+    int32_t  latent_dim, n_layers, n_heads, ff_size;     // MDM decoder
+    int32_t  text_dim, text_layers, text_heads, text_ff;  // DistilBERT
+    int32_t  vocab_size, max_positions;
+    int32_t  diffusion_steps;
+    uint64_t weights_bytes;     // bytes of tensor data
+    uint64_t file_hash;         // identity of the container (ParamGate checks it)
+} ma_model_info;
+
+ma_status ma_model_get_info(const ma_model* model, ma_model_info* info);
+
+// ------------------------------------------------------------------ text
+// WordPiece ids of "[CLS] text [SEP]" exactly as Hugging Face's BertTokenizerFast
+// (uncased). word_index (optional) receives, per id, the index of the
+// whitespace/punctuation word it came from (-1 for [CLS]/[SEP]).
+// Fails with MA_ERR_TEXT for invalid UTF-8, an empty prompt, or more than
+// max_ids / the model's positions; *n_ids is the count needed either way.
+ma_status ma_tokenize(const ma_model* model, const char* text, int32_t* ids, int32_t* word_index,
+                      int32_t max_ids, int32_t* n_ids, ma_error* err);
+// The vocabulary string of an id ("##ing" for a continuation), or NULL.
+const char* ma_token_text(const ma_model* model, int32_t id);
+
+// ------------------------------------------------------------------ session
+typedef struct ma_session ma_session;
+
+// Progress: called once per diffusion step; return non-zero to cancel.
+typedef int (*ma_progress_fn)(int32_t step, int32_t n_steps, void* user);
+
+typedef struct ma_session_params {
+    int32_t n_threads;   // 1 = no worker threads (default 1)
+    int32_t max_frames;  // largest n_frames this session will run (default 196)
+    int32_t max_batch;   // largest number of prompts/seeds per call (default 1)
+    int32_t max_tokens;  // largest token count incl. [CLS]/[SEP] (default 64)
+} ma_session_params;
+
+ma_session_params ma_session_default_params(void);
+ma_session*       ma_session_create(const ma_model* model, ma_session_params params, ma_error* err);
+void              ma_session_free(ma_session* session);
+
+// Memory the session reserved up front; nothing is allocated after creation.
+typedef struct ma_memory_report {
+    uint64_t weights_bytes;   // model tensors (mapped or read)
+    uint64_t session_bytes;   // per-session arena: lives across steps
+    uint64_t scratch_bytes;   // per-step arena, reset every step
+    uint64_t session_peak;    // high-water marks observed so far
+    uint64_t scratch_peak;
+} ma_memory_report;
+
+ma_status ma_session_memory(const ma_session* session, ma_memory_report* report);
+
+// DistilBERT last_hidden_state of one prompt: hidden[n_tokens][text_dim].
+ma_status ma_encode_text(ma_session* session, const char* prompt, float* hidden, int32_t max_tokens,
+                         int32_t* n_tokens, ma_error* err);
+
+// ------------------------------------------------------------------ generation
+typedef struct ma_generate_params {
+    int32_t        n_frames;        // 1..196 (default 120 = 6 s)
+    float          guidance_scale;  // classifier-free guidance s (default 2.5)
+    // Optional injected noise for every sample of the batch, laid out
+    // [batch][1 + diffusion_steps][n_frames][263] (normalized feature space):
+    // index 0 is x_T, index 1 + k the noise drawn after step t = steps-1-k.
+    const float*   noise;
+    ma_progress_fn progress;
+    void*          progress_user;
+} ma_generate_params;
+
+ma_generate_params ma_generate_default_params(void);
+
+// Generates one motion per (prompt, seed) pair, n of them in one batch.
+// features (optional): [n][n_frames][263] un-normalized HumanML3D features.
+// joints   (optional): [n][n_frames][22][3] positions in metres, Y up.
+// Either output is written whole or not at all.
+ma_status ma_generate(ma_session* session, const char* const* prompts, const uint64_t* seeds, int32_t n,
+                      const ma_generate_params* params, float* features, float* joints, ma_error* err);
+
+// recover_from_ric (MDM motion_process.py): features [n_frames][263] -> joints [n_frames][22][3].
+ma_status ma_features_to_joints(const float* features, int32_t n_frames, float* joints, ma_error* err);
+
+#ifdef __cplusplus
+}  // extern "C"
+#endif

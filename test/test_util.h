@@ -1,0 +1,45 @@
+// test_util.h — helpers shared by the tests: fixture paths, a small .npy
+// reader for the arrays the PyTorch reference scripts write, error metrics.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+namespace ma_test {
+
+// $MA_FIXTURES/<rel> (default build/fixtures). Fixtures come from test/ref/gen_*.py.
+inline std::string fixture(const std::string& rel) {
+    const char* d = std::getenv("MA_FIXTURES");
+    return std::string(d ? d : "build/fixtures") + "/" + rel;
+}
+
+struct npy {
+    std::vector<int64_t> shape;
+    std::string descr;            // "<f4", "<i4", "<i8", "<f8", "|u1"
+    std::vector<uint8_t> bytes;   // raw little-endian payload, C order
+    int64_t numel() const { int64_t n = 1; for (auto s : shape) n *= s; return n; }
+    std::vector<float> f32() const;          // converts f4/f8/i4/i8 to float
+    std::vector<int64_t> i64() const;        // converts integer types to int64
+};
+
+// Reads a plain (non-pickled) .npy v1/v2 file; returns false with a message on failure.
+bool load_npy(const std::string& path, npy* out, std::string* why);
+// Loads or fails the current test with the path in the message.
+npy must_load_npy(const std::string& path);
+
+inline double max_abs_diff(const float* a, const float* b, size_t n) {
+    double m = 0;
+    for (size_t i = 0; i < n; i++) m = std::fmax(m, std::fabs((double)a[i] - (double)b[i]));
+    return m;
+}
+inline double max_abs(const float* a, size_t n) {
+    double m = 0;
+    for (size_t i = 0; i < n; i++) m = std::fmax(m, std::fabs((double)a[i]));
+    return m;
+}
+
+}  // namespace ma_test
