@@ -32,6 +32,8 @@ endif
 LIB_SRC  := $(wildcard src/*.cpp)
 CLI_SRC  := $(wildcard src/cli/*.cpp)
 TEST_SRC := $(wildcard test/*.cpp)
+TOOL_SRC := $(wildcard test/tools/*.cpp)
+TOOL_BIN := $(TOOL_SRC:test/tools/%.cpp=$(BUILD)/test_tools/%)
 EX_SRC   := $(wildcard examples/*.cpp)
 BENCH_SRC:= $(wildcard bench/*.cpp)
 
@@ -93,8 +95,14 @@ $(FIXDIR)/%/.stamp: test/ref/gen_%.py $(wildcard test/ref/*.py) $(wildcard weigh
 	@touch $@
 fixtures: $(FIX_STAMPS)
 
-test-py:
+# Small C++ programs that Python tests drive (e.g. numpy reading our files).
+$(BUILD)/test_tools/%: test/tools/%.cpp $(LIB)
+	@mkdir -p $(dir $@)
+	$(CXX) $(CXXFLAGS) -I. -o $@ $< $(LIB) $(LDFLAGS)
+
+test-py: $(TOOL_BIN) $(CLI)
 	$(PY) -m unittest discover -s weights_converter -p 'test_*.py'
+	MA_BUILD=$(BUILD) $(PY) -m unittest discover -s test/py -p 'test_*.py'
 
 test-cpp: $(TESTBIN) fixtures
 	MA_FIXTURES=$(FIXDIR) $(TESTBIN) $(TEST_ARGS)

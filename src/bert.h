@@ -22,8 +22,8 @@ struct bert_layer {
 
 struct bert_model {
     bert_hparams hp;
-    const float* word_emb = nullptr;  // [vocab, dim] (f32 in the container)
-    const float* pos_emb = nullptr;   // [max_positions, dim]
+    weight       word_emb;            // [vocab, dim], any storage type; rows dequantized on gather
+    const float* pos_emb = nullptr;   // [max_positions, dim] f32
     const float *emb_ln_w = nullptr, *emb_ln_b = nullptr;
     bert_layer layers[16];
 };
