@@ -1,0 +1,112 @@
+// test_pool.cpp — the thread pool runs every share exactly once; split_range tiles [0, n).
+#include <doctest/doctest.h>
+
+#include <atomic>
+#include <chrono>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "../src/pool.h"
+
+namespace {
+struct count_ctx {
+    std::atomic<int> hits[8];
+    std::atomic<int> bad_nth{0};
+    int expect_nth = 0;
+};
+void count_fn(int ith, int nth, void* c) {
+    count_ctx* cc = static_cast<count_ctx*>(c);
+    if (nth != cc->expect_nth) cc->bad_nth++;
+    if (ith >= 0 && ith < 8) cc->hits[ith]++;
+}
+}  // namespace
+
+TEST_CASE("pool: every ith runs exactly once per pool_run, for 1..5 threads") {
+    for (int n = 1; n <= 5; n++) {
+        ma_error err{};
+        ma::pool* p = ma::pool_create(n, &err);
+        REQUIRE(p != nullptr);
+        CHECK(ma::pool_threads(p) == n);
+        count_ctx c;
+        for (auto& h : c.hits) h = 0;
+        c.expect_nth = n;
+        const int runs = 2000;
+        for (int r = 0; r < runs; r++) ma::pool_run(p, count_fn, &c);
+        CHECK(c.bad_nth.load() == 0);
+        for (int i = 0; i < 8; i++) CHECK(c.hits[i].load() == (i < n ? runs : 0));
+        ma::pool_free(p);
+    }
+}
+
+TEST_CASE("pool: workers that fell asleep still wake up") {
+    ma_error err{};
+    ma::pool* p = ma::pool_create(3, &err);
+    REQUIRE(p != nullptr);
+    count_ctx c;
+    for (auto& h : c.hits) h = 0;
+    c.expect_nth = 3;
+    for (int r = 0; r < 3; r++) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));  // longer than the spin phase
+        ma::pool_run(p, count_fn, &c);
+    }
+    for (int i = 0; i < 3; i++) CHECK(c.hits[i].load() == 3);
+    ma::pool_free(p);
+}
+
+TEST_CASE("pool: the caller's writes are visible to workers and theirs to the caller") {
+    ma_error err{};
+    ma::pool* p = ma::pool_create(4, &err);
+    REQUIRE(p != nullptr);
+    std::vector<int64_t> data(4000);
+    for (int r = 0; r < 200; r++) {
+        for (size_t i = 0; i < data.size(); i++) data[i] = (int64_t)i + r;
+        auto f = [&](int ith, int nth) {
+            int64_t b, e;
+            ma::split_range((int64_t)data.size(), ith, nth, &b, &e);
+            for (int64_t i = b; i < e; i++) data[i] = data[i] * 2 + 1;
+        };
+        ma::pool_for(p, f);
+        bool ok = true;
+        for (size_t i = 0; i < data.size(); i++) ok = ok && data[i] == ((int64_t)i + r) * 2 + 1;
+        REQUIRE(ok);
+    }
+    ma::pool_free(p);
+}
+
+TEST_CASE("pool: null pool runs inline; bad thread counts are errors") {
+    count_ctx c;
+    for (auto& h : c.hits) h = 0;
+    c.expect_nth = 1;
+    ma::pool_run(nullptr, count_fn, &c);
+    CHECK(c.hits[0].load() == 1);
+    CHECK(ma::pool_threads(nullptr) == 1);
+    ma_error err{};
+    CHECK(ma::pool_create(0, &err) == nullptr);
+    CHECK(err.status == MA_ERR_INVALID_ARG);
+    CHECK(std::string(err.message).find("n_threads") != std::string::npos);
+    ma::pool_free(nullptr);  // no-op
+}
+
+TEST_CASE("split_range: contiguous, disjoint, aligned shares covering [0, n)") {
+    for (int64_t n : {0, 1, 2, 7, 16, 17, 263, 512, 1000}) {
+        for (int nth = 1; nth <= 5; nth++) {
+            for (int64_t align : {1, 4, 16}) {
+                int64_t prev = 0;
+                for (int ith = 0; ith < nth; ith++) {
+                    int64_t b, e;
+                    ma::split_range(n, ith, nth, &b, &e, align);
+                    CHECK(b == prev);
+                    CHECK(e >= b);
+                    if (e < n) CHECK(e % align == 0);
+                    prev = e;
+                }
+                CHECK(prev == n);
+            }
+        }
+    }
+    int64_t b, e;
+    ma::split_range(263, 1, 2, &b, &e, 16);  // 17 units of 16: 9 then 8
+    CHECK(b == 144);
+    CHECK(e == 263);
+}
