@@ -5,7 +5,7 @@
 #include <cmath>
 #include <limits>
 
-#define MA_OPS_TWINS 0  // SIMD twins not yet wired
+#define MA_OPS_TWINS 1
 
 namespace ma {
 
