@@ -227,11 +227,12 @@ void conv1d_with(const ops_isa* isa, pool* p, const float* x, int64_t L_in, int6
                 const int64_t nk = K - k0 < nkc ? K - k0 : nkc;
                 for (int64_t i0 = 0; i0 < C_in; i0 += ncc) {
                     const int64_t cc = C_in - i0 < ncc ? C_in - i0 : ncc;
-                    for (int64_t k = 0; k < nk; k++)
+                    for (int64_t j = 0; j < CONV_OB; j++) {  // reads W in memory order
+                        const float* wo = j < no ? W + ((o0 + j) * C_in + i0) * K + k0 : nullptr;
                         for (int64_t i = 0; i < cc; i++)
-                            for (int64_t j = 0; j < CONV_OB; j++)
-                                Wp[(k * cc + i) * CONV_OB + j] =
-                                    j < no ? W[((o0 + j) * C_in + i0 + i) * K + k0 + k] : 0.0f;
+                            for (int64_t k = 0; k < nk; k++)
+                                Wp[(k * cc + i) * CONV_OB + j] = wo ? wo[i * K + k] : 0.0f;
+                    }
                     for (int64_t t0 = 0; t0 < L_out; t0 += CONV_TB) {
                         const int nt = (int)(L_out - t0 < CONV_TB ? L_out - t0 : CONV_TB);
                         for (int t = 0; t < nt; t++)

@@ -169,17 +169,22 @@ template <class V, int NT> inline void conv_tile_n(const float* Wp, int64_t nk, 
     using f = typename V::f;
     constexpr int NV = CONV_OB / V::W;
     f a[NT][NV];
+#pragma GCC unroll 8
     for (int t = 0; t < NT; t++)
         for (int v = 0; v < NV; v++) a[t][v] = V::zero();
     for (int64_t k = 0; k < nk; k++) {
         const float* w = Wp + k * cc * CONV_OB;
         const float* xs[NT];
+#pragma GCC unroll 8
         for (int t = 0; t < NT; t++) xs[t] = xr[t * nk + k];
         for (int64_t i = 0; i < cc; i++) {
             f wv[NV];
+#pragma GCC unroll 8
             for (int v = 0; v < NV; v++) wv[v] = V::load(w + i * CONV_OB + v * V::W);
+#pragma GCC unroll 8
             for (int t = 0; t < NT; t++) {
                 const f xb = V::set1(xs[t][i]);
+#pragma GCC unroll 8
                 for (int v = 0; v < NV; v++) a[t][v] = V::fma(wv[v], xb, a[t][v]);
             }
         }
