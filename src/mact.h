@@ -9,7 +9,9 @@
 //   n_kv metadata entries:   u32 key_len, key bytes (UTF-8, 1..255, unique),
 //                             u32 value type (kv_type), value:
 //                               scalars: their bytes; KV_STR: u32 len + bytes;
-//                               KV_ARR: u32 elem type (a scalar type or KV_STR), u64 count, elements
+//                               KV_ARR: u32 elem type (a scalar type or KV_STR), u64 count,
+//                                       zero padding to a file offset multiple of 8, elements
+//                               (KV_BOOL bytes are 0 or 1)
 //   n_tensors tensor infos:  u32 name_len, name (1..127 bytes, unique), u32 type (ma::type),
 //                             u32 ndim (1..4), u64 shape[ndim] (outermost first, PyTorch order),
 //                             u64 offset (from data_offset, multiple of alignment), u64 nbytes
@@ -17,6 +19,9 @@
 //   data section of data_size bytes; data_offset + data_size == file_size.
 // Tensors are C-contiguous; Q8_0 requires shape[ndim-1] % 32 == 0 and is stored
 // row by row as blocks. Tensors may not overlap or leave the data section.
+// The CRC covers everything after the header; the header fields are checked
+// structurally. A Q8_0 scale that is NaN/Inf makes the file invalid.
+// Memory given to open_memory must be 8-byte aligned (f32 arrays are then aligned).
 #pragma once
 
 #include <initializer_list>
