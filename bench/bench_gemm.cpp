@@ -1,0 +1,143 @@
+// bench_gemm.cpp — speed of ma::linear for every weight type on the model's
+// shapes. One JSON object per line:
+//   {"bench":"gemm","impl":"multiact","type":"f32","M":120,"K":512,"N":512,"threads":1,"ms":..,"gflops":..}
+// Usage: bench_gemm [--threads 1,2] [--types f32,f16,bf16,q8_0] [--reps N] [--quick]
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "../src/kernels.h"
+
+namespace {
+
+std::vector<std::string> split_list(const char* s) {
+    std::vector<std::string> out;
+    std::string cur;
+    for (const char* p = s;; p++) {
+        if (*p == ',' || *p == 0) {
+            if (!cur.empty()) out.push_back(cur);
+            cur.clear();
+            if (!*p) break;
+        } else {
+            cur += *p;
+        }
+    }
+    return out;
+}
+
+bool type_from_name(const std::string& s, ma::type* t) {
+    for (int i = 0; i < (int)ma::TYPE_COUNT; i++)
+        if (s == ma::type_name((ma::type)i)) {
+            *t = (ma::type)i;
+            return true;
+        }
+    return false;
+}
+
+uint32_t lcg(uint64_t* s) {
+    *s = *s * 6364136223846793005ull + 1442695040888963407ull;
+    return (uint32_t)(*s >> 40);
+}
+float uni(uint64_t* s) { return (float)(lcg(s) & 0xffffff) / 16777216.0f - 0.5f; }
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    std::vector<int> threads = {1, 2};
+    std::vector<std::string> types = {"f32", "f16", "bf16", "q8_0"};
+    int reps = 15;
+    bool quick = false;
+    for (int i = 1; i < argc; i++) {
+        if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) {
+            threads.clear();
+            for (auto& t : split_list(argv[++i])) threads.push_back(std::atoi(t.c_str()));
+        } else if (!std::strcmp(argv[i], "--types") && i + 1 < argc) {
+            types = split_list(argv[++i]);
+        } else if (!std::strcmp(argv[i], "--reps") && i + 1 < argc) {
+            reps = std::max(1, std::atoi(argv[++i]));
+        } else if (!std::strcmp(argv[i], "--quick")) {
+            quick = true;
+        } else {
+            std::fprintf(stderr, "usage: %s [--threads 1,2] [--types f32,f16,bf16,q8_0] [--reps N] [--quick]\n", argv[0]);
+            return 2;
+        }
+    }
+    struct kn { int64_t K, N; };
+    std::vector<kn> shapes = {{512, 512}, {512, 1024}, {512, 1536}, {1024, 512}};
+    std::vector<int64_t> Ms = {120, 240, 392};
+    if (quick) {
+        shapes.resize(2);
+        Ms = {120, 392};
+    }
+    std::fprintf(stderr, "bench_gemm: kernels %s\n", ma_kernel_name());
+
+    const int64_t maxK = 1024, maxN = 1536, maxM = 392;
+    uint64_t seed = 42;
+    std::vector<float> x((size_t)(maxM * maxK)), w((size_t)(maxN * maxK)), bias((size_t)maxN);
+    std::vector<float> y((size_t)(maxM * maxN));
+    for (auto& v : x) v = uni(&seed);
+    for (auto& v : w) v = uni(&seed) * 0.1f;
+    for (auto& v : bias) v = uni(&seed);
+
+    for (int nt : threads) {
+        ma_error err{};
+        ma::pool* p = ma::pool_create(nt, &err);
+        if (!p) {
+            std::fprintf(stderr, "bench_gemm: %s\n", err.message);
+            return 1;
+        }
+        for (const std::string& tn : types) {
+            ma::type t;
+            if (!type_from_name(tn, &t)) {
+                std::fprintf(stderr, "bench_gemm: unknown type '%s'\n", tn.c_str());
+                return 2;
+            }
+            for (const kn& s : shapes) {
+                // weights of this shape in storage type t
+                std::vector<uint8_t> wb((size_t)(s.N * ma::row_bytes(t, s.K)));
+                for (int64_t r = 0; r < s.N; r++) {
+                    const float* src = &w[(size_t)(r * s.K)];
+                    uint8_t* dst = &wb[(size_t)(r * ma::row_bytes(t, s.K))];
+                    if (t == ma::TYPE_F32) {
+                        std::memcpy(dst, src, (size_t)s.K * 4);
+                    } else if (t == ma::TYPE_Q8_0) {
+                        ma::quantize_row_q8_0_ref(src, reinterpret_cast<ma::block_q8_0*>(dst), s.K);
+                    } else {
+                        uint16_t* h = reinterpret_cast<uint16_t*>(dst);
+                        for (int64_t k = 0; k < s.K; k++)
+                            h[k] = t == ma::TYPE_F16 ? ma::f32_to_f16(src[k]) : ma::f32_to_bf16(src[k]);
+                    }
+                }
+                ma::weight W;
+                W.typ = t;
+                W.rows = s.N;
+                W.cols = s.K;
+                W.data = wb.data();
+                for (int64_t M : Ms) {
+                    std::vector<uint8_t> scratch(ma::linear_scratch_bytes(W, M) + 1);
+                    std::vector<double> ms;
+                    for (int r = 0; r < reps + 3; r++) {
+                        auto t0 = std::chrono::steady_clock::now();
+                        ma::linear(p, W, bias.data(), x.data(), s.K, M, y.data(), s.N, scratch.data());
+                        auto t1 = std::chrono::steady_clock::now();
+                        if (r >= 3) ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
+                    }
+                    std::sort(ms.begin(), ms.end());
+                    const double med = ms[ms.size() / 2];
+                    const double gflops = 2.0 * (double)M * (double)s.K * (double)s.N / (med * 1e6);
+                    std::printf("{\"bench\":\"gemm\",\"impl\":\"multiact\",\"kernels\":\"%s\",\"type\":\"%s\",\"M\":%lld,"
+                                "\"K\":%lld,\"N\":%lld,\"threads\":%d,\"ms\":%.4f,\"min_ms\":%.4f,\"gflops\":%.2f}\n",
+                                ma_kernel_name(), tn.c_str(), (long long)M, (long long)s.K, (long long)s.N, nt, med,
+                                ms[0], gflops);
+                    std::fflush(stdout);
+                }
+            }
+        }
+        ma::pool_free(p);
+    }
+    return 0;
+}
