@@ -27,6 +27,7 @@ struct gnode {
     int64_t ldc = 0;
     attn_args at;                   // attention
     float* saved = nullptr;         // attention probabilities [H][rows][n_keys]
+    gvar* probs = nullptr;          // the same, exposed as a tape value (attention only)
 };
 
 size_t tape_bytes(size_t max_nodes, size_t value_floats) {
@@ -204,7 +205,7 @@ static void attention_probs_fwd(pool* p, const gvar* q, const attn_args& a, floa
     }
 }
 
-gvar* tape::attention(gvar* q, const attn_args& args) {
+gvar* tape::attention(gvar* q, const attn_args& args, gvar** probs_out) {
     if (oom_ || !q) return nullptr;
     const bool rg = q->requires_grad || (args.kv && args.kv->requires_grad);
     const int64_t N = q->rows, S = args.n_keys, D = (int64_t)args.n_heads * args.head_dim;
@@ -224,6 +225,12 @@ gvar* tape::attention(gvar* q, const attn_args& args) {
     n->in1 = args.kv;
     n->at = args;
     n->saved = probs;
+    if (probs_out) {
+        gvar* pv = input(probs, (int64_t)args.n_heads * N, S, S, rg);
+        if (!pv) return nullptr;
+        n->probs = pv;
+        *probs_out = pv;
+    }
     return y;
 }
 
@@ -280,7 +287,8 @@ void tape::backward(gvar* out, const float* dout) {
         for (int64_t c = 0; c < out->cols; c++) g[r * out->ld + c] += dout[r * out->cols + c];
     for (size_t i = n_; i-- > 0;) {
         gnode& n = *nodes_[i];
-        if (!n.out->grad || !n.out->requires_grad) continue;  // nothing flows through
+        const bool has_grad = n.out->grad || (n.probs && n.probs->grad);
+        if (!has_grad || !n.out->requires_grad) continue;  // nothing flows through
         backward_node(n);
         if (oom_) return;
     }
@@ -321,7 +329,7 @@ static void attn_backward_scores(pool* p, arena* a, const gvar* q, float* dq, co
 }
 
 void tape::backward_node(gnode& n) {
-    const float* gy = n.out->grad;
+    const float* gy = n.out->grad;  // may be null for attention whose probabilities alone carry a gradient
     gvar* x = n.in0;
     switch (n.op) {
         case GOP_LINEAR: {
@@ -404,7 +412,9 @@ void tape::backward_node(gnode& n) {
             if (!dP || (n.op == GOP_ATTENTION && dkv && !Pt)) { oom_ = true; return; }
             for (int h = 0; h < at.n_heads; h++) {
                 const float* P = n.saved + (int64_t)h * N * S;
-                if (n.op == GOP_ATTENTION) {
+                if (n.op == GOP_ATTENTION && !gy) {
+                    std::memset(dP, 0, sizeof(float) * (size_t)(N * S));
+                } else if (n.op == GOP_ATTENTION) {
                     int64_t ldv;
                     const float* V = v_ptr(at, h, &ldv);
                     const float* dO = gy + (int64_t)h * d;
@@ -418,6 +428,8 @@ void tape::backward_node(gnode& n) {
                     for (int64_t i = 0; i < N; i++)
                         std::memcpy(dP + i * S, gy + ((int64_t)h * N + i) * n.out->ld, sizeof(float) * (size_t)S);
                 }
+                if (n.probs && n.probs->grad)
+                    for (int64_t i = 0; i < N * S; i++) dP[i] += n.probs->grad[(int64_t)h * N * S + i];
                 softmax_backward_rows(P, dP, N, S);
                 attn_backward_scores(p_, a_, x, dq, at, h, dP, dkv, &oom_);
                 if (oom_) return;

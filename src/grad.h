@@ -65,7 +65,9 @@ public:
     gvar* add_const(gvar* x, const float* c, int64_t ldc);
     gvar* layer_norm(gvar* x, const float* gamma, const float* beta, float eps);
     gvar* gelu(gvar* x);
-    gvar* attention(gvar* q, const attn_args& args);
+    // probs_out (optional) exposes the probabilities [n_heads * rows, n_keys]
+    // as a tape value: a gradient put on it flows back through this node.
+    gvar* attention(gvar* q, const attn_args& args, gvar** probs_out = nullptr);
     // Probabilities [n_heads * rows, n_keys] (head-major), as a tape value.
     gvar* attn_probs(gvar* q, const attn_args& args);
 

@@ -160,6 +160,21 @@ TEST_CASE("grad: self-attention (Q, K, V from one packed projection) and cross-a
     };
     CHECK(check_grad(F, F.randv((size_t)(N * D)), N, D, cross(true)) < 3e-3);
     CHECK(check_grad(F, F.randv((size_t)(N * D)), N, D, cross(false)) < 3e-3);
+    // Probabilities exposed by attention(): a gradient on them alone flows back.
+    CHECK(check_grad(F, F.randv((size_t)(N * D)), N, D, [&](ma::tape& T, ma::gvar* x) {
+              ma::attn_args a;
+              a.n_heads = (int)H;
+              a.head_dim = (int)d;
+              a.scale = 0.7f;
+              a.k_const = Km.data();
+              a.v_const = Vm.data();
+              a.ld_const = D;
+              a.n_keys = S;
+              a.key_mask = mask.data();
+              ma::gvar* pv = nullptr;
+              T.attention(T.linear(x, w, nullptr), a, &pv);  // q = first D columns of x·Wᵀ
+              return pv;
+          }) < 3e-3);
 }
 
 TEST_CASE("grad: a decoder-layer chain reports arena exhaustion instead of failing silently") {
