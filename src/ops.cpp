@@ -81,7 +81,7 @@ const ops_isa* ops_isa_scalar() { return &scalar_table; }
 const ops_isa* ops_isa_avx2() {
 #if MA_OPS_AVX2 && MA_OPS_TWINS
 #if MA_OPS_RUNTIME
-    static const bool ok = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+    static const bool ok = (__builtin_cpu_init(), __builtin_cpu_supports("avx2")) && __builtin_cpu_supports("fma");
     return ok ? &avx2::table : nullptr;
 #else
     return &avx2::table;
@@ -94,7 +94,7 @@ const ops_isa* ops_isa_avx2() {
 const ops_isa* ops_isa_avx512() {
 #if MA_OPS_AVX512 && MA_OPS_TWINS
 #if MA_OPS_RUNTIME
-    static const bool ok = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+    static const bool ok = (__builtin_cpu_init(), __builtin_cpu_supports("avx512f")) && __builtin_cpu_supports("avx512bw") &&
                            __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512dq");
     return ok ? &avx512::table : nullptr;
 #else
