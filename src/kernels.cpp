@@ -145,6 +145,37 @@ const ktable& active() {
 }
 #endif
 
+#if defined(__x86_64__) || defined(__i386__)
+static bool cpu_has_avx512_vnni() {
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx512vnni");
+}
+#endif
+
+int usable_tables(const ktable* out[8]) {
+    int n = 0;
+    out[n++] = &kt_scalar;
+#if MA_RUNTIME_DISPATCH
+    const ktable* best = &active();
+    if (best != &kt_scalar) out[n++] = &kt_avx2;
+    if (best == &kt_avx512 || best == &kt_avx512_vnni) out[n++] = &kt_avx512;
+    if (best == &kt_avx512_vnni) out[n++] = &kt_avx512_vnni;
+#else
+#if defined(__AVX2__) && defined(__FMA__) && defined(__F16C__)
+    out[n++] = &kt_avx2;
+#endif
+#if defined(__AVX512F__) && defined(__AVX512BW__) && defined(__AVX512VL__) && defined(__AVX512DQ__) && \
+    defined(__FMA__) && defined(__F16C__)
+    out[n++] = &kt_avx512;
+    if (cpu_has_avx512_vnni()) out[n++] = &kt_avx512_vnni;
+#endif
+#if defined(__aarch64__) && defined(__ARM_NEON)
+    out[n++] = &kt_neon;
+#endif
+#endif
+    return n;
+}
+
 }  // namespace kimpl
 
 // ================================================================ entry points

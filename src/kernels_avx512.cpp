@@ -12,6 +12,7 @@
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wuninitialized"
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#include <cmath>
 #include <immintrin.h>
 #pragma GCC diagnostic pop
 
@@ -378,12 +379,12 @@ MA_VNNI void linear_q8_vnni(const weight& W, const float* bias, const void* xqv,
 }  // namespace
 
 const ktable kt_avx512 = {
-    "avx512",       linear_fp_avx512, q8_x_bytes_scalar,      q8_prepare_scalar,        linear_q8_scalar,
-    gemm_nt_avx512, gemm_nn_avx512,   dot_f32_avx512,         dot_q8_0_scalar,          quantize_row_q8_0_avx512,
+    "avx512",       linear_fp_avx512, q8_x_bytes_scalar,      q8_prepare_avx2,          linear_q8_avx2,
+    gemm_nt_avx512, gemm_nn_avx512,   dot_f32_avx512,         dot_q8_0_avx2,            quantize_row_q8_0_avx512,
 };
 const ktable kt_avx512_vnni = {
     "avx512+vnni",  linear_fp_avx512, q8u_x_bytes,            q8u_prepare,              linear_q8_vnni,
-    gemm_nt_avx512, gemm_nn_avx512,   dot_f32_avx512,         dot_q8_0_scalar,          quantize_row_q8_0_avx512,
+    gemm_nt_avx512, gemm_nn_avx512,   dot_f32_avx512,         dot_q8_0_avx2,            quantize_row_q8_0_avx512,
 };
 
 }  // namespace kimpl

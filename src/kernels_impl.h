@@ -48,6 +48,17 @@ extern const ktable kt_neon;
 
 // The table in use (compile-time choice, or chosen at first call with MA_DISPATCH=1).
 const ktable& active();
+// Every compiled table this CPU can run, scalar first (for tests); returns the count (<= 8).
+int usable_tables(const ktable* out[8]);
+
+#if defined(__x86_64__) || defined(__i386__)
+// AVX2 Q8_0 pieces (block_q8_0 activation layout), shared with the AVX-512 table without VNNI.
+void quantize_row_q8_0_avx2(const float* x, block_q8_0* y, int64_t n);
+void q8_prepare_avx2(const float* x, int64_t ldx, int64_t K, int64_t m0, int64_t m1, int64_t M, void* xq);
+float dot_q8_0_avx2(int64_t n, const block_q8_0* x, const block_q8_0* y);
+void linear_q8_avx2(const weight& W, const float* bias, const void* xq, int64_t M, float* y, int64_t ldy,
+                    int64_t n0, int64_t n1);
+#endif
 
 // The scalar table's entries, which SIMD tables may reuse.
 void linear_fp_scalar(const weight& W, const float* bias, const float* x, int64_t ldx, int64_t M, float* y,

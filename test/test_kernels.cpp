@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "../src/kernels.h"
+#include "../src/kernels_impl.h"
 #include "test_util.h"
 
 namespace {
@@ -83,6 +83,30 @@ void run_both(ma::pool* p, const ma::weight& w, const float* bias, const std::ve
     ma::linear_scalar(w, bias, x.data(), ldx, M, slow->data(), ldy, scratch.data());
 }
 
+// One kernel table's linear over columns [0, s) and [s, N) (two ranges, as two threads would).
+void table_linear(const ma::kimpl::ktable& kt, const ma::weight& w, const float* bias, const std::vector<float>& x,
+                  int64_t ldx, int64_t M, int64_t ldy, std::vector<float>* y) {
+    y->assign((size_t)(M * ldy), -7.0f);
+    const int64_t s = w.rows / 3;
+    if (w.typ == ma::TYPE_Q8_0) {
+        std::vector<uint8_t> xq(kt.q8_x_bytes(M, w.cols) + 64);
+        void* a = xq.data() + (64 - reinterpret_cast<uintptr_t>(xq.data()) % 64) % 64;
+        kt.q8_prepare(x.data(), ldx, w.cols, 0, M / 2, M, a);
+        kt.q8_prepare(x.data(), ldx, w.cols, M / 2, M, M, a);
+        if (s > 0) kt.linear_q8(w, bias, a, M, y->data(), ldy, 0, s);
+        kt.linear_q8(w, bias, a, M, y->data(), ldy, s, w.rows);
+    } else {
+        if (s > 0) kt.linear_fp(w, bias, x.data(), ldx, M, y->data(), ldy, 0, s);
+        kt.linear_fp(w, bias, x.data(), ldx, M, y->data(), ldy, s, w.rows);
+    }
+}
+
+std::vector<const ma::kimpl::ktable*> tables() {
+    const ma::kimpl::ktable* t[8];
+    const int n = ma::kimpl::usable_tables(t);
+    return std::vector<const ma::kimpl::ktable*>(t, t + n);
+}
+
 }  // namespace
 
 TEST_CASE("kernels: kernel name matches the compiled ISA") {
@@ -100,6 +124,13 @@ TEST_CASE("kernels: kernel name matches the compiled ISA") {
 #endif
 #endif
     MESSAGE("kernels: ", name);
+    auto ts = tables();
+    REQUIRE(!ts.empty());
+    CHECK(std::string(ts[0]->name) == "scalar");
+    bool active_listed = false;
+    for (auto* t : ts) active_listed = active_listed || t == &ma::kimpl::active();
+    CHECK(active_listed);
+    for (auto* t : ts) MESSAGE("usable kernel table: ", std::string(t->name));
 }
 
 TEST_CASE("linear: hand-derived small cases, every weight type") {
@@ -156,13 +187,11 @@ TEST_CASE("linear_scalar f32 vs a double-precision reference") {
         }
 }
 
-TEST_CASE("linear: SIMD equals the scalar oracle bit for bit on odd shapes, every type") {
+TEST_CASE("linear: every kernel table equals the scalar oracle bit for bit on odd shapes, every type") {
     const int64_t sizes[] = {1, 2, 3, 5, 7, 8, 15, 16, 17, 31, 33, 63, 65};
     const int64_t ks_fp[] = {1, 3, 8, 17, 31, 64, 65, 129, 300};
     const int64_t ks_q8[] = {32, 64, 96, 160, 288};
-    ma_error err{};
-    ma::pool* p = ma::pool_create(2, &err);
-    REQUIRE(p != nullptr);
+    const auto ts = tables();
     int cases = 0;
     for (ma::type t : kAllTypes) {
         for (size_t i = 0; i < sizeof(sizes) / sizeof(sizes[0]); i++) {
@@ -174,16 +203,21 @@ TEST_CASE("linear: SIMD equals the scalar oracle bit for bit on odd shapes, ever
                 auto Wm = rand_vec((size_t)(N * K), 20 + i * 37 + j, 0.5f);
                 auto bias = rand_vec((size_t)N, 30 + j);
                 test_weight tw = make_weight(t, N, K, Wm);
-                std::vector<float> fast, slow;
-                run_both(p, tw.w, (i + j) % 2 ? bias.data() : nullptr, x, ldx, M, ldy, &fast, &slow);
+                const float* b = (i + j) % 2 ? bias.data() : nullptr;
+                std::vector<float> ref, got;
+                run_both(nullptr, tw.w, b, x, ldx, M, ldy, &got, &ref);
                 INFO("type ", ma::type_name(t), " M ", M, " K ", K, " N ", N);
-                REQUIRE(same_bits(fast.data(), slow.data(), fast.size()));
+                REQUIRE(same_bits(got.data(), ref.data(), ref.size()));  // the public entry (active table)
+                for (auto* kt : ts) {
+                    INFO("table ", std::string(kt->name));
+                    table_linear(*kt, tw.w, b, x, ldx, M, ldy, &got);
+                    REQUIRE(same_bits(got.data(), ref.data(), ref.size()));
+                }
                 cases++;
             }
         }
     }
     CHECK(cases == 4 * 13 * 13);
-    ma::pool_free(p);
 }
 
 TEST_CASE("linear: real layer shapes match the scalar oracle and are thread-count independent") {
@@ -273,6 +307,25 @@ TEST_CASE("gemm_nt / gemm_nn: scalar vs double reference, SIMD vs scalar bit for
             CHECK(same_bits(nn.data(), nn_slow.data(), nn.size()));
             CHECK(same_bits(nna.data(), nna_slow.data(), nna.size()));
         }
+        for (auto* kt : tables()) {
+            INFO("table ", std::string(kt->name));
+            std::vector<float> nt(C0), nn(C0), nna(C0);
+            const int64_t sm = s.M / 2, sn = s.N / 3;  // four rectangles
+            const int64_t mr[3] = {0, sm, s.M}, nr[3] = {0, sn, s.N};
+            for (int a = 0; a < 2; a++)
+                for (int c = 0; c < 2; c++) {
+                    if (mr[a] == mr[a + 1] || nr[c] == nr[c + 1]) continue;
+                    kt->gemm_nt(mr[a], mr[a + 1], nr[c], nr[c + 1], s.K, alpha, A.data(), lda, Bt.data(), ldb_nt,
+                                nt.data(), ldc);
+                    kt->gemm_nn(mr[a], mr[a + 1], nr[c], nr[c + 1], s.K, A.data(), lda, Bn.data(), ldb_nn, nn.data(),
+                                ldc, false);
+                    kt->gemm_nn(mr[a], mr[a + 1], nr[c], nr[c + 1], s.K, A.data(), lda, Bn.data(), ldb_nn, nna.data(),
+                                ldc, true);
+                }
+            CHECK(same_bits(nt.data(), nt_slow.data(), nt.size()));
+            CHECK(same_bits(nn.data(), nn_slow.data(), nn.size()));
+            CHECK(same_bits(nna.data(), nna_slow.data(), nna.size()));
+        }
     }
     for (auto* p : pools) ma::pool_free(p);
 }
@@ -288,6 +341,7 @@ TEST_CASE("dot_f32 and dot_q8_0 vs scalar twins on tails") {
         const double bound = (n + 1) * std::ldexp(1.0, -24) * mag + 1e-30;
         INFO("n ", n);
         CHECK(std::fabs(ma::dot_f32(n, x.data(), y.data()) - ref) <= bound);
+        for (auto* kt : tables()) CHECK(std::fabs(kt->dot_f32(n, x.data(), y.data()) - ref) <= bound);
         CHECK(std::fabs(ma::dot_f32_scalar(n, x.data(), y.data()) - ref) <= bound);
     }
     for (int64_t n : {32, 64, 96, 256, 1024, 3072}) {
@@ -298,6 +352,10 @@ TEST_CASE("dot_f32 and dot_q8_0 vs scalar twins on tails") {
         const float fast = ma::dot_q8_0(n, qx.data(), qy.data()), slow = ma::dot_q8_0_scalar(n, qx.data(), qy.data());
         INFO("n ", n);
         CHECK(std::memcmp(&fast, &slow, 4) == 0);
+        for (auto* kt : tables()) {
+            const float f = kt->dot_q8_0(n, qx.data(), qy.data());
+            CHECK(std::memcmp(&f, &slow, 4) == 0);
+        }
         // the scalar rule by hand: per block an exact integer dot times both scales
         double ref = 0;
         for (int64_t b = 0; b < n / 32; b++) {
@@ -321,8 +379,10 @@ TEST_CASE("quantize_row_q8_0 equals the reference, ties round away from zero, ro
     for (size_t i = 0; i < sizeof(tv) / sizeof(tv[0]); i++) ties[i] = tv[i];
     for (int i = 32; i < 64; i++) ties[(size_t)i] = (float)(i - 48) * 0.25f + (i == 32 ? -12.7f : 0.0f);
     rows.push_back(ties);
+    // tiny blocks: d is an f32 subnormal (1 / d stays finite); elements subnormal too
     std::vector<float> denorm(32, 1e-40f);
-    denorm[3] = -3e-39f;
+    denorm[3] = -1e-36f;
+    denorm[9] = 7e-37f;
     rows.push_back(denorm);
     for (const auto& r : rows) {
         const int64_t n = (int64_t)r.size();
@@ -331,6 +391,12 @@ TEST_CASE("quantize_row_q8_0 equals the reference, ties round away from zero, ro
         ma::quantize_row_q8_0_ref(r.data(), b.data(), n);
         INFO("row of ", n, " first ", r[0]);
         REQUIRE(std::memcmp(a.data(), b.data(), a.size() * sizeof(ma::block_q8_0)) == 0);
+        for (auto* kt : tables()) {
+            INFO("table ", std::string(kt->name));
+            std::vector<ma::block_q8_0> c((size_t)(n / 32));
+            kt->quantize_row_q8_0(r.data(), c.data(), n);
+            REQUIRE(std::memcmp(c.data(), b.data(), c.size() * sizeof(ma::block_q8_0)) == 0);
+        }
         std::vector<float> back((size_t)n);
         ma::dequantize_row_q8_0(a.data(), back.data(), n);
         for (int64_t blk = 0; blk < n / 32; blk++) {
