@@ -123,7 +123,7 @@ class DistilBertRef(nn.Module):
 def from_arrays(hp, arrays):
     """Model with weights from {HF key: float32 array}; every key must be used."""
     model = DistilBertRef(hp)
-    sd = {k: torch.from_numpy(np.ascontiguousarray(v, dtype=np.float32)) for k, v in arrays.items()}
+    sd = {k: torch.from_numpy(np.require(v, np.float32, ["C", "W"])) for k, v in arrays.items()}
     missing, unexpected = model.load_state_dict(sd, strict=False)
     if missing or unexpected:
         raise ValueError("state dict mismatch: missing %s, unexpected %s" % (missing, unexpected))
