@@ -1,0 +1,119 @@
+// cmd_model.cpp — model loading shared by the commands, and `multiact tokens`
+// and `multiact info`.
+#include <cstdarg>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "args.h"
+#include "commands.h"
+#include "paths.h"
+
+namespace cli {
+
+int complain(int code, const char* fmt, ...) {
+    std::fprintf(stderr, "multiact: ");
+    va_list ap;
+    va_start(ap, fmt);
+    std::vfprintf(stderr, fmt, ap);
+    va_end(ap);
+    std::fprintf(stderr, "\n");
+    return code;
+}
+
+ma_model* load_model(const char* path) {
+    std::string p = path ? path : "";
+    if (p.empty()) {
+        p = find_default_model();
+        if (p.empty()) {
+            std::string where;
+            for (const auto& c : default_model_candidates()) where += "\n  " + c;
+            complain(1, "no model found; looked for:%s\npass one with --model PATH (a .mact file from weights_converter/convert.py)",
+                     where.c_str());
+            return nullptr;
+        }
+    } else if (!file_exists(p)) {
+        complain(1, "model file '%s' not found", p.c_str());
+        return nullptr;
+    }
+    ma_error err{};
+    ma_model* m = ma_model_load(p.c_str(), ma_model_default_params(), &err);
+    if (!m) complain(1, "cannot load model '%s': %s", p.c_str(), err.message);
+    return m;
+}
+
+int cmd_tokens(int argc, char** argv, int first) {
+    std::string model;
+    const std::vector<option> opts = {
+        {"--model", "PATH", "model file (.mact); default models/demo.mact",
+         [&](const char* v, std::string*) { model = v; return true; }},
+    };
+    parsed a;
+    std::string why;
+    if (!parse(argc, argv, first, opts, &a, &why)) return complain(2, "tokens: %s", why.c_str());
+    if (a.help) {
+        print_help(stdout, "multiact tokens [--model PATH] \"text\"",
+                   "Prints the WordPiece ids of \"[CLS] text [SEP]\", their pieces and the word each came from.", opts);
+        return 0;
+    }
+    if (a.positional.empty()) return complain(2, "tokens: give the text to tokenize (see --help)");
+    std::string text;
+    for (const auto& s : a.positional) text += (text.empty() ? "" : " ") + s;
+    ma_model* m = load_model(model.c_str());
+    if (!m) return 1;
+    ma_error err{};
+    int32_t n = 0;
+    ma_tokenize(m, text.c_str(), nullptr, nullptr, 0, &n, &err);
+    if (n <= 0) {
+        ma_model_free(m);
+        return complain(1, "tokens: %s", err.message);
+    }
+    std::vector<int32_t> ids((size_t)n), words((size_t)n);
+    if (ma_tokenize(m, text.c_str(), ids.data(), words.data(), n, &n, &err) != MA_OK) {
+        ma_model_free(m);
+        return complain(1, "tokens: %s", err.message);
+    }
+    std::printf("%d tokens\n%5s %7s %5s  %s\n", (int)n, "pos", "id", "word", "piece");
+    for (int32_t i = 0; i < n; i++) {
+        const char* piece = ma_token_text(m, ids[i]);
+        std::printf("%5d %7d %5d  %s\n", (int)i, (int)ids[i], (int)words[i], piece ? piece : "?");
+    }
+    ma_model_free(m);
+    return 0;
+}
+
+int cmd_info(int argc, char** argv, int first) {
+    std::string model;
+    const std::vector<option> opts = {
+        {"--model", "PATH", "model file (.mact); default models/demo.mact",
+         [&](const char* v, std::string*) { model = v; return true; }},
+    };
+    parsed a;
+    std::string why;
+    if (!parse(argc, argv, first, opts, &a, &why)) return complain(2, "info: %s", why.c_str());
+    if (a.help) {
+        print_help(stdout, "multiact info [--model PATH]", "Prints the architecture and sizes of a model file.", opts);
+        return 0;
+    }
+    if (!a.positional.empty()) return complain(2, "info: unexpected argument '%s'", a.positional[0].c_str());
+    ma_model* m = load_model(model.c_str());
+    if (!m) return 1;
+    ma_model_info info{};
+    ma_status st = ma_model_get_info(m, &info);
+    ma_model_free(m);
+    if (st != MA_OK) return complain(1, "info: %s", ma_status_string(st));
+    std::printf("architecture     %s\n", info.architecture);
+    std::printf("weight type      %s\n", info.weight_type);
+    std::printf("MDM decoder      latent %d, %d layers, %d heads, ff %d\n", (int)info.latent_dim, (int)info.n_layers,
+                (int)info.n_heads, (int)info.ff_size);
+    std::printf("text encoder     dim %d, %d layers, %d heads, ff %d\n", (int)info.text_dim, (int)info.text_layers,
+                (int)info.text_heads, (int)info.text_ff);
+    std::printf("vocabulary       %d ids, %d positions\n", (int)info.vocab_size, (int)info.max_positions);
+    std::printf("diffusion steps  %d\n", (int)info.diffusion_steps);
+    std::printf("weights          %.1f MiB\n", (double)info.weights_bytes / (1024.0 * 1024.0));
+    std::printf("file hash        %016llx\n", (unsigned long long)info.file_hash);
+    std::printf("library          %s, kernels %s\n", ma_version_string(), ma_kernel_name());
+    return 0;
+}
+
+}  // namespace cli

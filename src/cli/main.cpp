@@ -1,0 +1,38 @@
+// main.cpp — `multiact COMMAND ...`: dispatches to the commands.
+#include <cstdio>
+#include <cstring>
+
+#include "commands.h"
+
+static void usage(FILE* f) {
+    std::fprintf(f,
+                 "multiact %s — text to human motion (MDM + DistilBERT, MultiAct guidance) on the CPU\n\n"
+                 "usage: multiact COMMAND [options]\n\n"
+                 "commands:\n"
+                 "  generate   make motions from a prompt; writes results.npy, features.npy,\n"
+                 "             joints.json, filmstrip.png and one GIF per sample\n"
+                 "  tokens     show how a prompt is tokenized\n"
+                 "  info       describe a model file\n\n"
+                 "`multiact COMMAND --help` lists the options of a command.\n",
+                 ma_version_string());
+}
+
+int main(int argc, char** argv) {
+    if (argc < 2) {
+        usage(stderr);
+        return 2;
+    }
+    const char* cmd = argv[1];
+    if (!std::strcmp(cmd, "-h") || !std::strcmp(cmd, "--help") || !std::strcmp(cmd, "help")) {
+        usage(stdout);
+        return 0;
+    }
+    if (!std::strcmp(cmd, "--version")) {
+        std::printf("multiact %s (%s)\n", ma_version_string(), ma_kernel_name());
+        return 0;
+    }
+    if (!std::strcmp(cmd, "generate")) return cli::cmd_generate(argc, argv, 2);
+    if (!std::strcmp(cmd, "tokens")) return cli::cmd_tokens(argc, argv, 2);
+    if (!std::strcmp(cmd, "info")) return cli::cmd_info(argc, argv, 2);
+    return cli::complain(2, "unknown command '%s' (try multiact --help)", cmd);
+}
