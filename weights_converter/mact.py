@@ -78,7 +78,8 @@ def quantize_q8_0(a):
     p = (x * inv[:, None]).astype(np.float64)  # the float32 product, widened exactly
     q = np.sign(p) * np.floor(np.abs(p) + 0.5)  # lround: half away from zero, exact in float64
     out = np.empty(x.shape[0], dtype=Q8_0_DTYPE)
-    out["d"] = d.astype(np.float16)
+    with np.errstate(over="ignore"):  # an overflowing scale becomes inf; encode_tensor rejects it
+        out["d"] = d.astype(np.float16)
     out["qs"] = q.astype(np.int8)
     return out.reshape(a.shape[:-1] + (a.shape[-1] // QK8_0,))
 
