@@ -164,16 +164,31 @@ camera camera_look(const float target[3], float yaw_deg, float pitch_deg, float 
 camera figure_camera(const float* joints, int32_t n_frames, int32_t t, int w, int h) {
     // Mean root ground position over +-10 frames keeps the camera steady.
     const int a = std::max(0, t - 10), b = std::min(n_frames - 1, t + 10);
-    double sx = 0, sz = 0;
+    double sx = 0, sy = 0, sz = 0;
     int n = 0;
     for (int i = a; i <= b; i++) {
         const float* r = joints + (size_t)i * N_JOINTS * 3;
-        if (!std::isfinite(r[0]) || !std::isfinite(r[2])) continue;
+        double my = 0;
+        for (int j = 0; j < N_JOINTS; j++) my += r[3 * j + 1];
+        if (!std::isfinite(r[0]) || !std::isfinite(r[2]) || !std::isfinite(my)) continue;
         sx += r[0];
+        sy += my / N_JOINTS;
         sz += r[2];
         n++;
     }
-    const float target[3] = {n ? (float)(sx / n) : 0.0f, 0.85f, n ? (float)(sz / n) : 0.0f};
+    // Look at the body's mean height (about 0.9 m standing), within -1..2 m.
+    const float ty = n ? std::min(2.0f, std::max(-1.0f, (float)(sy / n))) : 0.85f;
+    float tx = n ? (float)(sx / n) : 0.0f, tz = n ? (float)(sz / n) : 0.0f;
+    // ...but never more than 0.5 m from the current root, so fast motions stay in view.
+    const float* r = joints + (size_t)t * N_JOINTS * 3;
+    if (std::isfinite(r[0]) && std::isfinite(r[2])) {
+        const float dx = tx - r[0], dz = tz - r[2], d = std::sqrt(dx * dx + dz * dz);
+        if (d > 0.5f) {
+            tx = r[0] + dx * 0.5f / d;
+            tz = r[2] + dz * 0.5f / d;
+        }
+    }
+    const float target[3] = {tx, ty, tz};
     return camera_look(target, 35.0f, 14.0f, CAM_DIST, 38.0f, w, h);
 }
 
