@@ -191,3 +191,103 @@ class CommandLine(unittest.TestCase):
 
 if __name__ == "__main__":
     unittest.main()
+
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+PY = "/usr/bin/python3"
+
+
+def png_size(path):
+    with open(path, "rb") as f:
+        head = f.read(24)
+    assert head[:8] == b"\x89PNG\r\n\x1a\n", "not a PNG"
+    return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
+
+
+class EndToEnd(unittest.TestCase):
+    """`multiact generate` on a small random-weight twin (weights_converter)."""
+
+    @classmethod
+    def setUpClass(cls):
+        if not os.path.exists(CLI):
+            raise AssertionError("%s missing: build it with `make cli`" % CLI)
+        cls.tmp = tempfile.mkdtemp(prefix="ma_e2e_")
+        twin = os.path.join(cls.tmp, "twin")
+        conv = os.path.join(ROOT, "weights_converter")
+        subprocess.run([PY, os.path.join(conv, "twins.py"), "--out", twin, "--size", "small", "--seed", "1",
+                        "--what", "mdm,bert,stats"], check=True, capture_output=True)
+        cls.model = os.path.join(cls.tmp, "small.mact")
+        subprocess.run([PY, os.path.join(conv, "convert.py"), "mdm", "--mdm",
+                        os.path.join(twin, "mdm", "model000600000.pt"), "--bert",
+                        os.path.join(twin, "distilbert-base-uncased"), "--mean",
+                        os.path.join(twin, "HumanML3D", "Mean.npy"), "--std",
+                        os.path.join(twin, "HumanML3D", "Std.npy"), "-o", cls.model], check=True, capture_output=True)
+        cls.out = os.path.join(cls.tmp, "out", "nested")
+        cls.T = 24
+        cls.prompt = "a person walks backward while waving his right hand"
+        cls.proc = subprocess.run([CLI, "generate", "--model", cls.model, "--frames", str(cls.T), "--samples", "2",
+                                  "--seed", "7", "--threads", "2", "--out", cls.out, "--prompt", cls.prompt],
+                                 capture_output=True, text=True)
+
+    @classmethod
+    def tearDownClass(cls):
+        shutil.rmtree(cls.tmp, ignore_errors=True)
+
+    def test_summary_and_files(self):
+        self.assertEqual(self.proc.returncode, 0, self.proc.stderr)
+        self.assertIn("24 frames (1.20 s at 20 fps), 2 samples, seeds 7..8", self.proc.stdout)
+        names = sorted(os.listdir(self.out))
+        self.assertEqual(names, ["features.npy", "filmstrip.png", "joints.json", "results.npy", "results.txt",
+                                 "results_len.txt", "sample00.gif", "sample01.gif"])
+
+    def test_results_match_features_through_torch_recover_from_ric(self):
+        import sys
+        sys.path.insert(0, os.path.join(ROOT, "test", "ref"))
+        import torch
+        from gen_motion import recover_from_ric
+        d = np.load(os.path.join(self.out, "results.npy"), allow_pickle=True).item()
+        self.assertEqual(d["motion"].shape, (2, 22, 3, self.T))
+        self.assertEqual(d["text"], [self.prompt] * 2)
+        self.assertEqual(d["lengths"].tolist(), [self.T] * 2)
+        self.assertEqual((d["num_samples"], d["num_repetitions"]), (2, 1))
+        feat = np.load(os.path.join(self.out, "features.npy"))
+        self.assertEqual(feat.shape, (2, self.T, 263))
+        with torch.no_grad():
+            ref = recover_from_ric(torch.from_numpy(feat), 22).numpy()  # [2,T,22,3]
+        err = np.abs(d["motion"] - ref.transpose(0, 2, 3, 1)).max()
+        self.assertLessEqual(err, 1e-5)
+        with open(os.path.join(self.out, "joints.json"), encoding="utf-8") as f:
+            doc = json.load(f)
+        self.assertEqual([s["seed"] for s in doc["samples"]], [7, 8])
+        got = np.array([s["joints"] for s in doc["samples"]], dtype=np.float32)
+        self.assertTrue(np.array_equal(got.transpose(0, 2, 3, 1), d["motion"]))
+
+    def test_pictures(self):
+        self.assertEqual(png_size(os.path.join(self.out, "filmstrip.png")), (6 * 240, 2 * 320))
+        with open(os.path.join(self.out, "sample00.gif"), "rb") as f:
+            gif = f.read()
+        self.assertEqual(gif[:6], b"GIF89a")
+        self.assertIn(b"NETSCAPE2.0", gif)
+        self.assertEqual(gif.count(b"\x21\xf9\x04\x04\x05\x00"), self.T)  # one 5 cs frame each
+        try:
+            from PIL import Image  # Debian package python3-pil
+        except ImportError:
+            return
+        with Image.open(os.path.join(self.out, "sample01.gif")) as im:
+            self.assertEqual(im.n_frames, self.T)
+            self.assertEqual(im.size, (256, 320))
+            self.assertEqual(im.info.get("duration"), 50)
+            self.assertEqual(im.info.get("loop"), 0)
+
+    def test_ctrl_c_cancels_and_writes_nothing(self):
+        out = os.path.join(self.tmp, "cancelled")
+        p = subprocess.Popen([CLI, "generate", "--model", self.model, "--frames", "196", "--samples", "4",
+                              "--threads", "1", "--out", out, "a person jumps"],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        import time
+        time.sleep(1.5)
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=120)
+        self.assertEqual(p.returncode, 130, err)
+        self.assertIn("cancelled", err)
+        self.assertFalse(os.path.exists(out))
