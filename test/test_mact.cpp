@@ -278,13 +278,14 @@ TEST_CASE("mact: valid file: every tensor type reads back the Python values; Q8_
         ma_error err{};
         REQUIRE_MESSAGE(f.open(ma_test::fixture("mact/valid.mact").c_str(), use_mmap, true, &err) == MA_OK,
                         err.message);
-        REQUIRE(f.tensors().size() == 8);
+        REQUIRE(f.tensors().size() == 9);
         struct want { const char* name; ma::type typ; std::vector<int64_t> shape; };
         const want ws[] = {
             {"t.f32", ma::TYPE_F32, {3, 5}},        {"t.f16", ma::TYPE_F16, {4, 6}},
             {"t.bf16", ma::TYPE_BF16, {2, 3, 4}},   {"t.q8", ma::TYPE_Q8_0, {3, 64}},
             {"t.1d", ma::TYPE_F32, {7}},            {"t.4d", ma::TYPE_Q8_0, {2, 1, 3, 32}},
             {"t.q8big", ma::TYPE_Q8_0, {16, 256}},  {"t.f16big", ma::TYPE_F16, {64, 96}},
+            {"t.q8ties", ma::TYPE_Q8_0, {8, 32}},
         };
         for (const want& w : ws) {
             CAPTURE(w.name);
@@ -325,6 +326,13 @@ TEST_CASE("mact: valid file: every tensor type reads back the Python values; Q8_
         CHECK(q[0].qs[7] == 1);
         CHECK(q[0].qs[8] == 100);
         CHECK(q[3].d == 0);  // the all-zero block of row 1
+        // Exact ties at every scale 2^-4..2^3: (k + 0.5) * d -> k + 1 away from zero.
+        const ma::block_q8_0* qt = static_cast<const ma::block_q8_0*>(f.find("t.q8ties")->data);
+        for (int r = 0; r < 8; r++) {
+            CHECK(ma::f16_to_f32(qt[r].d) == std::ldexp(1.0f, r - 4));
+            CHECK(qt[r].qs[1] == -58 - 1);  // k = -58: -58.5 -> -59
+            CHECK(qt[r].qs[16] == 2 + 1);   // k = 2: 2.5 -> 3
+        }
     }
 }
 
@@ -476,8 +484,9 @@ TEST_CASE("mact: header corruptions") {
     CHECK_REJECT(c, MA_ERR_FORMAT, "n_tensors 18446744073709551615 is impossible");
     c = b; put64(c, 16, get64(b, 16) + 1);  // one entry too many: tensor infos read as metadata
     { const opened o = try_open(c); CHECK(o.st == MA_ERR_FORMAT); CHECK(!o.msg.empty()); }
-    c = b; put64(c, 24, get64(b, 24) + 1);  // the zero padding is read as a ninth tensor
-    CHECK_REJECT(c, MA_ERR_FORMAT, "tensor entry 8: name length 0 not in 1..127");
+    c = b; put64(c, 24, get64(b, 24) + 1);  // the zero padding is read as one more tensor
+    const std::string extra = "tensor entry " + std::to_string(get64(b, 24)) + ": name length ";
+    CHECK_REJECT(c, MA_ERR_FORMAT, extra + (get64(b, 32) - walk(b).tables_end >= 4 ? "0 not in 1..127" : "runs past"));
 }
 
 TEST_CASE("mact: metadata table corruptions (with a valid CRC)") {
@@ -536,7 +545,7 @@ TEST_CASE("mact: metadata table corruptions (with a valid CRC)") {
 TEST_CASE("mact: tensor table corruptions (with a valid CRC)") {
     const std::vector<uint8_t> b = valid_bytes();
     const layout L = walk(b);
-    REQUIRE(L.tensors.size() == 8);
+    REQUIRE(L.tensors.size() == 9);
     const tensor_pos& t0 = *L.t("t.f32");  // [3, 5] f32 at offset 0
     const tensor_pos& t1 = *L.t("t.f16");  // [4, 6] f16
     const tensor_pos& tq = *L.t("t.q8");

@@ -25,6 +25,18 @@ def q8_source(rng):
     return a
 
 
+def q8_ties():
+    """Blocks with d = 2^k exactly (amax = 127 * 2^k), so x*id lands exactly on .5 ties."""
+    rows = []
+    for r in range(8):
+        scale = np.float32(2.0 ** (r - 4))
+        k = np.arange(32, dtype=np.float32) * np.float32(4) - np.float32(62)  # -62 .. 62
+        row = (k + np.float32(0.5) * np.sign(k + 0.1)) * scale
+        row[0] = np.float32(127) * scale
+        rows.append(row.astype(np.float32))
+    return np.stack(rows)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", required=True)
@@ -67,6 +79,7 @@ def main():
         ("t.4d", rng.standard_normal((2, 1, 3, 32)).astype(np.float32), "q8_0"),
         ("t.q8big", (rng.standard_normal((16, 256)) * rng.uniform(0.01, 10, (16, 1))).astype(np.float32), "q8_0"),
         ("t.f16big", rng.standard_normal((64, 96)).astype(np.float32), "f16"),
+        ("t.q8ties", q8_ties(), "q8_0"),
     ]
     mact.write_mact(os.path.join(args.out, "valid.mact"), meta, tensors)
     for name, a, storage in tensors:
