@@ -230,7 +230,9 @@ ma_status bert_forward(const bert_model& m, pool* p, arena* scratch, const int32
         linear(p, L.q, L.bq, x, D, M, q, D, lin_scratch);
         linear(p, L.k, L.bk, x, D, M, k, D, lin_scratch);
         linear(p, L.v, L.bv, x, D, M, v, D, lin_scratch);
-        scale_inplace(q, inv_sqrt_hd, M * D);  // HF divides q by sqrt(head_dim) before q·kᵀ
+        // HF divides q by sqrt(head_dim) before q·kᵀ; the product by the reciprocal is the
+        // same bits when head_dim is a power of 4 (64 in distilbert-base), ~1 ulp otherwise.
+        scale_inplace(q, inv_sqrt_hd, M * D);
         for (int32_t b = 0; b < B; b++) {
             const int64_t o = (int64_t)b * n * D;
             attn_job j{q + o, k + o, v + o, ctx + o, scores, excl + (int64_t)b * n, n, D, hd, hp.n_heads};
