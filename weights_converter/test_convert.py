@@ -114,13 +114,13 @@ class ConvertMDM(unittest.TestCase):
         np.testing.assert_array_equal(meta["motion.mean"], np.load(p("HumanML3D", "Mean.npy")))
         np.testing.assert_array_equal(meta["motion.std"], np.load(p("HumanML3D", "Std.npy")))
 
-    def test_every_storage_type_from_safetensors_without_prefix(self):
-        for typ in ("f16", "bf16", "q8_0"):
+    def test_every_storage_type_without_prefix_bin_and_safetensors(self):
+        for typ, fmt in (("f16", "bin"), ("bf16", "safetensors"), ("q8_0", "auto")):
             with self.subTest(typ=typ):
                 out = p("st_%s.mact" % typ)
-                code, so, se = run(mdm_args(out, typ, bert=p("bert_noprefix")))
+                code, so, se = run(mdm_args(out, typ, bert=p("bert_noprefix"), extra=["--bert-weights", fmt]))
                 self.assertEqual(code, 0, se)
-                self.assertIn("model.safetensors", so)
+                self.assertIn("pytorch_model.bin" if fmt == "bin" else "model.safetensors", so)
                 self.assertIn("worst relative error", so)
                 _, st = self.check_against_source(out, typ, self.avg, bert_source(p("bert_noprefix")))
                 self.assertEqual(st["bert.embeddings.word_embeddings.weight"], typ)
