@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <string>
 #include <vector>
@@ -237,6 +238,7 @@ TEST_CASE("api: the 50-step loop allocates nothing; memory is reserved up front;
     CHECK(rep.session_bytes > 0);
     CHECK(rep.scratch_bytes > 0);
     progress_log log;
+    log.allocs.reserve(64);  // the log itself must not allocate inside the loop
     ma_generate_params gp = ma_generate_default_params();
     gp.n_frames = MA_MAX_FRAMES;
     gp.progress = log_progress;
@@ -263,6 +265,7 @@ TEST_CASE("api: the 50-step loop allocates nothing; memory is reserved up front;
 
     std::vector<float> untouched(feats.size(), 123.0f);
     progress_log stop;
+    stop.allocs.reserve(64);
     stop.cancel_at = 7;
     gp.progress_user = &stop;
     CHECK(ma_generate(sg.s, prompts, seeds, 2, &gp, untouched.data(), nullptr, &err) == MA_ERR_CANCELLED);

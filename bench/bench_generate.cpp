@@ -1,0 +1,99 @@
+// bench_generate.cpp — one 50-step CFG generation (tokenize, DistilBERT,
+// 100 denoiser passes as 50 batched pairs, un-normalize, joints) on the
+// full-size twin (build/fixtures/mdm/full_<type>.mact), 120 and 196 frames,
+// 1 and 2 threads. Each storage type runs in its own child process so that
+// its peak RSS (VmHWM) is its own. JSON lines for bench/run.py.
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "multiact.hpp"
+
+static double peak_rss_mb() {
+    FILE* f = std::fopen("/proc/self/status", "r");
+    if (!f) return 0;
+    char line[256];
+    double kb = 0;
+    while (std::fgets(line, sizeof line, f))
+        if (std::sscanf(line, "VmHWM: %lf", &kb) == 1) break;
+    std::fclose(f);
+    return kb / 1024.0;
+}
+
+static int run_type(const char* typ) {
+    const char* dir = std::getenv("MA_FIXTURES");
+    const std::string path = std::string(dir ? dir : "build/fixtures") + "/mdm/full_" + typ + ".mact";
+    const char* r = std::getenv("MA_BENCH_REPS");
+    const int reps = r ? std::max(1, std::atoi(r)) : 2;
+    ma_error err{};
+    ma_model_params mp = ma_model_default_params();
+    mp.verify_checksum = 0;  // the CRC pass would touch every page of the file: not part of a run
+    ma_model* m = ma_model_load(path.c_str(), mp, &err);
+    if (!m) {
+        std::fprintf(stderr, "bench_generate: %s\n", err.message);
+        return 1;
+    }
+    const char* prompt = "a person walks forward and then turns around";
+    for (int threads : {1, 2}) {
+        ma_session_params sp = ma_session_default_params();
+        sp.n_threads = threads;
+        ma_session* s = ma_session_create(m, sp, &err);
+        if (!s) {
+            std::fprintf(stderr, "bench_generate: %s\n", err.message);
+            ma_model_free(m);
+            return 1;
+        }
+        for (int frames : {120, 196}) {
+            ma_generate_params gp = ma_generate_default_params();
+            gp.n_frames = frames;
+            std::vector<float> joints((size_t)frames * MA_N_JOINTS * 3);
+            std::vector<double> ms;
+            for (int k = 0; k < reps; k++) {
+                const uint64_t seed = 10 + (uint64_t)k;
+                const auto t0 = std::chrono::steady_clock::now();
+                if (ma_generate(s, &prompt, &seed, 1, &gp, nullptr, joints.data(), &err) != MA_OK) {
+                    std::fprintf(stderr, "bench_generate: %s\n", err.message);
+                    ma_session_free(s);
+                    ma_model_free(m);
+                    return 1;
+                }
+                ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+            }
+            std::sort(ms.begin(), ms.end());
+            ma_memory_report rep{};
+            ma_session_memory(s, &rep);
+            std::printf("{\"bench\":\"generate\",\"impl\":\"multiact\",\"frames\":%d,\"threads\":%d,\"type\":\"%s\","
+                        "\"ms\":%.1f,\"ms_max\":%.1f,\"peak_rss_mb\":%.1f,\"note\":\"session %.1f MiB, scratch %.1f MiB\"}\n",
+                        frames, threads, typ, ms.front(), ms.back(), peak_rss_mb(), rep.session_bytes / 1048576.0,
+                        rep.scratch_bytes / 1048576.0);
+            std::fflush(stdout);
+        }
+        ma_session_free(s);
+    }
+    ma_model_free(m);
+    return 0;
+}
+
+int main(int argc, char** argv) {
+    if (argc == 3 && std::strcmp(argv[1], "--type") == 0) return run_type(argv[2]);
+    int rc = 0;
+    for (const char* typ : {"f32", "q8_0"}) {
+        std::fflush(stdout);
+        const pid_t pid = fork();
+        if (pid == 0) {
+            char* args[] = {argv[0], const_cast<char*>("--type"), const_cast<char*>(typ), nullptr};
+            execv("/proc/self/exe", args);
+            std::_Exit(run_type(typ));  // exec failed: measure in the child anyway
+        }
+        int status = 0;
+        if (pid < 0 || waitpid(pid, &status, 0) < 0 || !WIFEXITED(status) || WEXITSTATUS(status) != 0) rc = 1;
+    }
+    return rc;
+}
