@@ -24,7 +24,8 @@ void progress_begin(progress* p, const char* label) {
 int progress_step(int32_t step, int32_t n_steps, void* user) {
     progress* p = static_cast<progress*>(user);
     const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - p->start).count();
-    const int done = step + 1;
+    // step counts completed steps, 1..n_steps (as the sampler reports them).
+    const int done = step < 0 ? 0 : (step > n_steps ? n_steps : step);
     if (p->tty && n_steps > 0) {
         const int width = 30;
         const int fill = (int)((long long)done * width / n_steps);

@@ -16,7 +16,8 @@ struct progress {
 
 // Starts timing, checks whether stderr is a terminal, installs the SIGINT handler.
 void progress_begin(progress* p, const char* label);
-// ma_progress_fn: draws the bar; returns 1 once Ctrl-C was pressed.
+// ma_progress_fn: draws the bar for step of n_steps completed; returns 1 once
+// Ctrl-C was pressed.
 int progress_step(int32_t step, int32_t n_steps, void* user);
 // Ends the bar line; returns the elapsed seconds. Restores SIGINT.
 double progress_end(progress* p);
