@@ -85,6 +85,7 @@ int cmd_generate(int argc, char** argv, int first) {
     int32_t threads = (int32_t)o.threads;
     if (threads <= 0) threads = (int32_t)std::max(1u, std::min(16u, std::thread::hardware_concurrency()));
 
+    if (!dirs_creatable(o.out, &why)) return complain(1, "generate: --out: %s", why.c_str());
     ma_model* model = load_model(o.model.c_str());
     if (!model) return 1;
     ma_error err{};

@@ -37,6 +37,36 @@ std::string find_default_model() {
     return "";
 }
 
+bool dirs_creatable(const std::string& dir, std::string* why) {
+    if (dir.empty()) {
+        *why = "output folder is empty";
+        return false;
+    }
+    std::string p = dir;
+    for (;;) {
+        struct stat st;
+        if (stat(p.c_str(), &st) == 0) {
+            if (!S_ISDIR(st.st_mode)) {
+                *why = "'" + p + "' is not a folder";
+                return false;
+            }
+            if (access(p.c_str(), W_OK | X_OK) != 0) {
+                *why = "folder '" + p + "' is not writable";
+                return false;
+            }
+            return true;
+        }
+        if (errno != ENOENT) {
+            *why = "cannot use '" + p + "': " + std::strerror(errno);
+            return false;
+        }
+        while (p.size() > 1 && p.back() == '/') p.pop_back();
+        const size_t s = p.rfind('/');
+        if (s == std::string::npos) p = ".";
+        else p = s == 0 ? "/" : p.substr(0, s);
+    }
+}
+
 bool make_dirs(const std::string& dir, std::string* why) {
     if (dir.empty()) {
         *why = "output folder is empty";

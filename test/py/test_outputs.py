@@ -180,6 +180,13 @@ class CommandLine(unittest.TestCase):
                 self.assertEqual(p.returncode, 2, p.stderr)
                 self.assertIn(msg, p.stderr)
 
+    def test_output_folder_checked_before_generating(self):
+        with tempfile.NamedTemporaryFile() as f:
+            p = run_cli("generate", "--out", os.path.join(f.name, "sub"), "a person waves")
+        self.assertEqual(p.returncode, 1)
+        self.assertIn("--out", p.stderr)
+        self.assertIn("Not a directory", p.stderr)
+
     def test_missing_model(self):
         p = run_cli("generate", "--model", "/nonexistent/m.mact", "--out", "/tmp/x", "a person waves")
         self.assertNotEqual(p.returncode, 0)
