@@ -35,6 +35,15 @@ std::vector<std::string> list_dir(const std::string& dir) {
     return names;
 }
 
+// Removes dir and what the tests put in it (files and empty folders).
+void remove_tree(const std::string& dir) {
+    for (const auto& n : list_dir(dir)) {
+        const std::string p = dir + "/" + n;
+        if (unlink(p.c_str()) != 0) remove_tree(p);
+    }
+    rmdir(dir.c_str());
+}
+
 bool has_temp(const std::string& dir) {
     for (const auto& n : list_dir(dir))
         if (n.find(".tmp.") != std::string::npos) return true;
@@ -90,6 +99,7 @@ TEST_CASE("npy: f32 and i64 arrays read back through the fixture reader") {
     CHECK(b.descr == "<i8");
     CHECK(b.i64() == std::vector<int64_t>{-1, 196, int64_t(1) << 40});
     CHECK_FALSE(has_temp(dir));
+    remove_tree(dir);
 }
 
 TEST_CASE("npy: results.npy pickle stream holds the transposed motion and the texts") {
@@ -190,6 +200,7 @@ TEST_CASE("npy: failed writes name the path and leave no partial file") {
     CHECK_FALSE(has_temp(dir));
     REQUIRE(ma::write_file_atomic(p.c_str(), "new", 3, &err) == MA_OK);
     CHECK(slurp(p) == "new");
+    remove_tree(dir);
 }
 
 TEST_CASE("json: joints document text, escaping and exact floats") {
