@@ -159,7 +159,13 @@ extern "C" ma_model* ma_model_load(const char* path, ma_model_params params, ma_
         fail(err, MA_ERR_OUT_OF_MEMORY, "ma_model_load: out of memory");
         return nullptr;
     }
-    if (load_into(m, path, params, err) != MA_OK) {
+    ma_status st;
+    try {
+        st = load_into(m, path, params, err);
+    } catch (const std::bad_alloc&) {  // vocabulary/tables: never let an exception escape the C API
+        st = fail(err, MA_ERR_OUT_OF_MEMORY, "ma_model_load: out of memory reading '%s'", path);
+    }
+    if (st != MA_OK) {
         delete m;
         return nullptr;
     }

@@ -57,7 +57,10 @@ std::vector<std::string> e2e_prompts() {
     return v;
 }
 
-void end_to_end(const std::string& model, double tol_features, int threads) {
+// tol_joints < 0: joints are only reported (recover_from_ric integrates the root
+// rotation and velocity over frames, so on a random-weight twin small feature
+// errors grow into large joint errors).
+void end_to_end(const std::string& model, double tol_features, double tol_joints, int threads) {
     model_guard mg(model);
     session_guard sg(mg.m, threads, 2);
     std::vector<std::string> prompts = e2e_prompts();
@@ -99,7 +102,13 @@ void end_to_end(const std::string& model, double tol_features, int threads) {
     std::printf("[api] end to end %-9s (BERT + 50-step CFG, 2 prompts): features max abs %.3g, joints %.3g m\n",
                 model.c_str(), ef, ej);
     CHECK(ef <= tol_features);
-    CHECK(ej <= 4 * tol_features);
+    if (tol_joints >= 0) CHECK(ej <= tol_joints);
+    // The joints output is recover_from_ric of the features output.
+    std::vector<float> j1(joints.size());
+    for (int b = 0; b < 2; b++)
+        REQUIRE(ma_features_to_joints(feats.data() + (size_t)b * T * MA_N_FEATURES, T,
+                                      j1.data() + (size_t)b * T * MA_N_JOINTS * 3, &err) == MA_OK);
+    CHECK(std::memcmp(j1.data(), joints.data(), joints.size() * sizeof(float)) == 0);
     // recover_from_ric on the reference's own features reproduces its joints.
     std::vector<float> j2(joints.size());
     for (int b = 0; b < 2; b++)
@@ -134,10 +143,32 @@ std::vector<float> generate(ma_session* s, const std::vector<const char*>& promp
 }  // namespace
 
 TEST_CASE("api: end to end equals PyTorch (DistilBERT + MDM + sampler + recover_from_ric), small twin") {
-    end_to_end("small_f32", 1e-3, 1);
+    end_to_end("small_f32", 1e-3, 1e-3, 1);
 }
 
-TEST_CASE("api: end to end equals PyTorch, full-size twin f32, 2 threads") { end_to_end("full_f32", 1e-3, 2); }
+TEST_CASE("api: end to end equals PyTorch, full-size twin f32, 2 threads") { end_to_end("full_f32", 1e-3, 1e-3, 2); }
+
+TEST_CASE("api: end to end with q8_0 storage: features vs PyTorch on the stored weights; joints vs f32 reported") {
+    end_to_end("full_q8_0", 0.25, -1, 2);
+    // The same generation in f32 (reference features of the f32 twin) vs q8_0 joints: reported.
+    model_guard mg("full_q8_0");
+    session_guard sg(mg.m, 2, 2);
+    std::vector<std::string> prompts = e2e_prompts();
+    const char* pp[2] = {prompts[0].c_str(), prompts[1].c_str()};
+    ma_test::npy noise = must_load_npy(fixture("mdm/e2e_noise.npy"));
+    std::vector<float> nv = noise.f32();
+    const int T = (int)noise.shape[2];
+    ma_generate_params gp = ma_generate_default_params();
+    gp.n_frames = T;
+    gp.noise = nv.data();
+    std::vector<float> joints((size_t)2 * T * MA_N_JOINTS * 3);
+    ma_error err{};
+    REQUIRE(ma_generate(sg.s, pp, nullptr, 2, &gp, nullptr, joints.data(), &err) == MA_OK);
+    std::vector<float> ref = must_load_npy(fixture("mdm/e2e_full_f32_joints.npy")).f32();
+    REQUIRE(ref.size() == joints.size());
+    const double d = ma_test::max_abs_diff(joints.data(), ref.data(), ref.size());
+    std::printf("[api] q8_0 joints vs the f32 model's (random-weight twin, reported only): max abs %.4f m\n", d);
+}
 
 TEST_CASE("api: model info reflects the container") {
     model_guard small("small_f32");

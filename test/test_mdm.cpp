@@ -121,9 +121,9 @@ TEST_CASE("mdm: forward with f16 / bf16 / q8_0 storage vs PyTorch on the stored 
     check_against("full_bf16", "full_bf16", 1e-4);
     check_against("full_q8_0", "full_q8_0", 5e-2);
     // Against the f32 model: reported; bounded loosely (weights are rounded).
-    check_against("full_f16", "full_f32", 5e-2);
-    check_against("full_bf16", "full_f32", 3e-1);
-    check_against("full_q8_0", "full_f32", 3e-1);
+    check_against("full_f16", "full_f32", 5e-3);
+    check_against("full_bf16", "full_f32", 3e-2);
+    check_against("full_q8_0", "full_f32", 1e-1);
 }
 
 TEST_CASE("mdm: thread count does not change a single bit") {

@@ -314,13 +314,13 @@ TEST_CASE("sampler: 50-step CFG sample, small twin f32") {
 }
 
 TEST_CASE("sampler: 50-step CFG sample with f16 / bf16 / q8_0 storage (vs their own weights and vs f32)") {
-    for (const char* m : {"full_f16", "full_bf16", "full_q8_0"}) {
-        std::vector<float> x = sample_model(m, 2);
-        const double own = compare_x0(m, m, x);
-        const double f32 = compare_x0(m, "full_f32", x);
-        // Half-precision weights match PyTorch on the same weights as closely as f32 does;
-        // q8_0 also rounds activations. Distances to the f32 model are reported.
-        CHECK(own <= (std::string(m) == "full_q8_0" ? 0.5 : 1e-3));
-        CHECK(f32 < 5.0);
+    // Half-precision weights match PyTorch on the same weights as closely as f32 does;
+    // q8_0 also rounds activations to 8 bits. Bounds vs the f32 model are ~4x the observed.
+    struct bound { const char* model; double own, f32; };
+    const bound bounds[] = {{"full_f16", 1e-3, 6e-3}, {"full_bf16", 1e-3, 5e-2}, {"full_q8_0", 0.2, 0.25}};
+    for (const bound& b : bounds) {
+        std::vector<float> x = sample_model(b.model, 2);
+        CHECK(compare_x0(b.model, b.model, x) <= b.own);
+        CHECK(compare_x0(b.model, "full_f32", x) <= b.f32);
     }
 }

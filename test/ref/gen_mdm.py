@@ -119,7 +119,8 @@ def write_twin(path, D, L, H, FF, bert_hp, storage, seed, with_bert):
         meta["tokenizer.vocab"] = vocab()
         meta["tokenizer.do_lower_case"] = True
         for name, a in bert_tensors(bert_hp, seed + 3):
-            tensors.append((name, a, storage if a.ndim == 2 else "f32"))
+            # linear matrices and the word-embedding table take the storage type; positions stay f32
+            tensors.append((name, a, storage if a.ndim == 2 and "position_embeddings" not in name else "f32"))
     write_mact(path, meta, tensors)
 
 
