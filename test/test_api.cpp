@@ -146,6 +146,10 @@ TEST_CASE("api: end to end equals PyTorch (DistilBERT + MDM + sampler + recover_
     end_to_end("small_f32", 1e-3, 1e-3, 1);
 }
 
+TEST_CASE("api: end to end equals PyTorch on the converter's container (twins.py + convert.py mdm)") {
+    end_to_end("conv_small", 1e-3, 1e-3, 2);
+}
+
 TEST_CASE("api: end to end equals PyTorch, full-size twin f32, 2 threads") { end_to_end("full_f32", 1e-3, 1e-3, 2); }
 
 TEST_CASE("api: end to end with q8_0 storage: features vs PyTorch on the stored weights; joints vs f32 reported") {

@@ -109,6 +109,10 @@ TEST_CASE("mdm: one forward matches PyTorch TransformerDecoder, small twin (late
     check_against("small_f32", "small_f32", 1e-4);
 }
 
+TEST_CASE("mdm: one forward matches PyTorch on a container written by weights_converter/convert.py") {
+    check_against("conv_small", "conv_small", 1e-4);
+}
+
 TEST_CASE("mdm: one forward matches PyTorch TransformerDecoder, full-size twin, f32, 1 and 2 threads") {
     check_against("full_f32", "full_f32", 1e-4, 1);
     check_against("full_f32", "full_f32", 1e-4, 2);

@@ -308,9 +308,11 @@ TEST_CASE("sampler: 50-step CFG sample equals PyTorch with injected noise (full-
     CHECK(compare_x0("full_f32", "full_f32", x) <= 1e-3);
 }
 
-TEST_CASE("sampler: 50-step CFG sample, small twin f32") {
+TEST_CASE("sampler: 50-step CFG sample, small twins f32 (own and converter-written)") {
     std::vector<float> x = sample_model("small_f32", 1);
     CHECK(compare_x0("small_f32", "small_f32", x) <= 1e-3);
+    std::vector<float> y = sample_model("conv_small", 2);
+    CHECK(compare_x0("conv_small", "conv_small", y) <= 1e-3);
 }
 
 TEST_CASE("sampler: 50-step CFG sample with f16 / bf16 / q8_0 storage (vs their own weights and vs f32)") {

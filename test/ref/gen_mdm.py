@@ -9,6 +9,9 @@ recover_from_ric: test/ref/gen_motion.py) on exactly the stored weights.
   full_<type>.mact   latent 512, 8 layers, 4 heads, FFN 1024, DistilBERT-base size
                      (f32 and q8_0 hold BERT too; f16/bf16 hold only the MDM part)
   small_f32.mact     latent 64, 8 layers, 4 heads, FFN 128, BERT dim 128 / 2 layers
+  conv_small.mact    weights_converter/twins.py --size small (a .pt checkpoint and a HF
+                     DistilBERT folder) converted by weights_converter/convert.py mdm:
+                     proves the loader reads what the real converter writes
 
 Per model M: M_fwd_{cond,uncond}.npy (one forward at t = 37 of fwd_x.npy with
 fwd_H_<text>.npy), M_x0.npy (50-step CFG sample from samp_noise.npy with
@@ -18,7 +21,9 @@ e2e_<M>_{features,joints}.npy from e2e_ids.npy and e2e_noise.npy.
 import argparse
 import math
 import os
+import subprocess
 import sys
+import tempfile
 
 import numpy as np
 import torch
@@ -132,15 +137,31 @@ MODELS = {  # name: (D, L, H, FF, bert hp, storage, with_bert)
     "full_f16": (512, 8, 4, 1024, BERT_FULL, "f16", False),
     "full_bf16": (512, 8, 4, 1024, BERT_FULL, "bf16", False),
     "full_q8_0": (512, 8, 4, 1024, BERT_FULL, "q8_0", True),
+    "conv_small": None,  # written by the project's converter, see write_converted
 }
 
 E2E_PROMPTS = ["a person walks forward", "a man jumps up and down while he waves his right hand"]
 
 
+def write_converted(path):
+    """twins.py small layout twin -> convert.py mdm -> container at path (f32)."""
+    wc = os.path.join(ROOT, "weights_converter")
+    with tempfile.TemporaryDirectory() as d:
+        subprocess.run([sys.executable, os.path.join(wc, "twins.py"), "--out", d, "--size", "small", "--seed", "3",
+                        "--what", "mdm,bert,stats"], check=True, stdout=subprocess.DEVNULL)
+        subprocess.run([sys.executable, os.path.join(wc, "convert.py"), "mdm",
+                        "--mdm", os.path.join(d, "mdm", "model000600000.pt"),
+                        "--bert", os.path.join(d, "distilbert-base-uncased"),
+                        "--mean", os.path.join(d, "HumanML3D", "Mean.npy"),
+                        "--std", os.path.join(d, "HumanML3D", "Std.npy"),
+                        "--type", "f32", "-o", path], check=True, stdout=subprocess.DEVNULL)
+
+
 def load_ref(path):
     meta, tensors, _ = read_mact(path)
     m = mdm_ref.MDMRef(int(meta["mdm.latent_dim"]), int(meta["mdm.layers"]), int(meta["mdm.heads"]),
-                       int(meta["mdm.ff_size"]), F, int(meta["mdm.text_dim"]), PE_ROWS)
+                       int(meta["mdm.ff_size"]), F, int(meta["mdm.text_dim"]),
+                       tensors["mdm.sequence_pos_encoder.pe"].shape[0])
     return meta, tensors, m.load_mact_tensors(tensors)
 
 
@@ -185,11 +206,17 @@ def main():
 
     text_states = {}
     only = [s for s in args.only.split(",") if s]
-    for name, (D, L, H, FF, bhp, storage, with_bert) in MODELS.items():
+    for name, spec in MODELS.items():
         if only and name not in only:
             continue
         path = os.path.join(args.out, name + ".mact")
-        write_twin(path, D, L, H, FF, bhp, storage, seed=1234 if name.startswith("full") else 99, with_bert=with_bert)
+        if spec is None:
+            write_converted(path)
+            with_bert = True
+        else:
+            D, L, H, FF, bhp, storage, with_bert = spec
+            write_twin(path, D, L, H, FF, bhp, storage, seed=1234 if name.startswith("full") else 99,
+                       with_bert=with_bert)
         meta, tensors, model = load_ref(path)
         TD = int(meta["mdm.text_dim"])
         if TD not in text_states:
