@@ -1,6 +1,7 @@
 // bench_gemm.cpp — speed of ma::linear for every weight type on the model's
 // shapes. One JSON object per line:
-//   {"bench":"gemm","impl":"multiact","type":"f32","M":120,"K":512,"N":512,"threads":1,"ms":..,"gflops":..}
+//   {"bench":"gemm","impl":"multiact","type":"f32","M":120,"K":512,"N":512,"threads":1,"ms":..,"ms_min":..,
+//    "gflops":..,"note":"kernels avx512+vnni"}   (ms = median of --reps runs after 3 warm-ups)
 // Usage: bench_gemm [--threads 1,2] [--types f32,f16,bf16,q8_0] [--reps N] [--quick]
 #include <algorithm>
 #include <chrono>
@@ -129,10 +130,11 @@ int main(int argc, char** argv) {
                     std::sort(ms.begin(), ms.end());
                     const double med = ms[ms.size() / 2];
                     const double gflops = 2.0 * (double)M * (double)s.K * (double)s.N / (med * 1e6);
-                    std::printf("{\"bench\":\"gemm\",\"impl\":\"multiact\",\"kernels\":\"%s\",\"type\":\"%s\",\"M\":%lld,"
-                                "\"K\":%lld,\"N\":%lld,\"threads\":%d,\"ms\":%.4f,\"min_ms\":%.4f,\"gflops\":%.2f}\n",
-                                ma_kernel_name(), tn.c_str(), (long long)M, (long long)s.K, (long long)s.N, nt, med,
-                                ms[0], gflops);
+                    std::printf("{\"bench\":\"gemm\",\"impl\":\"multiact\",\"type\":\"%s\",\"M\":%lld,\"K\":%lld,"
+                                "\"N\":%lld,\"threads\":%d,\"ms\":%.4f,\"ms_min\":%.4f,\"gflops\":%.2f,"
+                                "\"note\":\"kernels %s\"}\n",
+                                tn.c_str(), (long long)M, (long long)s.K, (long long)s.N, nt, med, ms[0], gflops,
+                                ma_kernel_name());
                     std::fflush(stdout);
                 }
             }

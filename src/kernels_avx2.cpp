@@ -29,11 +29,13 @@ MA_INLINE __m256i lane_mask(int64_t n) {  // lanes < n all ones
 
 MA_INLINE void transpose8(__m256 r[8]) {
     __m256 t[8];
+    #pragma GCC unroll 16
     for (int i = 0; i < 4; i++) {
         t[2 * i] = _mm256_unpacklo_ps(r[2 * i], r[2 * i + 1]);
         t[2 * i + 1] = _mm256_unpackhi_ps(r[2 * i], r[2 * i + 1]);
     }
     __m256 u[8];
+    #pragma GCC unroll 16
     for (int g = 0; g < 2; g++) {
         const __m256d a = _mm256_castps_pd(t[4 * g]), b = _mm256_castps_pd(t[4 * g + 2]);
         const __m256d c = _mm256_castps_pd(t[4 * g + 1]), d = _mm256_castps_pd(t[4 * g + 3]);
@@ -42,6 +44,7 @@ MA_INLINE void transpose8(__m256 r[8]) {
         u[4 * g + 2] = _mm256_castpd_ps(_mm256_unpacklo_pd(c, d));
         u[4 * g + 3] = _mm256_castpd_ps(_mm256_unpackhi_pd(c, d));
     }
+    #pragma GCC unroll 16
     for (int c = 0; c < 4; c++) {
         r[c] = _mm256_permute2f128_ps(u[c], u[4 + c], 0x20);
         r[4 + c] = _mm256_permute2f128_ps(u[c], u[4 + c], 0x31);
@@ -64,18 +67,22 @@ template <type T> MA_INLINE float load1(const void* row, int64_t k) {
 // buf[k][j] = W[n + j][k0 + k] for j < 16, k < kc; rows j >= nv are zero.
 template <type T>
 void pack_panel(const uint8_t* W, int64_t row_stride, int64_t n, int64_t nv, int64_t k0, int64_t kc, float* buf) {
+    #pragma GCC unroll 16
     for (int g = 0; g < NR / 8; g++) {
         const bool full_rows = nv >= g * 8 + 8;
         int64_t kk = 0;
         if (full_rows) {
             for (; kk + 8 <= kc; kk += 8) {
                 __m256 r[8];
+                #pragma GCC unroll 16
                 for (int i = 0; i < 8; i++) r[i] = load8<T>(W + (n + g * 8 + i) * row_stride, k0 + kk);
                 transpose8(r);
+                #pragma GCC unroll 16
                 for (int e = 0; e < 8; e++) _mm256_store_ps(buf + (kk + e) * NR + g * 8, r[e]);
             }
         }
         for (; kk < kc; kk++)
+            #pragma GCC unroll 16
             for (int i = 0; i < 8; i++) {
                 const int64_t j = g * 8 + i;
                 buf[kk * NR + j] = j < nv ? load1<T>(W + (n + j) * row_stride, k0 + kk) : 0.0f;
@@ -104,33 +111,44 @@ MA_INLINE void tile(int64_t kc, const float* a, int64_t lda, const float* b, int
     const int64_t nvj[2] = {nv, nv - 8};
     const __m256i cm[2] = {lane_mask(nv), lane_mask(nv - 8)};
     __m256 acc[R][2];
+    #pragma GCC unroll 16
     for (int r = 0; r < R; r++)
+        #pragma GCC unroll 16
         for (int j = 0; j < 2; j++)
             acc[r][j] = first ? _mm256_setzero_ps() : load_cols(c + r * ldc + 8 * j, nvj[j], cm[j]);
     for (int64_t k = 0; k < kc; k++) {
         __m256 bv[2];
+        #pragma GCC unroll 16
         for (int j = 0; j < 2; j++)
             bv[j] = MASKB ? _mm256_maskload_ps(b + k * ldb + 8 * j, cm[j]) : _mm256_loadu_ps(b + k * ldb + 8 * j);
+        #pragma GCC unroll 16
         for (int r = 0; r < R; r++) {
             const __m256 av = _mm256_broadcast_ss(a + r * lda + k);
+            #pragma GCC unroll 16
             for (int j = 0; j < 2; j++) acc[r][j] = _mm256_fmadd_ps(av, bv[j], acc[r][j]);
         }
     }
     if (last && ep.kind != EPI_NONE) {
+        #pragma GCC unroll 16
         for (int j = 0; j < 2; j++) {
             if (ep.kind == EPI_BIAS) {
                 const __m256 bj = _mm256_maskload_ps(ep.bias + col0 + 8 * j, cm[j]);
+                #pragma GCC unroll 16
                 for (int r = 0; r < R; r++) acc[r][j] = _mm256_add_ps(acc[r][j], bj);
             } else if (ep.kind == EPI_ALPHA) {
                 const __m256 al = _mm256_set1_ps(ep.alpha);
+                #pragma GCC unroll 16
                 for (int r = 0; r < R; r++) acc[r][j] = _mm256_mul_ps(al, acc[r][j]);
             } else {
+                #pragma GCC unroll 16
                 for (int r = 0; r < R; r++)
                     acc[r][j] = _mm256_add_ps(_mm256_maskload_ps(c + r * ldc + 8 * j, cm[j]), acc[r][j]);
             }
         }
     }
+    #pragma GCC unroll 16
     for (int r = 0; r < R; r++)
+        #pragma GCC unroll 16
         for (int j = 0; j < 2; j++) store_cols(c + r * ldc + 8 * j, nvj[j], cm[j], acc[r][j]);
 }
 
@@ -246,6 +264,7 @@ MA_INLINE float quant_block(const float* x, __m256i* q) {
     const __m256 sign = _mm256_set1_ps(-0.0f);
     __m256 v[4];
     __m256 mx = _mm256_setzero_ps();
+    #pragma GCC unroll 16
     for (int i = 0; i < 4; i++) {
         v[i] = _mm256_loadu_ps(x + 8 * i);
         mx = _mm256_max_ps(mx, _mm256_andnot_ps(sign, v[i]));
@@ -258,6 +277,7 @@ MA_INLINE float quant_block(const float* x, __m256i* q) {
     const float id = d != 0.0f ? 1.0f / d : 0.0f;
     const __m256 vid = _mm256_set1_ps(id), half = _mm256_set1_ps(0.5f), one = _mm256_set1_ps(1.0f);
     __m256i qi[4];
+    #pragma GCC unroll 16
     for (int i = 0; i < 4; i++) {
         const __m256 r = _mm256_mul_ps(v[i], vid);
         const __m256 t = _mm256_round_ps(r, _MM_FROUND_TO_ZERO | _MM_FROUND_NO_EXC);
@@ -305,14 +325,17 @@ void linear_q8_avx2(const weight& W, const float* bias, const void* xqv, int64_t
     const block_q8_0* wb = static_cast<const block_q8_0*>(W.data);
     for (int64_t n = n0; n < n1; n += 4) {
         const block_q8_0* wr[4];
+        #pragma GCC unroll 16
         for (int j = 0; j < 4; j++) wr[j] = wb + (n + j < n1 ? n + j : n1 - 1) * nb;
         for (int64_t m = 0; m < M; m += 2) {
             const block_q8_0* xr[2] = {xb + m * nb, xb + (m + 1 < M ? m + 1 : m) * nb};
             __m256 acc = _mm256_setzero_ps();
             for (int64_t b = 0; b < nb; b++) {
                 __m256i part[8];
+                #pragma GCC unroll 16
                 for (int i = 0; i < 2; i++) {
                     const __m256i xv = load_qs(xr[i][b]), ax = _mm256_sign_epi8(xv, xv);
+                    #pragma GCC unroll 16
                     for (int j = 0; j < 4; j++) part[i * 4 + j] = block_pair(ax, xv, load_qs(wr[j][b]));
                 }
                 const __m256 isum = _mm256_cvtepi32_ps(reduce8(part));

@@ -33,11 +33,13 @@ MA_INLINE __mmask16 tail_mask(int64_t n) {
 // In-place transpose of a 16 x 16 f32 block held in 16 registers.
 MA_INLINE void transpose16(__m512 r[16]) {
     __m512 t[16];
+    #pragma GCC unroll 16
     for (int i = 0; i < 8; i++) {
         t[2 * i] = _mm512_unpacklo_ps(r[2 * i], r[2 * i + 1]);
         t[2 * i + 1] = _mm512_unpackhi_ps(r[2 * i], r[2 * i + 1]);
     }
     __m512 u[16];
+    #pragma GCC unroll 16
     for (int g = 0; g < 4; g++) {
         const __m512d a = _mm512_castps_pd(t[4 * g]), b = _mm512_castps_pd(t[4 * g + 2]);
         const __m512d c = _mm512_castps_pd(t[4 * g + 1]), d = _mm512_castps_pd(t[4 * g + 3]);
@@ -46,6 +48,7 @@ MA_INLINE void transpose16(__m512 r[16]) {
         u[4 * g + 2] = _mm512_castpd_ps(_mm512_unpacklo_pd(c, d));
         u[4 * g + 3] = _mm512_castpd_ps(_mm512_unpackhi_pd(c, d));
     }
+    #pragma GCC unroll 16
     for (int c = 0; c < 4; c++) {
         const __m512 v = _mm512_shuffle_f32x4(u[c], u[4 + c], 0x44), v2 = _mm512_shuffle_f32x4(u[c], u[4 + c], 0xEE);
         const __m512 w = _mm512_shuffle_f32x4(u[8 + c], u[12 + c], 0x44);
@@ -68,10 +71,12 @@ template <type T> MA_INLINE __m512 load16(const void* row, int64_t k, __mmask16 
 // buf[k][j] = W[n + j][k0 + k] for j < 64, k < kc; rows j >= nv are zero.
 template <type T>
 void pack_panel(const uint8_t* W, int64_t row_stride, int64_t n, int64_t nv, int64_t k0, int64_t kc, float* buf) {
+    #pragma GCC unroll 16
     for (int g = 0; g < NR / 16; g++) {
         for (int64_t kk = 0; kk < kc; kk += 16) {
             const __mmask16 km = tail_mask(kc - kk);
             __m512 r[16];
+            #pragma GCC unroll 16
             for (int i = 0; i < 16; i++) {
                 const int64_t j = g * 16 + i;
                 r[i] = j < nv ? load16<T>(W + (n + j) * row_stride, k0 + kk, km) : _mm512_setzero_ps();
@@ -97,33 +102,44 @@ MA_INLINE void tile(int64_t kc, const float* a, int64_t lda, const float* b, int
                     int64_t nv, bool first, bool last, const epilogue& ep, int64_t col0) {
     const __mmask16 cm[4] = {tail_mask(nv), tail_mask(nv - 16), tail_mask(nv - 32), tail_mask(nv - 48)};
     __m512 acc[R][4];
+    #pragma GCC unroll 16
     for (int r = 0; r < R; r++)
+        #pragma GCC unroll 16
         for (int j = 0; j < 4; j++)
             acc[r][j] = first ? _mm512_setzero_ps() : _mm512_maskz_loadu_ps(cm[j], c + r * ldc + 16 * j);
     for (int64_t k = 0; k < kc; k++) {
         __m512 bv[4];
+        #pragma GCC unroll 16
         for (int j = 0; j < 4; j++)
             bv[j] = MASKB ? _mm512_maskz_loadu_ps(cm[j], b + k * ldb + 16 * j) : _mm512_loadu_ps(b + k * ldb + 16 * j);
+        #pragma GCC unroll 16
         for (int r = 0; r < R; r++) {
             const __m512 av = _mm512_set1_ps(a[r * lda + k]);
+            #pragma GCC unroll 16
             for (int j = 0; j < 4; j++) acc[r][j] = _mm512_fmadd_ps(av, bv[j], acc[r][j]);
         }
     }
     if (last && ep.kind != EPI_NONE) {
+        #pragma GCC unroll 16
         for (int j = 0; j < 4; j++) {
             if (ep.kind == EPI_BIAS) {
                 const __m512 bj = _mm512_maskz_loadu_ps(cm[j], ep.bias + col0 + 16 * j);
+                #pragma GCC unroll 16
                 for (int r = 0; r < R; r++) acc[r][j] = _mm512_add_ps(acc[r][j], bj);
             } else if (ep.kind == EPI_ALPHA) {
                 const __m512 al = _mm512_set1_ps(ep.alpha);
+                #pragma GCC unroll 16
                 for (int r = 0; r < R; r++) acc[r][j] = _mm512_mul_ps(al, acc[r][j]);
             } else {
+                #pragma GCC unroll 16
                 for (int r = 0; r < R; r++)
                     acc[r][j] = _mm512_add_ps(_mm512_maskz_loadu_ps(cm[j], c + r * ldc + 16 * j), acc[r][j]);
             }
         }
     }
+    #pragma GCC unroll 16
     for (int r = 0; r < R; r++)
+        #pragma GCC unroll 16
         for (int j = 0; j < 4; j++) _mm512_mask_storeu_ps(c + r * ldc + 16 * j, cm[j], acc[r][j]);
 }
 
@@ -215,6 +231,7 @@ MA_INLINE float quant_block(const float* x, __m512i* q0, __m512i* q1) {
     const float d = amax / 127.0f;
     const float id = d != 0.0f ? 1.0f / d : 0.0f;
     const __m512 vid = _mm512_set1_ps(id), half = _mm512_set1_ps(0.5f);
+    #pragma GCC unroll 16
     for (int h = 0; h < 2; h++) {
         const __m512 r = _mm512_mul_ps(h ? x1 : x0, vid);
         const __m512 t = _mm512_roundscale_ps(r, _MM_FROUND_TO_ZERO | _MM_FROUND_NO_EXC);
@@ -273,12 +290,14 @@ MA_VNNI void pack_q8_panel(const uint8_t* W, int64_t rs, int64_t n, int64_t nv, 
     const __m512i idx = _mm512_mullo_epi32(_mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15),
                                            _mm512_set1_epi32((int)rs));
     const __m512i ones = _mm512_set1_epi8(1), zero = _mm512_setzero_si512();
+    #pragma GCC unroll 16
     for (int v = 0; v < QV; v++) {
         const __mmask16 rm = tail_mask(nv - 16 * v);
         for (int64_t b = 0; b < nbc; b++) {
             uint8_t* pb = panel + b * QBLK;
             const uint8_t* base = W + (n + 16 * v) * rs + (b0 + b) * (int64_t)sizeof(block_q8_0);
             __m512i s = zero;
+            #pragma GCC unroll 16
             for (int g = 0; g < 8; g++) {
                 const __m512i wg = _mm512_mask_i32gather_epi32(zero, rm, idx, base + 2 + 4 * g, 1);
                 _mm512_store_si512(reinterpret_cast<__m512i*>(pb + (g * QV + v) * 64), wg);
@@ -302,36 +321,49 @@ template <int R>
 MA_VNNI MA_INLINE void q8_tile(int64_t nbc, const uint8_t* panel, const uint8_t* xq, const float* xd, int64_t xs,
                                float* y, int64_t ldy, int64_t nv, bool first, bool last, const float* bias) {
     __mmask16 cm[QV];
+    #pragma GCC unroll 16
     for (int v = 0; v < QV; v++) cm[v] = tail_mask(nv - 16 * v);
     __m512 facc[R][QV];
+    #pragma GCC unroll 16
     for (int r = 0; r < R; r++)
+        #pragma GCC unroll 16
         for (int v = 0; v < QV; v++)
             facc[r][v] = first ? _mm512_setzero_ps() : _mm512_maskz_loadu_ps(cm[v], y + r * ldy + 16 * v);
     for (int64_t b = 0; b < nbc; b++) {
         const uint8_t* pb = panel + b * QBLK;
         __m512i iacc[R][QV];
+        #pragma GCC unroll 16
         for (int v = 0; v < QV; v++) {
             const __m512i c = _mm512_load_si512(reinterpret_cast<const __m512i*>(pb + QV * 576 + v * 64));
+            #pragma GCC unroll 16
             for (int r = 0; r < R; r++) iacc[r][v] = c;
         }
+        #pragma GCC unroll 16
         for (int g = 0; g < 8; g++) {
             __m512i w[QV];
+            #pragma GCC unroll 16
             for (int v = 0; v < QV; v++) w[v] = _mm512_load_si512(reinterpret_cast<const __m512i*>(pb + (g * QV + v) * 64));
+            #pragma GCC unroll 16
             for (int r = 0; r < R; r++) {
                 const __m512i xb = _mm512_set1_epi32(load_i32(xq + r * xs + b * QK8_0 + 4 * g));
+                #pragma GCC unroll 16
                 for (int v = 0; v < QV; v++) iacc[r][v] = _mm512_dpbusd_epi32(iacc[r][v], xb, w[v]);
             }
         }
+        #pragma GCC unroll 16
         for (int r = 0; r < R; r++) {
             const __m512 dx = _mm512_set1_ps(*reinterpret_cast<const float*>(reinterpret_cast<const uint8_t*>(xd + b) + r * xs));
+            #pragma GCC unroll 16
             for (int v = 0; v < QV; v++) {
                 const __m512 sc = _mm512_mul_ps(dx, _mm512_load_ps(reinterpret_cast<const float*>(pb + QV * 512 + v * 64)));
                 facc[r][v] = _mm512_fmadd_ps(_mm512_cvtepi32_ps(iacc[r][v]), sc, facc[r][v]);
             }
         }
     }
+    #pragma GCC unroll 16
     for (int v = 0; v < QV; v++) {
         const __m512 bv = last && bias ? _mm512_maskz_loadu_ps(cm[v], bias + 16 * v) : _mm512_setzero_ps();
+        #pragma GCC unroll 16
         for (int r = 0; r < R; r++) {
             if (last && bias) facc[r][v] = _mm512_add_ps(facc[r][v], bv);
             _mm512_mask_storeu_ps(y + r * ldy + 16 * v, cm[v], facc[r][v]);
