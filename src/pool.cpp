@@ -25,6 +25,9 @@ namespace ma {
 namespace {
 // How long a thread spins before it sleeps (microseconds).
 constexpr int64_t kSpinMicros = 200;
+// Sleepers re-check their condition this often, a safety net under the
+// (seq_cst) handshake that makes every wake-up explicit.
+constexpr std::chrono::milliseconds kSleepSlice(5);
 
 template <class Pred> bool spin_until(Pred pred) {
     auto t0 = std::chrono::steady_clock::now();
@@ -60,15 +63,16 @@ struct pool {
 static void worker_main(pool* p, int ith) {
     uint64_t seen = 0;
     for (;;) {
-        auto fresh = [&] { return p->gen.load(std::memory_order_acquire) != seen || p->quit.load(); };
+        auto fresh = [&] { return p->gen.load() != seen || p->quit.load(); };
         if (!spin_until(fresh)) {
             std::unique_lock<std::mutex> lk(p->mu);
             p->sleepers.fetch_add(1);
-            p->cv_work.wait(lk, fresh);
+            while (!p->cv_work.wait_for(lk, kSleepSlice, fresh)) {
+            }
             p->sleepers.fetch_sub(1);
         }
         if (p->quit.load()) return;
-        seen = p->gen.load(std::memory_order_acquire);
+        seen = p->gen.load();
         p->fn(ith, p->n, p->ctx);
         if (p->pending.fetch_sub(1) == 1 && p->caller_waits.load()) {
             std::lock_guard<std::mutex> lk(p->mu);
@@ -146,7 +150,8 @@ void pool_run(pool* p, pool_fn fn, void* ctx) {
     if (!spin_until(done)) {
         std::unique_lock<std::mutex> lk(p->mu);
         p->caller_waits.store(true);
-        p->cv_done.wait(lk, done);
+        while (!p->cv_done.wait_for(lk, kSleepSlice, done)) {
+        }
         p->caller_waits.store(false);
     }
 }
