@@ -22,9 +22,15 @@ namespace ma {
 namespace kimpl {
 namespace {
 
-constexpr int NR = 64;   // output columns per panel: 4 vectors
-constexpr int MR = 6;    // output rows per register tile
-constexpr int KC = 128;  // k per packed panel (32 KiB of f32)
+#ifndef MA_EXP_NV
+#define MA_EXP_NV 4
+#define MA_EXP_MR 6
+#define MA_EXP_KC 128
+#endif
+constexpr int NV = MA_EXP_NV;   // vectors of output columns per panel
+constexpr int NR = 16 * NV;     // output columns per panel
+constexpr int MR = MA_EXP_MR;   // output rows per register tile
+constexpr int KC = MA_EXP_KC;   // k per packed panel
 
 MA_INLINE __mmask16 tail_mask(int64_t n) {
     return n >= 16 ? (__mmask16)0xffff : n <= 0 ? (__mmask16)0 : (__mmask16)((1u << n) - 1);
@@ -100,28 +106,30 @@ struct epilogue {
 template <int R, bool MASKB>
 MA_INLINE void tile(int64_t kc, const float* a, int64_t lda, const float* b, int64_t ldb, float* c, int64_t ldc,
                     int64_t nv, bool first, bool last, const epilogue& ep, int64_t col0) {
-    const __mmask16 cm[4] = {tail_mask(nv), tail_mask(nv - 16), tail_mask(nv - 32), tail_mask(nv - 48)};
-    __m512 acc[R][4];
+    __mmask16 cm[NV];
+    #pragma GCC unroll 16
+    for (int j = 0; j < NV; j++) cm[j] = tail_mask(nv - 16 * j);
+    __m512 acc[R][NV];
     #pragma GCC unroll 16
     for (int r = 0; r < R; r++)
         #pragma GCC unroll 16
-        for (int j = 0; j < 4; j++)
+        for (int j = 0; j < NV; j++)
             acc[r][j] = first ? _mm512_setzero_ps() : _mm512_maskz_loadu_ps(cm[j], c + r * ldc + 16 * j);
     for (int64_t k = 0; k < kc; k++) {
-        __m512 bv[4];
+        __m512 bv[NV];
         #pragma GCC unroll 16
-        for (int j = 0; j < 4; j++)
+        for (int j = 0; j < NV; j++)
             bv[j] = MASKB ? _mm512_maskz_loadu_ps(cm[j], b + k * ldb + 16 * j) : _mm512_loadu_ps(b + k * ldb + 16 * j);
         #pragma GCC unroll 16
         for (int r = 0; r < R; r++) {
             const __m512 av = _mm512_set1_ps(a[r * lda + k]);
             #pragma GCC unroll 16
-            for (int j = 0; j < 4; j++) acc[r][j] = _mm512_fmadd_ps(av, bv[j], acc[r][j]);
+            for (int j = 0; j < NV; j++) acc[r][j] = _mm512_fmadd_ps(av, bv[j], acc[r][j]);
         }
     }
     if (last && ep.kind != EPI_NONE) {
         #pragma GCC unroll 16
-        for (int j = 0; j < 4; j++) {
+        for (int j = 0; j < NV; j++) {
             if (ep.kind == EPI_BIAS) {
                 const __m512 bj = _mm512_maskz_loadu_ps(cm[j], ep.bias + col0 + 16 * j);
                 #pragma GCC unroll 16
@@ -140,7 +148,18 @@ MA_INLINE void tile(int64_t kc, const float* a, int64_t lda, const float* b, int
     #pragma GCC unroll 16
     for (int r = 0; r < R; r++)
         #pragma GCC unroll 16
-        for (int j = 0; j < 4; j++) _mm512_mask_storeu_ps(c + r * ldc + 16 * j, cm[j], acc[r][j]);
+        for (int j = 0; j < NV; j++) _mm512_mask_storeu_ps(c + r * ldc + 16 * j, cm[j], acc[r][j]);
+}
+
+// The last rows (fewer than MR) of a tile_rows call.
+template <int R, bool MASKB>
+MA_INLINE void tile_tail(int64_t rows, int64_t kc, const float* a, int64_t lda, const float* b, int64_t ldb, float* c,
+                         int64_t ldc, int64_t nv, bool first, bool last, const epilogue& ep, int64_t col0) {
+    if (rows == R) {
+        tile<R, MASKB>(kc, a, lda, b, ldb, c, ldc, nv, first, last, ep, col0);
+    } else if constexpr (R > 1) {
+        tile_tail<R - 1, MASKB>(rows, kc, a, lda, b, ldb, c, ldc, nv, first, last, ep, col0);
+    }
 }
 
 template <bool MASKB>
@@ -149,14 +168,8 @@ void tile_rows(int64_t rows, int64_t kc, const float* a, int64_t lda, const floa
     int64_t m = 0;
     for (; m + MR <= rows; m += MR)
         tile<MR, MASKB>(kc, a + m * lda, lda, b, ldb, c + m * ldc, ldc, nv, first, last, ep, col0);
-    switch (rows - m) {
-        case 1: tile<1, MASKB>(kc, a + m * lda, lda, b, ldb, c + m * ldc, ldc, nv, first, last, ep, col0); break;
-        case 2: tile<2, MASKB>(kc, a + m * lda, lda, b, ldb, c + m * ldc, ldc, nv, first, last, ep, col0); break;
-        case 3: tile<3, MASKB>(kc, a + m * lda, lda, b, ldb, c + m * ldc, ldc, nv, first, last, ep, col0); break;
-        case 4: tile<4, MASKB>(kc, a + m * lda, lda, b, ldb, c + m * ldc, ldc, nv, first, last, ep, col0); break;
-        case 5: tile<5, MASKB>(kc, a + m * lda, lda, b, ldb, c + m * ldc, ldc, nv, first, last, ep, col0); break;
-        default: break;
-    }
+    if (m < rows)
+        tile_tail<MR - 1, MASKB>(rows - m, kc, a + m * lda, lda, b, ldb, c + m * ldc, ldc, nv, first, last, ep, col0);
 }
 
 // y[0:M, n0:n1] for weight rows of type T (row_stride bytes apart), K columns.
