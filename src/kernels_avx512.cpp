@@ -22,15 +22,11 @@ namespace ma {
 namespace kimpl {
 namespace {
 
-#ifndef MA_EXP_NV
-#define MA_EXP_NV 4
-#define MA_EXP_MR 6
-#define MA_EXP_KC 128
-#endif
-constexpr int NV = MA_EXP_NV;   // vectors of output columns per panel
-constexpr int NR = 16 * NV;     // output columns per panel
-constexpr int MR = MA_EXP_MR;   // output rows per register tile
-constexpr int KC = MA_EXP_KC;   // k per packed panel
+// Measured: 6 x 64 with k chunks of 128 (32 KiB panel) is at least as fast as 8 x 48, 12 x 32, k = 256.
+constexpr int NV = 4;          // vectors of output columns per panel
+constexpr int NR = 16 * NV;    // output columns per panel
+constexpr int MR = 6;          // output rows per register tile
+constexpr int KC = 128;        // k per packed panel
 
 MA_INLINE __mmask16 tail_mask(int64_t n) {
     return n >= 16 ? (__mmask16)0xffff : n <= 0 ? (__mmask16)0 : (__mmask16)((1u << n) - 1);
@@ -292,11 +288,12 @@ void q8u_prepare(const float* x, int64_t ldx, int64_t K, int64_t m0, int64_t m1,
 // f32 scales [rows], then int32 corrections [rows].
 #define MA_VNNI __attribute__((target("avx512vnni")))
 
+// Tile shapes measured on the target (Zen-class AVX-512): 2 x 6 beat 3 x 4, 4 x 3, 1 x 12, 2 x 8.
 constexpr int QV = 2;                        // vectors (16 weight rows each) per panel
 constexpr int QROWS = 16 * QV;
 constexpr int QMR = 6;                       // activation rows per tile
 constexpr int QBLK = QV * (512 + 64 + 64);   // packed bytes per block
-constexpr int QKB = 16;                      // blocks per packed chunk
+constexpr int QKB = 16;                      // blocks per packed chunk (20 KiB)
 
 MA_VNNI void pack_q8_panel(const uint8_t* W, int64_t rs, int64_t n, int64_t nv, int64_t b0, int64_t nbc,
                            uint8_t* panel) {
@@ -384,6 +381,16 @@ MA_VNNI MA_INLINE void q8_tile(int64_t nbc, const uint8_t* panel, const uint8_t*
     }
 }
 
+template <int R>
+MA_VNNI MA_INLINE void q8_tail(int64_t rows, int64_t nbc, const uint8_t* panel, const uint8_t* xq, const float* xd,
+                               int64_t xs, float* y, int64_t ldy, int64_t nv, bool first, bool last, const float* bias) {
+    if (rows == R) {
+        q8_tile<R>(nbc, panel, xq, xd, xs, y, ldy, nv, first, last, bias);
+    } else if constexpr (R > 1) {
+        q8_tail<R - 1>(rows, nbc, panel, xq, xd, xs, y, ldy, nv, first, last, bias);
+    }
+}
+
 MA_VNNI void linear_q8_vnni(const weight& W, const float* bias, const void* xqv, int64_t M, float* y, int64_t ldy,
                             int64_t n0, int64_t n1) {
     const int64_t rs = row_bytes(TYPE_Q8_0, W.cols);
@@ -405,17 +412,9 @@ MA_VNNI void linear_q8_vnni(const weight& W, const float* bias, const void* xqv,
             for (; m + QMR <= M; m += QMR)
                 q8_tile<QMR>(nbc, panel, L.q(xqv, m) + b0 * QK8_0, L.d(xqv, m) + b0, L.row_stride, y + m * ldy + n, ldy,
                              nv, first, last, bn);
-            const uint8_t* xq = L.q(xqv, m) + b0 * QK8_0;
-            const float* xd = L.d(xqv, m) + b0;
-            float* ym = y + m * ldy + n;
-            switch (M - m) {
-                case 1: q8_tile<1>(nbc, panel, xq, xd, L.row_stride, ym, ldy, nv, first, last, bn); break;
-                case 2: q8_tile<2>(nbc, panel, xq, xd, L.row_stride, ym, ldy, nv, first, last, bn); break;
-                case 3: q8_tile<3>(nbc, panel, xq, xd, L.row_stride, ym, ldy, nv, first, last, bn); break;
-                case 4: q8_tile<4>(nbc, panel, xq, xd, L.row_stride, ym, ldy, nv, first, last, bn); break;
-                case 5: q8_tile<5>(nbc, panel, xq, xd, L.row_stride, ym, ldy, nv, first, last, bn); break;
-                default: break;
-            }
+            if (m < M)
+                q8_tail<QMR - 1>(M - m, nbc, panel, L.q(xqv, m) + b0 * QK8_0, L.d(xqv, m) + b0, L.row_stride,
+                                 y + m * ldy + n, ldy, nv, first, last, bn);
             if (last) break;
         }
     }
