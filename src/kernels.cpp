@@ -145,7 +145,7 @@ const ktable& active() {
 }
 #endif
 
-#if defined(__x86_64__) || defined(__i386__)
+#if !MA_RUNTIME_DISPATCH && defined(__AVX512F__)
 static bool cpu_has_avx512_vnni() {
     __builtin_cpu_init();
     return __builtin_cpu_supports("avx512vnni");
@@ -194,11 +194,19 @@ static void* align64(void* p) {
 
 // Output columns per thread are multiples of this (whole SIMD vectors).
 constexpr int64_t kColAlign = 16;
+// Products smaller than this (multiply-adds) run on the calling thread: a
+// hand-off costs more than the work. Results are the same either way.
+constexpr double kMinParallelMacs = 1 << 20;
+
+static pool* worth_threads(pool* p, int64_t M, int64_t N, int64_t K) {
+    return (double)M * (double)N * (double)(K > 0 ? K : 1) < kMinParallelMacs ? nullptr : p;
+}
 
 void linear(pool* p, const weight& W, const float* bias, const float* x, int64_t ldx, int64_t M, float* y,
             int64_t ldy, void* scratch) {
     if (M <= 0 || W.rows <= 0) return;
     const kimpl::ktable& kt = active();
+    p = worth_threads(p, M, W.rows, W.cols);
     if (W.typ == TYPE_Q8_0) {
         if (!scratch) {  // contract violation: make it visible, never crash
             for (int64_t m = 0; m < M; m++)
@@ -247,7 +255,8 @@ void linear_scalar(const weight& W, const float* bias, const float* x, int64_t l
 
 // Threads split the longer output side; every element's arithmetic is fixed
 // by the canonical rule, so the split never changes results.
-template <class Rect> static void split_rect(pool* p, int64_t M, int64_t N, Rect& rect) {
+template <class Rect> static void split_rect(pool* p, int64_t M, int64_t N, int64_t K, Rect& rect) {
+    p = worth_threads(p, M, N, K);
     auto run = [&](int ith, int nth) {
         int64_t b, e;
         if (N >= M || N >= 64 * nth) {
@@ -268,7 +277,7 @@ void gemm_nt_f32(pool* p, int64_t M, int64_t N, int64_t K, float alpha, const fl
     auto rect = [&](int64_t m0, int64_t m1, int64_t n0, int64_t n1) {
         kt.gemm_nt(m0, m1, n0, n1, K, alpha, A, lda, B, ldb, C, ldc);
     };
-    split_rect(p, M, N, rect);
+    split_rect(p, M, N, K, rect);
 }
 
 void gemm_nn_f32(pool* p, int64_t M, int64_t N, int64_t K, const float* A, int64_t lda, const float* B,
@@ -278,7 +287,7 @@ void gemm_nn_f32(pool* p, int64_t M, int64_t N, int64_t K, const float* A, int64
     auto rect = [&](int64_t m0, int64_t m1, int64_t n0, int64_t n1) {
         kt.gemm_nn(m0, m1, n0, n1, K, A, lda, B, ldb, C, ldc, accumulate);
     };
-    split_rect(p, M, N, rect);
+    split_rect(p, M, N, K, rect);
 }
 
 void gemm_nt_f32_scalar(int64_t M, int64_t N, int64_t K, float alpha, const float* A, int64_t lda,

@@ -25,18 +25,26 @@ namespace ma {
 namespace {
 // How long a thread spins before it sleeps (microseconds).
 constexpr int64_t kSpinMicros = 200;
+constexpr int kPauseSpins = 2000;  // a few microseconds
 // Sleepers re-check their condition this often, a safety net under the
 // (seq_cst) handshake that makes every wake-up explicit.
 constexpr std::chrono::milliseconds kSleepSlice(5);
 
+// Spins on pred with pause for a few microseconds, then keeps polling with
+// sched_yield (so a thread of ours sharing this core gets to run), and gives
+// up after kSpinMicros.
 template <class Pred> bool spin_until(Pred pred) {
-    auto t0 = std::chrono::steady_clock::now();
+    for (int i = 0; i < kPauseSpins; i++) {
+        if (pred()) return true;
+        MA_CPU_RELAX();
+    }
+    const auto t0 = std::chrono::steady_clock::now();
     for (;;) {
-        for (int i = 0; i < 256; i++) {
+        for (int i = 0; i < 16; i++) {
             if (pred()) return true;
-            MA_CPU_RELAX();
+            std::this_thread::yield();
         }
-        auto dt = std::chrono::steady_clock::now() - t0;
+        const auto dt = std::chrono::steady_clock::now() - t0;
         if (std::chrono::duration_cast<std::chrono::microseconds>(dt).count() > kSpinMicros) return pred();
     }
 }
