@@ -301,9 +301,17 @@ void quantize_row_q8_0_avx2(const float* x, block_q8_0* y, int64_t n) {
     }
 }
 
-void q8_prepare_avx2(const float* x, int64_t ldx, int64_t K, int64_t m0, int64_t m1, int64_t, void* xq) {
+// Activations: M rows of block_q8_0, then their scales as f32 [M][nb].
+size_t q8_x_bytes_avx2(int64_t M, int64_t K) { return (size_t)(M * (K / QK8_0)) * (sizeof(block_q8_0) + 4); }
+
+void q8_prepare_avx2(const float* x, int64_t ldx, int64_t K, int64_t m0, int64_t m1, int64_t M, void* xq) {
+    const int64_t nb = K / QK8_0;
     block_q8_0* q = static_cast<block_q8_0*>(xq);
-    for (int64_t m = m0; m < m1; m++) quantize_row_q8_0_avx2(x + m * ldx, q + m * (K / QK8_0), K);
+    float* d = reinterpret_cast<float*>(q + M * nb);
+    for (int64_t m = m0; m < m1; m++) {
+        quantize_row_q8_0_avx2(x + m * ldx, q + m * nb, K);
+        for (int64_t b = 0; b < nb; b++) d[m * nb + b] = f16_to_f32(q[m * nb + b].d);
+    }
 }
 
 float dot_q8_0_avx2(int64_t n, const block_q8_0* x, const block_q8_0* y) {
@@ -317,36 +325,42 @@ float dot_q8_0_avx2(int64_t n, const block_q8_0* x, const block_q8_0* y) {
 }
 
 // Tiles of 2 activation rows x 4 weight rows; out-of-range rows are clamped
-// to a valid one and their results dropped.
+// to a valid one and their results dropped. Scales: f32 from the activation
+// layout, and the 4 weight rows' converted per chunk of blocks on the stack.
 void linear_q8_avx2(const weight& W, const float* bias, const void* xqv, int64_t M, float* y, int64_t ldy,
                     int64_t n0, int64_t n1) {
+    constexpr int64_t CB = 128;  // blocks per chunk of weight scales
     const int64_t nb = W.cols / QK8_0;
     const block_q8_0* xb = static_cast<const block_q8_0*>(xqv);
+    const float* xd = reinterpret_cast<const float*>(xb + M * nb);
     const block_q8_0* wb = static_cast<const block_q8_0*>(W.data);
+    alignas(32) float wd[CB * 4];
     for (int64_t n = n0; n < n1; n += 4) {
         const block_q8_0* wr[4];
-        #pragma GCC unroll 16
         for (int j = 0; j < 4; j++) wr[j] = wb + (n + j < n1 ? n + j : n1 - 1) * nb;
         for (int64_t m = 0; m < M; m += 2) {
-            const block_q8_0* xr[2] = {xb + m * nb, xb + (m + 1 < M ? m + 1 : m) * nb};
+            const int64_t m2 = m + 1 < M ? m + 1 : m;
+            const block_q8_0* xr[2] = {xb + m * nb, xb + m2 * nb};
+            const float* dr[2] = {xd + m * nb, xd + m2 * nb};
             __m256 acc = _mm256_setzero_ps();
-            for (int64_t b = 0; b < nb; b++) {
-                __m256i part[8];
-                #pragma GCC unroll 16
-                for (int i = 0; i < 2; i++) {
-                    const __m256i xv = load_qs(xr[i][b]), ax = _mm256_sign_epi8(xv, xv);
-                    #pragma GCC unroll 16
-                    for (int j = 0; j < 4; j++) part[i * 4 + j] = block_pair(ax, xv, load_qs(wr[j][b]));
+            for (int64_t c0 = 0; c0 < nb; c0 += CB) {
+                const int64_t ce = nb - c0 < CB ? nb - c0 : CB;
+                if (m == 0 || nb > CB)
+                    for (int64_t b = 0; b < ce; b++)
+                        for (int j = 0; j < 4; j++) wd[b * 4 + j] = f16_to_f32(wr[j][c0 + b].d);
+                for (int64_t b = c0; b < c0 + ce; b++) {
+                    __m256i part[8];
+                    #pragma GCC unroll 2
+                    for (int i = 0; i < 2; i++) {
+                        const __m256i xv = load_qs(xr[i][b]), ax = _mm256_sign_epi8(xv, xv);
+                        #pragma GCC unroll 4
+                        for (int j = 0; j < 4; j++) part[i * 4 + j] = block_pair(ax, xv, load_qs(wr[j][b]));
+                    }
+                    const __m256 isum = _mm256_cvtepi32_ps(reduce8(part));
+                    const __m256 dx = _mm256_set_m128(_mm_set1_ps(dr[1][b]), _mm_set1_ps(dr[0][b]));
+                    const __m256 sc = _mm256_mul_ps(dx, _mm256_broadcast_ps(reinterpret_cast<const __m128*>(wd + (b - c0) * 4)));
+                    acc = _mm256_fmadd_ps(isum, sc, acc);
                 }
-                const __m256 isum = _mm256_cvtepi32_ps(reduce8(part));
-                const __m128i wd = _mm_setr_epi16((short)wr[0][b].d, (short)wr[1][b].d, (short)wr[2][b].d,
-                                                  (short)wr[3][b].d, (short)wr[0][b].d, (short)wr[1][b].d,
-                                                  (short)wr[2][b].d, (short)wr[3][b].d);
-                const __m128i xd = _mm_setr_epi16((short)xr[0][b].d, (short)xr[0][b].d, (short)xr[0][b].d,
-                                                  (short)xr[0][b].d, (short)xr[1][b].d, (short)xr[1][b].d,
-                                                  (short)xr[1][b].d, (short)xr[1][b].d);
-                const __m256 sc = _mm256_mul_ps(_mm256_cvtph_ps(xd), _mm256_cvtph_ps(wd));
-                acc = _mm256_fmadd_ps(isum, sc, acc);
             }
             alignas(32) float out[8];
             _mm256_store_ps(out, acc);
@@ -358,7 +372,7 @@ void linear_q8_avx2(const weight& W, const float* bias, const void* xqv, int64_t
 }
 
 const ktable kt_avx2 = {
-    "avx2+fma",   linear_fp_avx2, q8_x_bytes_scalar, q8_prepare_avx2, linear_q8_avx2,
+    "avx2+fma",   linear_fp_avx2, q8_x_bytes_avx2, q8_prepare_avx2, linear_q8_avx2,
     gemm_nt_avx2, gemm_nn_avx2,   dot_f32_avx2,      dot_q8_0_avx2,   quantize_row_q8_0_avx2,
 };
 

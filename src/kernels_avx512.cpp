@@ -423,7 +423,7 @@ MA_VNNI void linear_q8_vnni(const weight& W, const float* bias, const void* xqv,
 }  // namespace
 
 const ktable kt_avx512 = {
-    "avx512",       linear_fp_avx512, q8_x_bytes_scalar,      q8_prepare_avx2,          linear_q8_avx2,
+    "avx512",       linear_fp_avx512, q8_x_bytes_avx2,        q8_prepare_avx2,          linear_q8_avx2,
     gemm_nt_avx512, gemm_nn_avx512,   dot_f32_avx512,         dot_q8_0_avx2,            quantize_row_q8_0_avx512,
 };
 const ktable kt_avx512_vnni = {

@@ -52,8 +52,9 @@ const ktable& active();
 int usable_tables(const ktable* out[8]);
 
 #if defined(__x86_64__) || defined(__i386__)
-// AVX2 Q8_0 pieces (block_q8_0 activation layout), shared with the AVX-512 table without VNNI.
+// AVX2 Q8_0 pieces (block_q8_0 rows + f32 scales), shared with the AVX-512 table without VNNI.
 void quantize_row_q8_0_avx2(const float* x, block_q8_0* y, int64_t n);
+size_t q8_x_bytes_avx2(int64_t M, int64_t K);
 void q8_prepare_avx2(const float* x, int64_t ldx, int64_t K, int64_t m0, int64_t m1, int64_t M, void* xq);
 float dot_q8_0_avx2(int64_t n, const block_q8_0* x, const block_q8_0* y);
 void linear_q8_avx2(const weight& W, const float* bias, const void* xq, int64_t M, float* y, int64_t ldy,
