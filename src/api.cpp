@@ -143,7 +143,7 @@ ma_status tokenize_batch(ma_session* s, const char* const* prompts, int32_t n, i
 // ================================================================ model
 
 extern "C" ma_model_params ma_model_default_params(void) {
-    ma_model_params p;
+    ma_model_params p{};
     p.use_mmap = 1;
     p.verify_checksum = 1;
     return p;
@@ -250,7 +250,7 @@ ma_status session_sizes(const ma_model& m, const ma_session_params& p, size_t* k
 }  // namespace ma
 
 extern "C" ma_session_params ma_session_default_params(void) {
-    ma_session_params p;
+    ma_session_params p{};  // value-initialized: fields added later start at 0
     p.n_threads = 1;
     p.max_frames = MA_MAX_FRAMES;
     p.max_batch = 1;
@@ -341,7 +341,7 @@ extern "C" ma_status ma_encode_text(ma_session* session, const char* prompt, flo
 // ================================================================ generation
 
 extern "C" ma_generate_params ma_generate_default_params(void) {
-    ma_generate_params p;
+    ma_generate_params p{};
     p.n_frames = 120;
     p.guidance_scale = 2.5f;
     p.noise = nullptr;
