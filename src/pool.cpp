@@ -63,6 +63,7 @@ struct pool {
     std::atomic<int> sleepers{0};     // workers blocked (or about to block) on cv_work
     std::atomic<bool> caller_waits{false};
     std::atomic<bool> quit{false};
+    std::atomic<bool> busy{false};    // a pool_run is in progress
 
     pool_fn fn = nullptr;
     void* ctx = nullptr;
@@ -139,7 +140,9 @@ void pool_free(pool* p) {
 int pool_threads(const pool* p) { return p ? p->n : 1; }
 
 void pool_run(pool* p, pool_fn fn, void* ctx) {
-    if (!p || p->n == 1) {
+    // Single thread, or a nested / concurrent call (from inside a task or from
+    // another thread): run inline rather than deadlock on the busy workers.
+    if (!p || p->n == 1 || p->busy.exchange(true, std::memory_order_acquire)) {
         fn(0, 1, ctx);
         return;
     }
@@ -162,6 +165,7 @@ void pool_run(pool* p, pool_fn fn, void* ctx) {
         }
         p->caller_waits.store(false);
     }
+    p->busy.store(false, std::memory_order_release);
 }
 
 }  // namespace ma

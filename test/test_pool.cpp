@@ -74,6 +74,32 @@ TEST_CASE("pool: the caller's writes are visible to workers and theirs to the ca
     ma::pool_free(p);
 }
 
+TEST_CASE("pool: a pool_run from inside a task runs inline instead of deadlocking") {
+    ma_error err{};
+    ma::pool* p = ma::pool_create(2, &err);
+    REQUIRE(p != nullptr);
+    std::atomic<int> outer{0}, inner{0}, inner_nth_bad{0};
+    auto f = [&](int, int) {
+        outer++;
+        auto g = [&](int ith, int nth) {
+            if (ith != 0 || nth != 1) inner_nth_bad++;
+            inner++;
+        };
+        ma::pool_for(p, g);
+    };
+    for (int r = 0; r < 100; r++) ma::pool_for(p, f);
+    CHECK(outer.load() == 200);
+    CHECK(inner.load() == 200);
+    CHECK(inner_nth_bad.load() == 0);
+    count_ctx c;  // and the pool still works normally afterwards
+    for (auto& h : c.hits) h = 0;
+    c.expect_nth = 2;
+    ma::pool_run(p, count_fn, &c);
+    CHECK(c.hits[0].load() == 1);
+    CHECK(c.hits[1].load() == 1);
+    ma::pool_free(p);
+}
+
 TEST_CASE("pool: null pool runs inline; bad thread counts are errors") {
     count_ctx c;
     for (auto& h : c.hits) h = 0;
