@@ -261,7 +261,9 @@ TEST_CASE("linear: real layer shapes match the scalar oracle and are thread-coun
 
 TEST_CASE("gemm_nt / gemm_nn: scalar vs double reference, SIMD vs scalar bit for bit, any thread count") {
     struct shape { int64_t M, N, K; };
-    const shape shapes[] = {{1, 1, 1}, {3, 5, 7}, {17, 33, 64}, {65, 31, 15}, {120, 120, 64}, {7, 200, 128}, {150, 9, 3}};
+    // the last two are big enough to be split across threads (by columns, then by rows)
+    const shape shapes[] = {{1, 1, 1},     {3, 5, 7},     {17, 33, 64},   {65, 31, 15},
+                            {120, 120, 64}, {7, 200, 128}, {150, 9, 3},    {392, 392, 64}, {200, 70, 300}};
     std::vector<ma::pool*> pools;
     for (int n = 1; n <= 3; n++) {
         ma_error err{};
