@@ -37,11 +37,14 @@ ma_status read_u32(const mact_file& f, const std::string& key, int32_t lo, int32
 }
 
 // Elementwise helpers split over the pool (values never depend on the split).
-void par_add(pool* p, float* y, const float* x, int64_t n) {
+// h = LN(tmp + h) row by row: the residual add and the norm in one pass over the rows.
+void add_norm(pool* p, float* tmp, float* h, int64_t rows, int64_t D, const float* w, const float* b, float eps) {
     auto job = [&](int ith, int nth) {
-        int64_t b, e;
-        split_range(n, ith, nth, &b, &e, 64);
-        if (e > b) add_inplace(y + b, x + b, e - b);
+        int64_t r0, r1;
+        split_range(rows, ith, nth, &r0, &r1);
+        if (r1 <= r0) return;
+        add_inplace(tmp + r0 * D, h + r0 * D, (r1 - r0) * D);
+        layer_norm(nullptr, tmp + r0 * D, r1 - r0, D, w, b, eps, h + r0 * D);
     };
     pool_for(p, job);
 }
@@ -372,8 +375,7 @@ ma_status mdm_denoise(const mdm_model& m, pool* p, arena* scratch, const mdm_ste
         sa.scores = scores; sa.scores_per_thread = T * keys; sa.scale = scale;
         run_attention(p, sa);
         linear(p, L.sa_out, L.sa_out_b, att, D, Rs, tmp, D, ks);
-        par_add(p, tmp, h, Rs * D);
-        layer_norm(p, tmp, Rs, D, L.n1_w, L.n1_b, hp.ln_eps, h);
+        add_norm(p, tmp, h, Rs, D, L.n1_w, L.n1_b, hp.ln_eps);
         if (l == 0 && nb == 2) std::memcpy(h + BT * D, h, (size_t)(BT * D) * sizeof(float));
 
         // Cross-attention. Per step only W_v te is needed (see mdm.h).
@@ -403,15 +405,13 @@ ma_status mdm_denoise(const mdm_model& m, pool* p, arena* scratch, const mdm_ste
             linear(p, L.ca_out, L.ca_out_b, urow, D, 1, urow + D, D, ks);
             for (int64_t r = 0; r < BT; r++) std::memcpy(tmp + (u0 + r) * D, urow + D, (size_t)D * sizeof(float));
         }
-        par_add(p, tmp, h, R * D);
-        layer_norm(p, tmp, R, D, L.n2_w, L.n2_b, hp.ln_eps, h);
+        add_norm(p, tmp, h, R, D, L.n2_w, L.n2_b, hp.ln_eps);
 
         // Feed-forward.
         linear(p, L.lin1, L.lin1_b, h, D, R, ff, FF, ks);
         par_gelu(p, ff, R * FF);
         linear(p, L.lin2, L.lin2_b, ff, FF, R, tmp, D, ks);
-        par_add(p, tmp, h, R * D);
-        layer_norm(p, tmp, R, D, L.n3_w, L.n3_b, hp.ln_eps, h);
+        add_norm(p, tmp, h, R, D, L.n3_w, L.n3_b, hp.ln_eps);
     }
 
     linear(p, m.output, m.output_b, h, D, R, out, F, ks);
