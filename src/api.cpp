@@ -308,6 +308,7 @@ extern "C" void ma_session_free(ma_session* session) {
     pool_free(session->pool);
     arena_free(&session->keep);
     arena_free(&session->scratch);
+    arena_free(&session->guide);
     delete session;
 }
 

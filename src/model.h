@@ -37,6 +37,8 @@ struct ma_session {
     // `scratch` is the per-step arena (BERT, one denoiser pass), reset every step.
     ma::arena keep;
     ma::arena scratch;
+    // Guidance work arena (attention-guided modes); empty unless sized at session creation.
+    ma::arena guide;
 };
 
 namespace ma {
