@@ -166,6 +166,27 @@ TEST_CASE("linear: hand-derived small cases, every weight type") {
     CHECK(slow[1] == (float)expect1);
 }
 
+TEST_CASE("linear: K = 0 gives the bias (or 0), M = 0 or N = 0 writes nothing") {
+    const float bias[3] = {1.5f, -2.0f, 0.25f};
+    const std::vector<float> x(4, 9.0f);
+    for (ma::type t : kAllTypes) {
+        test_weight tw = make_weight(t, 3, 0, {});
+        for (const float* b : {(const float*)bias, (const float*)nullptr}) {
+            std::vector<float> fast, slow;
+            run_both(nullptr, tw.w, b, x, 0, 2, 3, &fast, &slow);
+            for (int i = 0; i < 6; i++) {
+                CHECK(fast[(size_t)i] == (b ? bias[i % 3] : 0.0f));
+                CHECK(slow[(size_t)i] == (b ? bias[i % 3] : 0.0f));
+            }
+        }
+        std::vector<float> y(4, -7.0f), scratch(64);
+        ma::linear(nullptr, tw.w, bias, x.data(), 0, 0, y.data(), 3, scratch.data());
+        tw.w.rows = 0;
+        ma::linear(nullptr, tw.w, bias, x.data(), 0, 1, y.data(), 3, scratch.data());
+        for (float v : y) CHECK(v == -7.0f);
+    }
+}
+
 TEST_CASE("linear_scalar f32 vs a double-precision reference") {
     const int64_t M = 9, K = 333, N = 21;
     auto x = rand_vec((size_t)(M * K), 1);
