@@ -111,7 +111,8 @@ const char* ma_token_text(const ma_model* model, int32_t id);
 // ------------------------------------------------------------------ session
 typedef struct ma_session ma_session;
 
-// Progress: called once per diffusion step; return non-zero to cancel.
+// Progress: called after every diffusion step with step = steps completed
+// (1..n_steps); return non-zero to cancel.
 typedef int (*ma_progress_fn)(int32_t step, int32_t n_steps, void* user);
 
 typedef struct ma_session_params {
@@ -119,6 +120,9 @@ typedef struct ma_session_params {
     int32_t max_frames;  // largest n_frames this session will run (default 196)
     int32_t max_batch;   // largest number of prompts/seeds per call (default 1)
     int32_t max_tokens;  // largest token count incl. [CLS]/[SEP] (default 64)
+    // Deepest decoder layer guidance may run through: -1 reserves no guidance
+    // buffers; default 5 (MultiAct's layers); the model's last layer for A&E*.
+    int32_t max_guided_layer;
 } ma_session_params;
 
 ma_session_params ma_session_default_params(void);
@@ -132,6 +136,8 @@ typedef struct ma_memory_report {
     uint64_t scratch_bytes;   // per-step arena, reset every step
     uint64_t session_peak;    // high-water marks observed so far
     uint64_t scratch_peak;
+    uint64_t guide_bytes;     // guidance tape (values + gradients), 0 without guidance
+    uint64_t guide_peak;
 } ma_memory_report;
 
 ma_status ma_session_memory(const ma_session* session, ma_memory_report* report);
@@ -160,6 +166,54 @@ ma_generate_params ma_generate_default_params(void);
 // Either output is written whole or not at all.
 ma_status ma_generate(ma_session* session, const char* const* prompts, const uint64_t* seeds, int32_t n,
                       const ma_generate_params* params, float* features, float* joints, ma_error* err);
+
+// ------------------------------------------------------------------ guidance
+// Inference-time attention guidance (MultiAct, paper §3.3) and the baselines
+// the paper compares against, on the same seeds as ma_generate.
+typedef enum ma_mode {
+    MA_MODE_BACKBONE = 0,  // MDM + CFG, no guidance
+    MA_MODE_FIXED    = 1,  // MultiAct guidance with one θ = (token, layer, tstop) for every prompt
+    MA_MODE_AANDE    = 2,  // Attend-and-Excite* (all layers, first steps, hinge on the max)
+    MA_MODE_COUNT
+} ma_mode;
+
+#define MA_MAX_GUIDED_TOKENS 8
+
+// Called once per step and sample with the head-averaged cross-attention map
+// A[n_frames][n_tokens] of decoder layer attention_layer, conditional pass, at
+// the x_t from which that step's x̂0 is predicted (after any guidance).
+typedef void (*ma_attention_fn)(void* user, int32_t t, int32_t sample, const float* map, int32_t n_frames,
+                                int32_t n_tokens);
+
+typedef struct ma_guidance_params {
+    ma_mode mode;          // default MA_MODE_BACKBONE
+    // MultiAct θ and φ: L = (1/N) Σ_i (1 − A_ℓ[i, m])², x_t ← x_t − η ∇L, r times, at steps t > tstop.
+    int32_t layer;         // ℓ (default 5)
+    int32_t tstop;         // t̂ (default 47: guides t = 49, 48)
+    int32_t n_tokens;      // guided tokens (1 = the paper; more = sum of their losses)
+    int32_t tokens[MA_MAX_GUIDED_TOKENS];  // WordPiece indices into [CLS] … [SEP] ([CLS] = 0)
+    const char* word;      // instead of tokens: a word of the prompt, guided at its first WordPiece
+    float   eta;           // η (default 0.02)
+    int32_t iters;         // r (default 18)
+    // Attend-and-Excite*: step = aande_scale · sqrt(linspace(1, 0.5, steps)[k]) for loop steps k < aande_steps,
+    // refinement at k = 0/10/20 to scores 0.05/0.5/0.8 with at most aande_refine iterations.
+    float   aande_scale;   // default 20
+    int32_t aande_steps;   // default 25
+    int32_t aande_refine;  // default 20
+    // Attention export (any mode, also the backbone).
+    int32_t         attention_layer;  // default 5
+    ma_attention_fn attention;        // null = no export
+    void*           attention_user;
+} ma_guidance_params;
+
+ma_guidance_params ma_guidance_default_params(void);
+
+// ma_generate with guidance. The session must have been created with
+// max_guided_layer >= the deepest layer the mode runs (ℓ for MultiAct, all
+// layers for A&E*); the guidance buffers are reserved at session creation.
+ma_status ma_generate_guided(ma_session* session, const char* const* prompts, const uint64_t* seeds, int32_t n,
+                             const ma_generate_params* params, const ma_guidance_params* guidance, float* features,
+                             float* joints, ma_error* err);
 
 // recover_from_ric (MDM motion_process.py): features [n_frames][263] -> joints [n_frames][22][3].
 ma_status ma_features_to_joints(const float* features, int32_t n_frames, float* joints, ma_error* err);

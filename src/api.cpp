@@ -3,6 +3,7 @@
 #include <new>
 #include <vector>
 
+#include "guidance.h"
 #include "model.h"
 #include "rng.h"
 #include "sampler.h"
@@ -247,6 +248,18 @@ ma_status session_sizes(const ma_model& m, const ma_session_params& p, size_t* k
     return MA_OK;
 }
 
+size_t session_guide_bytes(const ma_model& m, const ma_session_params& p) {
+    if (p.max_guided_layer < 0) return 0;
+    const uint64_t B = (uint64_t)p.max_batch, T = (uint64_t)p.max_frames, NT = (uint64_t)p.max_tokens;
+    arena_size g;
+    g.add_n<int32_t>(B * MA_MAX_GUIDED_TOKENS);                           // resolved tokens
+    g.add(guide_consts_bytes(m.mdm.hp));                                   // W_v te per layer
+    g.add_n<float>(B * T * NT);                                            // exported attention maps
+    g.add_n<float>(B * T * MA_N_FEATURES);                                 // capture pass x0
+    g.add(guide_arena_bytes(m.mdm.hp, p.max_frames, p.max_tokens, p.max_guided_layer));
+    return g.overflow ? SIZE_MAX : (size_t)g.bytes + 64;
+}
+
 }  // namespace ma
 
 extern "C" ma_session_params ma_session_default_params(void) {
@@ -255,6 +268,7 @@ extern "C" ma_session_params ma_session_default_params(void) {
     p.max_frames = MA_MAX_FRAMES;
     p.max_batch = 1;
     p.max_tokens = 64;
+    p.max_guided_layer = 5;
     return p;
 }
 
@@ -280,8 +294,18 @@ extern "C" ma_session* ma_session_create(const ma_model* model, ma_session_param
              (int)model->bert.hp.max_positions);
         return nullptr;
     }
+    if (params.max_guided_layer < -1 || params.max_guided_layer >= model->mdm.hp.n_layers) {
+        fail(err, MA_ERR_INVALID_ARG, "max_guided_layer %d outside -1..%d", (int)params.max_guided_layer,
+             (int)model->mdm.hp.n_layers - 1);
+        return nullptr;
+    }
     size_t keep = 0, scratch = 0;
     if (session_sizes(*model, params, &keep, &scratch, err) != MA_OK) return nullptr;
+    const size_t guide = session_guide_bytes(*model, params);
+    if (guide == SIZE_MAX) {
+        fail(err, MA_ERR_OUT_OF_MEMORY, "guidance arena size overflows");
+        return nullptr;
+    }
     ma_session* s = new (std::nothrow) ma_session();
     if (!s) {
         fail(err, MA_ERR_OUT_OF_MEMORY, "ma_session_create: out of memory");
@@ -289,7 +313,8 @@ extern "C" ma_session* ma_session_create(const ma_model* model, ma_session_param
     }
     s->model = model;
     s->params = params;
-    if (arena_init(&s->keep, keep, err) != MA_OK || arena_init(&s->scratch, scratch, err) != MA_OK) {
+    if (arena_init(&s->keep, keep, err) != MA_OK || arena_init(&s->scratch, scratch, err) != MA_OK ||
+        arena_init(&s->guide, guide, err) != MA_OK) {
         ma_session_free(s);
         return nullptr;
     }
@@ -319,6 +344,8 @@ extern "C" ma_status ma_session_memory(const ma_session* session, ma_memory_repo
     report->scratch_bytes = session->scratch.cap;
     report->session_peak = session->keep.peak;
     report->scratch_peak = session->scratch.peak;
+    report->guide_bytes = session->guide.cap;
+    report->guide_peak = session->guide.peak;
     return MA_OK;
 }
 

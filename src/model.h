@@ -45,6 +45,8 @@ namespace ma {
 
 // Bytes of the two arenas for these params (what ma_session_create reserves).
 ma_status session_sizes(const ma_model& m, const ma_session_params& p, size_t* keep, size_t* scratch, ma_error* err);
+// Bytes of the guidance arena (0 when p.max_guided_layer < 0; SIZE_MAX on overflow).
+size_t session_guide_bytes(const ma_model& m, const ma_session_params& p);
 
 // The per-call state a pre-step hook sees.
 struct generate_state {
