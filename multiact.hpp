@@ -193,6 +193,9 @@ typedef struct ma_guidance_params {
     int32_t n_tokens;      // guided tokens (1 = the paper; more = sum of their losses)
     int32_t tokens[MA_MAX_GUIDED_TOKENS];  // WordPiece indices into [CLS] … [SEP] ([CLS] = 0)
     const char* word;      // instead of tokens: a word of the prompt, guided at its first WordPiece
+    // Optional [n][n_tokens]: a different token set per sample of the batch
+    // (test-time scaling runs one candidate token per sample); overrides tokens/word.
+    const int32_t* sample_tokens;
     float   eta;           // η (default 0.02)
     int32_t iters;         // r (default 18)
     // Attend-and-Excite*: step = aande_scale · sqrt(linspace(1, 0.5, steps)[k]) for loop steps k < aande_steps,
@@ -214,6 +217,37 @@ ma_guidance_params ma_guidance_default_params(void);
 ma_status ma_generate_guided(ma_session* session, const char* const* prompts, const uint64_t* seeds, int32_t n,
                              const ma_generate_params* params, const ma_guidance_params* guidance, float* features,
                              float* joints, ma_error* err);
+
+// ------------------------------------------------------------------ evaluator
+// The T2M text-motion evaluator (Guo et al. 2022) and MultiAct's deviation
+// measure (multiact.md §3). An evaluator holds its own scratch: use one from
+// one thread at a time.
+typedef struct ma_evaluator ma_evaluator;
+
+ma_evaluator* ma_evaluator_load(const char* path, ma_model_params params, ma_error* err);
+void          ma_evaluator_free(ma_evaluator* ev);
+
+#define MA_EMBED_DIM 512
+// Text embedding of a caption (GloVe + POS through TextEncoderBiGRUCo): emb[512].
+ma_status ma_eval_text_embedding(ma_evaluator* ev, const char* text, float* emb, ma_error* err);
+// Motion embedding of un-normalized HumanML3D features [n_frames][263]: emb[512].
+ma_status ma_eval_motion_embedding(ma_evaluator* ev, const float* features, int32_t n_frames, float* emb,
+                                   ma_error* err);
+
+typedef struct ma_deviation {
+    float   dual;          // sqrt(prefix² + suffix²); the single distance when n_parts == 1
+    float   prefix;        // MM-dist(prefix, motion)
+    float   suffix;        // MM-dist(suffix, motion); 0 when n_parts == 1
+    int32_t n_parts;       // 2: split at `split`; 1: no conjunction, the full prompt was scored
+    char    split[8];      // "while", "as", "and" or ""
+    int32_t prefix_end;    // byte offset where the prefix ends / the suffix begins in the prompt
+    int32_t suffix_begin;
+} ma_deviation;
+
+// err(y, x) of multiact.md §3 for n motions (each [n_frames][263], un-normalized)
+// of prompts[i]; out[n].
+ma_status ma_eval_deviation(ma_evaluator* ev, const char* const* prompts, const float* features, int32_t n,
+                            int32_t n_frames, ma_deviation* out, ma_error* err);
 
 // recover_from_ric (MDM motion_process.py): features [n_frames][263] -> joints [n_frames][22][3].
 ma_status ma_features_to_joints(const float* features, int32_t n_frames, float* joints, ma_error* err);

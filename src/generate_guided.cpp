@@ -131,6 +131,7 @@ extern "C" ma_guidance_params ma_guidance_default_params(void) {
     g.n_tokens = 1;
     for (int i = 0; i < MA_MAX_GUIDED_TOKENS; i++) g.tokens[i] = 1;
     g.word = nullptr;
+    g.sample_tokens = nullptr;
     g.eta = 0.02f;
     g.iters = 18;
     g.aande_scale = 20.0f;
@@ -160,7 +161,9 @@ extern "C" ma_status ma_generate_guided(ma_session* session, const char* const* 
 
     // Resolve the guided tokens of every prompt (by index or by word), before any step.
     const ma_model* m = session->model;
-    const int32_t nt = guidance->mode == MA_MODE_BACKBONE ? 0 : guidance->word ? 1 : guidance->n_tokens;
+    const int32_t nt = guidance->mode == MA_MODE_BACKBONE              ? 0
+                       : (guidance->word && !guidance->sample_tokens) ? 1
+                                                                      : guidance->n_tokens;
     arena& ga = session->guide;
     ga.reset();
     guided_ctx c;
@@ -178,8 +181,8 @@ extern "C" ma_status ma_generate_guided(ma_session* session, const char* const* 
         std::vector<int32_t> ids, widx;
         if ((st = m->tok.encode(std::string(prompts[b]), true, &ids, &widx, err)) != MA_OK) return st;
         for (int32_t i = 0; i < nt; i++) {
-            int32_t tk = guidance->tokens[i];
-            if (guidance->word) {
+            int32_t tk = guidance->sample_tokens ? guidance->sample_tokens[b * nt + i] : guidance->tokens[i];
+            if (guidance->word && !guidance->sample_tokens) {
                 tk = find_word(m->tok, ids, widx, guidance->word, err, &st);
                 if (st != MA_OK) return st;
                 if (tk < 0)
