@@ -301,13 +301,18 @@ void quantize_row_q8_0_avx2(const float* x, block_q8_0* y, int64_t n) {
     }
 }
 
-// Activations: M rows of block_q8_0, then their scales as f32 [M][nb].
-size_t q8_x_bytes_avx2(int64_t M, int64_t K) { return (size_t)(M * (K / QK8_0)) * (sizeof(block_q8_0) + 4); }
+// Activations: M rows of block_q8_0, then (64-byte aligned) their scales as f32 [M][nb].
+static int64_t q8_scales_offset(int64_t M, int64_t nb) {
+    return (int64_t)align_up((uint64_t)(M * nb) * sizeof(block_q8_0), 64);
+}
+size_t q8_x_bytes_avx2(int64_t M, int64_t K) {
+    return (size_t)(q8_scales_offset(M, K / QK8_0) + M * (K / QK8_0) * 4);
+}
 
 void q8_prepare_avx2(const float* x, int64_t ldx, int64_t K, int64_t m0, int64_t m1, int64_t M, void* xq) {
     const int64_t nb = K / QK8_0;
     block_q8_0* q = static_cast<block_q8_0*>(xq);
-    float* d = reinterpret_cast<float*>(q + M * nb);
+    float* d = reinterpret_cast<float*>(static_cast<uint8_t*>(xq) + q8_scales_offset(M, nb));
     for (int64_t m = m0; m < m1; m++) {
         quantize_row_q8_0_avx2(x + m * ldx, q + m * nb, K);
         for (int64_t b = 0; b < nb; b++) d[m * nb + b] = f16_to_f32(q[m * nb + b].d);
@@ -332,7 +337,7 @@ void linear_q8_avx2(const weight& W, const float* bias, const void* xqv, int64_t
     constexpr int64_t CB = 128;  // blocks per chunk of weight scales
     const int64_t nb = W.cols / QK8_0;
     const block_q8_0* xb = static_cast<const block_q8_0*>(xqv);
-    const float* xd = reinterpret_cast<const float*>(xb + M * nb);
+    const float* xd = reinterpret_cast<const float*>(static_cast<const uint8_t*>(xqv) + q8_scales_offset(M, nb));
     const block_q8_0* wb = static_cast<const block_q8_0*>(W.data);
     alignas(32) float wd[CB * 4];
     for (int64_t n = n0; n < n1; n += 4) {

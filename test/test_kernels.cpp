@@ -43,10 +43,10 @@ test_weight make_weight(ma::type t, int64_t rows, int64_t cols, const std::vecto
     test_weight tw;
     tw.bytes.resize((size_t)(rows * ma::row_bytes(t, cols)));
     tw.deq.resize((size_t)(rows * cols));
-    for (int64_t r = 0; r < rows; r++) {
-        const float* src = &master[(size_t)(r * cols)];
-        float* dq = &tw.deq[(size_t)(r * cols)];
-        uint8_t* dst = &tw.bytes[(size_t)(r * ma::row_bytes(t, cols))];
+    for (int64_t r = 0; r < rows && cols > 0; r++) {
+        const float* src = master.data() + r * cols;
+        float* dq = tw.deq.data() + r * cols;
+        uint8_t* dst = tw.bytes.data() + r * ma::row_bytes(t, cols);
         if (t == ma::TYPE_F32) {
             std::memcpy(dst, src, (size_t)cols * 4);
             std::memcpy(dq, src, (size_t)cols * 4);
