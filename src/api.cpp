@@ -255,6 +255,7 @@ size_t session_guide_bytes(const ma_model& m, const ma_session_params& p) {
     g.add_n<int32_t>(B * MA_MAX_GUIDED_TOKENS);                           // resolved tokens
     g.add(guide_consts_bytes(m.mdm.hp));                                   // W_v te per layer
     g.add_n<float>(B * T * NT);                                            // exported attention maps
+    g.add_n<float>(T * NT);                                                // one sample's map, unpadded
     g.add_n<float>(B * T * MA_N_FEATURES);                                 // capture pass x0
     g.add(guide_arena_bytes(m.mdm.hp, p.max_frames, p.max_tokens, p.max_guided_layer));
     return g.overflow ? SIZE_MAX : (size_t)g.bytes + 64;

@@ -2,6 +2,7 @@
 // edited before the model evaluation of the guided steps (MultiAct with a
 // fixed θ, or Attend-and-Excite*), and the export of cross-attention maps.
 #include <cmath>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -16,7 +17,8 @@ struct guided_ctx {
     const ma_guidance_params* gd = nullptr;
     const int32_t* tokens = nullptr;  // [B][n_tokens] resolved WordPiece indices
     guide_step_consts c;
-    float* attn = nullptr;            // [B][T][N] map buffer for the attention callback
+    float* attn = nullptr;            // [B][T][N] maps of the capture pass
+    float* map = nullptr;             // [T][n_b] one sample's map without padding, for the callback
     float* x0 = nullptr;              // [B][T][F] throw-away output of the capture pass
 };
 
@@ -82,8 +84,12 @@ ma_status pre_step(void* user, const generate_state& g, int32_t t, float* x_t, m
         ms.attn = c.attn;
         ms.attn_layer = gd.attention_layer;
         st = mdm_denoise(m->mdm, s->pool, &s->scratch, ms, err);
-        for (int32_t b = 0; b < g.B && st == MA_OK; b++)
-            gd.attention(gd.attention_user, t, b, c.attn + (size_t)b * g.T * g.N, g.T, g.n_ids[b]);
+        for (int32_t b = 0; b < g.B && st == MA_OK; b++) {
+            const int32_t nb = g.n_ids[b];  // real tokens of this prompt: drop the padded columns
+            for (int32_t i = 0; i < g.T; i++)
+                std::memmove(c.map + (size_t)i * nb, c.attn + ((size_t)b * g.T + i) * g.N, sizeof(float) * (size_t)nb);
+            gd.attention(gd.attention_user, t, b, c.map, g.T, nb);
+        }
     }
     return st;
 }
@@ -173,8 +179,9 @@ extern "C" ma_status ma_generate_guided(ma_session* session, const char* const* 
     if (guidance->attention) {
         c.attn = ga.alloc_n<float>((size_t)n * params->n_frames * session->params.max_tokens);
         c.x0 = ga.alloc_n<float>((size_t)n * params->n_frames * MA_N_FEATURES);
+        c.map = ga.alloc_n<float>((size_t)params->n_frames * session->params.max_tokens);
     }
-    if (!toks || !c.c.wv_te || (guidance->attention && (!c.attn || !c.x0)))
+    if (!toks || !c.c.wv_te || (guidance->attention && (!c.attn || !c.x0 || !c.map)))
         return fail(err, MA_ERR_OUT_OF_MEMORY, "guidance arena too small for %d samples", (int)n);
     for (int32_t b = 0; b < n && nt > 0; b++) {
         if (!prompts[b]) return fail(err, MA_ERR_INVALID_ARG, "prompt %d is null", (int)b);
