@@ -81,6 +81,21 @@ def main():
             print("| " + " | ".join(str(r.get(c, "")) for c in cols) + " | %s | %.3f | %s | %s | %s | %s |" % (
                 r.get("type", "f32"), r["ms"], "%.3f" % tm if tm else "-", ratio,
                 r.get("peak_rss_mb", "-"), t.get("peak_rss_mb", "-") if t else "-"))
+        # Benches with a "mode" key (e.g. guided vs backbone): each mode's time
+        # over the backbone's, per implementation, in the same run.
+        modes = [r for r in ours + theirs if "mode" in r and r.get("mode") != "backbone"]
+        if modes:
+            print("\n| impl | type | threads | mode | ms | backbone ms | ratio |\n|---|---|---|---|---|---|---|")
+            base = {}
+            for r in ours + theirs:
+                if r.get("mode") == "backbone":
+                    k = tuple(sorted((a, b) for a, b in r.items() if a not in MEASURED | {"mode"})) + (r.get("impl"), r.get("type"))
+                    base[k] = r["ms"]
+            for r in modes:
+                k = tuple(sorted((a, b) for a, b in r.items() if a not in MEASURED | {"mode"})) + (r.get("impl"), r.get("type"))
+                b = base.get(k)
+                print("| %s | %s | %s | %s | %.1f | %s | %s |" % (r.get("impl"), r.get("type", "f32"), r.get("threads", ""),
+                      r["mode"], r["ms"], "%.1f" % b if b else "-", "x%.2f" % (r["ms"] / b) if b else "-"))
     out = args.json or os.path.join(args.build, "bench", "results.json")
     os.makedirs(os.path.dirname(out), exist_ok=True)
     with open(out, "w") as f:
