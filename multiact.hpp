@@ -249,8 +249,137 @@ typedef struct ma_deviation {
 ma_status ma_eval_deviation(ma_evaluator* ev, const char* const* prompts, const float* features, int32_t n,
                             int32_t n_frames, ma_deviation* out, ma_error* err);
 
+// Width of the evaluator's embeddings (512 for the released T2M evaluator;
+// smaller for test twins). Every emb buffer above holds this many floats.
+int32_t ma_evaluator_embed_dim(const ma_evaluator* ev);
+// Batched embeddings: texts[n] -> emb[n][dim]; features [n][n_frames][263] -> emb[n][dim].
+ma_status ma_eval_text_embeddings(ma_evaluator* ev, const char* const* texts, int32_t n, float* emb, ma_error* err);
+ma_status ma_eval_motion_embeddings(ma_evaluator* ev, const float* features, int32_t n, int32_t n_frames, float* emb,
+                                    ma_error* err);
+// The caption as the evaluator reads it: "word/POS word/POS ..." (HumanML3D's
+// processed-token format, from the built-in tagger), NUL-terminated in out[cap].
+ma_status ma_eval_caption_tokens(ma_evaluator* ev, const char* text, char* out, size_t cap, ma_error* err);
+
+// Measures of evaluator.md §7 on embeddings [n][dim] (rows of text i and motion i match).
+// R-precision top-1/2/3 over consecutive batches of 32 (a last partial batch is
+// dropped) and MM-dist (mean matched distance) over the same rows.
+ma_status ma_eval_matching(const float* text_emb, const float* motion_emb, int32_t n, int32_t dim,
+                           float r_precision[3], float* mm_dist, ma_error* err);
+// FID between two sets of motion embeddings.
+ma_status ma_eval_fid(const float* a, int32_t na, const float* b, int32_t nb, int32_t dim, double* fid, ma_error* err);
+// Diversity: mean distance of rows idx_a[i], idx_b[i] (i < k); with null indexes,
+// k pairs are drawn (without replacement in each draw, as np.random.choice) from seed.
+ma_status ma_eval_diversity(const float* emb, int32_t n, int32_t dim, const int32_t* idx_a, const int32_t* idx_b,
+                            int32_t k, uint64_t seed, float* out, ma_error* err);
+
 // recover_from_ric (MDM motion_process.py): features [n_frames][263] -> joints [n_frames][22][3].
 ma_status ma_features_to_joints(const float* features, int32_t n_frames, float* joints, ma_error* err);
+
+// ------------------------------------------------------------------ paramgate
+// ParamGate (multiact.md §4, paper §4.4): θ = (m, ℓ, t̂) per prompt from a rules
+// blob written by `multiact calibrate`, and generation with it.
+
+// Action-detail candidate tokens (multiact.md §6), listed direction, manner,
+// style, verb, body part; within a class in prompt order; each word once.
+typedef enum ma_token_class {
+    MA_TOKEN_NONE      = 0,  // closed-class or unknown word: never a candidate
+    MA_TOKEN_DIRECTION = 1,
+    MA_TOKEN_MANNER    = 2,
+    MA_TOKEN_STYLE     = 3,
+    MA_TOKEN_VERB      = 4,
+    MA_TOKEN_BODY      = 5
+} ma_token_class;
+
+typedef struct ma_action_token {
+    char    word[32];    // lower-cased word (truncated to 31 bytes)
+    int32_t index;       // WordPiece index of its first piece in [CLS] … [SEP]
+    int32_t word_index;  // as ma_tokenize's word_index
+    int32_t cls;         // ma_token_class
+} ma_action_token;
+
+const char* ma_token_class_name(int32_t cls);  // "direction", "manner", "style", "verb", "body" or "-"
+// The candidates of a prompt: *n_out = how many there are; min(max_out, *n_out) are written.
+ma_status ma_action_tokens(const ma_model* model, const char* prompt, ma_action_token* out, int32_t max_out,
+                           int32_t* n_out, ma_error* err);
+// Class of every word of the prompt (candidates or not), in prompt order; same counting as above.
+ma_status ma_prompt_word_classes(const ma_model* model, const char* prompt, ma_action_token* out, int32_t max_out,
+                                 int32_t* n_out, ma_error* err);
+
+typedef struct ma_paramgate ma_paramgate;
+
+typedef enum ma_token_mode {
+    MA_TOKEN_MODE_ACTION_DETAIL = 0,  // one candidate drawn under the seed (fast)
+    MA_TOKEN_MODE_TTS           = 1   // test-time scaling: every candidate, keep the lowest err
+} ma_token_mode;
+
+// Loads and checks a blob (magic, version, checksum, every count) and that it
+// was calibrated for this model (ma_model_info.file_hash) and its text width.
+ma_paramgate* ma_paramgate_load(const char* path, const ma_model* model, ma_error* err);
+void          ma_paramgate_free(ma_paramgate* gate);
+
+#define MA_PARAMGATE_MAX_SET 16
+typedef struct ma_paramgate_info {
+    uint64_t model_hash;
+    int32_t  token_mode, keep_backbone;  // the blob's defaults
+    float    eta;                        // φ
+    int32_t  iters;
+    int32_t  n_layers, layers[MA_PARAMGATE_MAX_SET];  // S (first 16)
+    int32_t  n_steps, steps[MA_PARAMGATE_MAX_SET];    // T, t0 > t1 > …
+    float    kappa[MA_PARAMGATE_MAX_SET];             // n_steps - 1 thresholds
+    int32_t  n_refs, dim;                             // reference prompts, [CLS] width
+} ma_paramgate_info;
+
+ma_status ma_paramgate_get_info(const ma_paramgate* gate, ma_paramgate_info* info);
+
+#define MA_MAX_CANDIDATES 8
+typedef struct ma_paramgate_choice {
+    int32_t token, layer, tstop;       // θ = (m, ℓ, t̂); token = the action-detail pick
+    float   eta;                       // φ = (η, r) from the blob
+    int32_t iters;
+    int32_t neighbour;                 // nearest reference prompt (-1: the blob has none; ℓ = S[0])
+    const char* neighbour_prompt;      // its text (owned by the gate)
+    float   neighbour_dist;            // L2 distance of the [CLS] embeddings
+    float   backbone_err;              // the err t̂ was read from
+    int32_t n_candidates;              // action-detail candidates (first MA_MAX_CANDIDATES)
+    ma_action_token candidates[MA_MAX_CANDIDATES];
+    int32_t pick;                      // index of `token` in candidates (-1 when there are none)
+} ma_paramgate_choice;
+
+// θ for a prompt whose backbone motion scored backbone_err (ma_eval_deviation's
+// dual). Encodes the prompt on the session for its [CLS]; the action-detail
+// pick is drawn from the first max_candidates candidates under the seed.
+ma_status ma_paramgate_choose(ma_session* session, const ma_paramgate* gate, const char* prompt, float backbone_err,
+                              uint64_t seed, int32_t max_candidates, ma_paramgate_choice* out, ma_error* err);
+
+typedef struct ma_multiact_params {
+    int32_t token_mode;      // ma_token_mode, or -1 = the blob's (default -1)
+    int32_t keep_backbone;   // 1: the unguided motion is a candidate too (default 0)
+    int32_t max_candidates;  // candidate tokens considered, 1..MA_MAX_CANDIDATES (default 4)
+} ma_multiact_params;
+
+ma_multiact_params ma_multiact_default_params(void);
+
+typedef struct ma_multiact_report {
+    ma_paramgate_choice choice;        // θ as used (token = the winner's)
+    ma_deviation backbone;             // err of the unguided motion on the same seed
+    int32_t n_tried;                   // guided generations run (1 for action-detail)
+    int32_t tried_tokens[MA_MAX_CANDIDATES];
+    ma_deviation tried[MA_MAX_CANDIDATES];
+    int32_t winner;                    // index into tried, -1 = the backbone motion was kept
+    float   err;                       // dual err of the returned motion
+    int32_t token_mode;                // the mode that ran
+} ma_multiact_report;
+
+// MultiAct end to end for one prompt and seed: backbone → err → t̂; [CLS] → ℓ;
+// token by action-detail or test-time scaling (all candidates as one batch of
+// the same seed: the session needs max_batch >= max_candidates and
+// max_guided_layer >= every layer of S). features [n_frames][263] and joints
+// [n_frames][22][3] (each optional) get the chosen motion. A prompt without
+// candidates returns the backbone motion (winner -1).
+ma_status ma_generate_multiact(ma_session* session, ma_evaluator* evaluator, const ma_paramgate* gate,
+                               const char* prompt, uint64_t seed, const ma_generate_params* params,
+                               const ma_multiact_params* mp, float* features, float* joints,
+                               ma_multiact_report* report, ma_error* err);
 
 #ifdef __cplusplus
 }  // extern "C"
