@@ -70,4 +70,22 @@ int32_t paramgate_step(const paramgate_rules& g, float backbone_err);
 // -1 when there are no references. *dist gets the distance.
 int32_t paramgate_nearest(const paramgate_rules& g, const float* cls, float* dist);
 
+// The deviation measure as a callback, so generation can be driven by the T2M
+// evaluator (the public API) or by any other scorer (tests).
+struct deviation_scorer {
+    ma_status (*fn)(void* user, const char* const* prompts, const float* features, int32_t n, int32_t n_frames,
+                    ma_deviation* out, ma_error* err) = nullptr;
+    void* user = nullptr;
+};
+
+// ma_generate_multiact with the scorer given explicitly.
+ma_status generate_multiact(ma_session* session, const deviation_scorer& scorer, const ma_paramgate* gate,
+                            const char* prompt, uint64_t seed, const ma_generate_params* params,
+                            const ma_multiact_params* mp, float* features, float* joints, ma_multiact_report* report,
+                            ma_error* err);
+
 }  // namespace ma
+
+struct ma_paramgate {
+    ma::paramgate_rules rules;
+};

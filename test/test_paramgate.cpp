@@ -1,0 +1,442 @@
+// test_paramgate.cpp — ParamGate: the rules blob and its errors, ERM
+// thresholds against exhaustive search and hand-made cuts, nearest neighbour,
+// cross-validation on a dataset with a known answer, action-detail tokens,
+// and test-time scaling on the small MDM twin.
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "../src/action_detail.h"
+#include "../src/common.h"
+#include "../src/mact.h"
+#include "../src/paramgate.h"
+#include "../src/paramgate_fit.h"
+#include "test_util.h"
+
+using namespace ma;
+
+namespace {
+
+paramgate_rules sample_rules(int32_t dim = 16) {
+    paramgate_rules g;
+    g.model_hash = 0x0123456789abcdefull;
+    g.token_mode = 1;
+    g.keep_backbone = true;
+    g.eta = 0.02f;
+    g.iters = 18;
+    g.layers = {3, 4, 5};
+    g.steps = {48, 47, 46};
+    g.kappa = {2.5f, 4.5f};
+    g.dim = dim;
+    std::vector<float> e((size_t)dim);
+    for (int r = 0; r < 3; r++) {
+        for (int32_t i = 0; i < dim; i++) e[(size_t)i] = std::sin(0.7f * (float)(i + 1) * (float)(r + 1));
+        g.add_reference("a person walks while waving " + std::to_string(r), g.layers[(size_t)r], e.data());
+    }
+    return g;
+}
+
+std::vector<uint8_t> blob_of(const paramgate_rules& g) {
+    std::vector<uint8_t> b;
+    REQUIRE(paramgate_serialize(g, &b, nullptr) == MA_OK);
+    return b;
+}
+
+// Re-seals a hand-edited payload so that only the edited field is wrong.
+void reseal(std::vector<uint8_t>* b) {
+    const uint32_t crc = crc32_update(0, b->data() + PARAMGATE_HEADER, b->size() - PARAMGATE_HEADER);
+    for (int i = 0; i < 4; i++) (*b)[24 + (size_t)i] = (uint8_t)(crc >> (8 * i));
+}
+
+bool has(const ma_error& e, const char* s) { return std::string(e.message).find(s) != std::string::npos; }
+
+// Fewest misclassified by any ordered 3-class cut pair, by exhaustive search.
+int32_t brute_force_3(const std::vector<float>& x, const std::vector<int32_t>& lab) {
+    std::vector<float> cand{-1e30f};
+    for (float v : x) cand.push_back(v);
+    int32_t best = (int32_t)x.size();
+    for (float k0 : cand)
+        for (float k1 : cand) {
+            if (k1 < k0) continue;
+            int32_t wrong = 0;
+            for (size_t i = 0; i < x.size(); i++) {
+                const int32_t p = x[i] <= k0 ? 0 : x[i] <= k1 ? 1 : 2;
+                wrong += p != lab[i];
+            }
+            best = std::min(best, wrong);
+        }
+    return best;
+}
+
+}  // namespace
+
+TEST_CASE("paramgate blob: round trip keeps every field") {
+    const paramgate_rules g = sample_rules();
+    const std::vector<uint8_t> b = blob_of(g);
+    paramgate_rules r;
+    ma_error err{};
+    REQUIRE(paramgate_parse(b.data(), b.size(), &r, &err) == MA_OK);
+    CHECK(r.model_hash == g.model_hash);
+    CHECK(r.token_mode == 1);
+    CHECK(r.keep_backbone);
+    CHECK(r.eta == 0.02f);
+    CHECK(r.iters == 18);
+    CHECK(r.layers == g.layers);
+    CHECK(r.steps == g.steps);
+    CHECK(r.kappa == g.kappa);
+    CHECK(r.ref_prompts == g.ref_prompts);
+    CHECK(r.ref_layer == g.ref_layer);
+    CHECK(r.ref_emb == g.ref_emb);
+    // int8 quantization: within half a step of the original embedding.
+    std::vector<float> e(16), q(16);
+    for (int32_t i = 0; i < 16; i++) e[(size_t)i] = std::sin(0.7f * (float)(i + 1) * 2.0f);
+    r.reference(1, q.data());
+    for (int32_t i = 0; i < 16; i++) CHECK(std::fabs(q[(size_t)i] - e[(size_t)i]) <= 0.5f * r.ref_scale[1] + 1e-7f);
+    // Header + payload: 32 + 16 (mode..iters) + 4+12 + 4+12 + 8 + 8 + refs + 48 embedding bytes.
+    size_t refs = 0;
+    for (const auto& p : g.ref_prompts) refs += 12 + p.size();
+    CHECK(b.size() == 32 + 16 + 16 + 16 + 8 + 8 + refs + 48);
+}
+
+TEST_CASE("paramgate blob: corrupt, truncated, wrong version and malformed blobs get clear errors") {
+    const std::vector<uint8_t> good = blob_of(sample_rules());
+    paramgate_rules r;
+    ma_error err{};
+    SUBCASE("a flipped payload byte fails the checksum") {
+        std::vector<uint8_t> b = good;
+        b[b.size() - 5] ^= 0x40;
+        CHECK(paramgate_parse(b.data(), b.size(), &r, &err) == MA_ERR_CHECKSUM);
+        CHECK(has(err, "checksum"));
+    }
+    SUBCASE("truncated anywhere") {
+        for (size_t n : {(size_t)0, (size_t)10, (size_t)31, (size_t)32, good.size() / 2, good.size() - 1}) {
+            err = ma_error{};
+            CHECK(paramgate_parse(good.data(), n, &r, &err) == MA_ERR_FORMAT);
+            CHECK(has(err, "truncated"));
+        }
+    }
+    SUBCASE("trailing bytes") {
+        std::vector<uint8_t> b = good;
+        b.push_back(0);
+        CHECK(paramgate_parse(b.data(), b.size(), &r, &err) == MA_ERR_FORMAT);
+        CHECK(has(err, "trailing"));
+    }
+    SUBCASE("wrong version") {
+        std::vector<uint8_t> b = good;
+        b[4] = 2;
+        CHECK(paramgate_parse(b.data(), b.size(), &r, &err) == MA_ERR_VERSION);
+        CHECK(has(err, "version 2"));
+    }
+    SUBCASE("bad magic") {
+        std::vector<uint8_t> b = good;
+        b[0] = 'X';
+        CHECK(paramgate_parse(b.data(), b.size(), &r, &err) == MA_ERR_FORMAT);
+        CHECK(has(err, "magic"));
+    }
+    SUBCASE("a count that exceeds the data, with a valid checksum") {
+        std::vector<uint8_t> b = good;
+        // n_refs sits after mode, flags, eta, iters, 1+3 layers, 1+3 steps, 2 kappas, dim.
+        const size_t at = PARAMGATE_HEADER + 16 + 16 + 16 + 8 + 4;
+        CHECK(b[at] == 3);
+        b[at] = 200;
+        reseal(&b);
+        CHECK(paramgate_parse(b.data(), b.size(), &r, &err) == MA_ERR_FORMAT);
+        CHECK_MESSAGE((has(err, "truncated") || has(err, "exceeds the data")), err.message);
+    }
+    SUBCASE("decreasing thresholds, with a valid checksum") {
+        paramgate_rules g = sample_rules();
+        std::vector<uint8_t> b = blob_of(g);
+        const float k = 1.0f;  // κ1 = 1 < κ0 = 2.5
+        std::memcpy(&b[PARAMGATE_HEADER + 16 + 16 + 16 + 4], &k, 4);
+        reseal(&b);
+        CHECK(paramgate_parse(b.data(), b.size(), &r, &err) == MA_ERR_FORMAT);
+        CHECK(has(err, "thresholds decrease"));
+    }
+    SUBCASE("the writer refuses invalid rules") {
+        paramgate_rules g = sample_rules();
+        g.ref_layer[0] = 7;  // not in S
+        std::vector<uint8_t> b;
+        CHECK(paramgate_serialize(g, &b, &err) == MA_ERR_FORMAT);
+        CHECK(has(err, "candidate layers"));
+        g = sample_rules();
+        g.steps = {46, 47, 48};
+        CHECK(paramgate_serialize(g, &b, &err) == MA_ERR_FORMAT);
+        CHECK(has(err, "decrease"));
+    }
+}
+
+TEST_CASE("paramgate blob: the loader checks the model it was calibrated for") {
+    ma_error err{};
+    ma_model* m = ma_model_load(ma_test::fixture("mdm/small_f32.mact").c_str(), ma_model_default_params(), &err);
+    REQUIRE_MESSAGE(m, err.message);
+    ma_model_info info{};
+    REQUIRE(ma_model_get_info(m, &info) == MA_OK);
+    const std::string path = "/tmp/test_paramgate_" + std::to_string((long long)std::rand()) + ".bin";
+    paramgate_rules g = sample_rules(info.text_dim);
+    g.model_hash = info.file_hash;
+    REQUIRE(paramgate_write_file(path.c_str(), g, &err) == MA_OK);
+    ma_paramgate* pg = ma_paramgate_load(path.c_str(), m, &err);
+    REQUIRE_MESSAGE(pg, err.message);
+    ma_paramgate_info pi{};
+    REQUIRE(ma_paramgate_get_info(pg, &pi) == MA_OK);
+    CHECK(pi.n_refs == 3);
+    CHECK(pi.n_steps == 3);
+    CHECK(pi.kappa[1] == 4.5f);
+    ma_paramgate_free(pg);
+
+    g.model_hash = info.file_hash ^ 1;
+    REQUIRE(paramgate_write_file(path.c_str(), g, &err) == MA_OK);
+    CHECK(ma_paramgate_load(path.c_str(), m, &err) == nullptr);
+    CHECK(err.status == MA_ERR_MODEL);
+    CHECK(has(err, "calibrated for"));
+
+    g = sample_rules(info.text_dim + 1);
+    g.model_hash = info.file_hash;
+    REQUIRE(paramgate_write_file(path.c_str(), g, &err) == MA_OK);
+    CHECK(ma_paramgate_load(path.c_str(), m, &err) == nullptr);
+    CHECK(has(err, "width"));
+
+    CHECK(ma_paramgate_load("/nonexistent/pg.bin", m, &err) == nullptr);
+    CHECK(err.status == MA_ERR_IO);
+    std::remove(path.c_str());
+    ma_model_free(m);
+}
+
+TEST_CASE("ERM thresholds: hand-made cases with known optimal cuts") {
+    std::vector<float> k;
+    int32_t wrong = -1;
+    SUBCASE("separable") {
+        const float x[] = {1, 2, 3, 4, 5, 6};
+        const int32_t y[] = {0, 0, 1, 1, 2, 2};
+        REQUIRE(fit_thresholds(x, y, 6, 3, &k, &wrong, nullptr) == MA_OK);
+        CHECK(wrong == 0);
+        CHECK(k == std::vector<float>{2.5f, 4.5f});
+    }
+    SUBCASE("unsorted input, same answer") {
+        const float x[] = {5, 1, 4, 2, 6, 3};
+        const int32_t y[] = {2, 0, 1, 0, 2, 1};
+        REQUIRE(fit_thresholds(x, y, 6, 3, &k, &wrong, nullptr) == MA_OK);
+        CHECK(wrong == 0);
+        CHECK(k == std::vector<float>{2.5f, 4.5f});
+    }
+    SUBCASE("two optimal cut sets: the lower first cut wins") {
+        // (κ0 after x=1 or after x=3, κ1 after x=5) both misclassify one sample.
+        const float x[] = {1, 2, 3, 4, 5, 6, 7};
+        const int32_t y[] = {0, 1, 0, 1, 1, 2, 2};
+        REQUIRE(fit_thresholds(x, y, 7, 3, &k, &wrong, nullptr) == MA_OK);
+        CHECK(wrong == 1);
+        CHECK(k == std::vector<float>{1.5f, 5.5f});
+    }
+    SUBCASE("tied x never split") {
+        // Splitting the two x = 1 would be perfect but is not a 1-D classifier.
+        const float x[] = {1, 1, 2, 2, 3, 3};
+        const int32_t y[] = {0, 1, 1, 1, 2, 2};
+        REQUIRE(fit_thresholds(x, y, 6, 3, &k, &wrong, nullptr) == MA_OK);
+        CHECK(wrong == 1);
+        CHECK(k[0] < 1.0f);
+        CHECK(k[0] == std::nextafter(1.0f, -INFINITY));
+        CHECK(k[1] == 2.5f);
+    }
+    SUBCASE("one class only: every other class is empty") {
+        const float x[] = {3, 1, 2};
+        const int32_t y[] = {2, 2, 2};
+        REQUIRE(fit_thresholds(x, y, 3, 3, &k, &wrong, nullptr) == MA_OK);
+        CHECK(wrong == 0);
+        CHECK(k[0] == k[1]);
+        CHECK(k[1] < 1.0f);
+        const int32_t z[] = {0, 0, 0};
+        REQUIRE(fit_thresholds(x, z, 3, 3, &k, &wrong, nullptr) == MA_OK);
+        CHECK(wrong == 0);
+        CHECK(k == std::vector<float>{3.0f, 3.0f});
+    }
+    SUBCASE("reversed order: one sample right at best") {
+        const float x[] = {1, 2, 3};
+        const int32_t y[] = {2, 1, 0};
+        REQUIRE(fit_thresholds(x, y, 3, 3, &k, &wrong, nullptr) == MA_OK);
+        CHECK(wrong == 2);
+    }
+    SUBCASE("bad input") {
+        const float x[] = {1, NAN};
+        const int32_t y[] = {0, 3};
+        ma_error err{};
+        CHECK(fit_thresholds(x, y, 2, 3, &k, &wrong, &err) == MA_ERR_INVALID_ARG);
+        CHECK(fit_thresholds(x, y, 0, 3, &k, &wrong, &err) == MA_ERR_INVALID_ARG);
+    }
+}
+
+TEST_CASE("ERM thresholds: as good as exhaustive search on random data, with ties") {
+    std::mt19937 rng(7);
+    for (int trial = 0; trial < 200; trial++) {
+        const int n = 1 + (int)(rng() % 14);
+        std::vector<float> x((size_t)n);
+        std::vector<int32_t> y((size_t)n);
+        for (int i = 0; i < n; i++) {
+            x[(size_t)i] = (float)(rng() % 6);  // many ties
+            y[(size_t)i] = (int32_t)(rng() % 3);
+        }
+        std::vector<float> k;
+        int32_t wrong = -1;
+        REQUIRE(fit_thresholds(x.data(), y.data(), n, 3, &k, &wrong, nullptr) == MA_OK);
+        int32_t w2 = 0;  // the returned thresholds really achieve the count
+        for (int i = 0; i < n; i++) w2 += (x[(size_t)i] <= k[0] ? 0 : x[(size_t)i] <= k[1] ? 1 : 2) != y[(size_t)i];
+        CHECK(w2 == wrong);
+        CHECK(wrong == brute_force_3(x, y));
+        CHECK(k[0] <= k[1]);
+    }
+}
+
+TEST_CASE("paramgate: t̂ by thresholds and ℓ by nearest [CLS] neighbour") {
+    paramgate_rules g = sample_rules(4);
+    CHECK(paramgate_step(g, 1.0f) == 48);
+    CHECK(paramgate_step(g, 2.5f) == 48);  // err <= κ0
+    CHECK(paramgate_step(g, 2.6f) == 47);
+    CHECK(paramgate_step(g, 4.5f) == 47);
+    CHECK(paramgate_step(g, 9.0f) == 46);
+    g.ref_prompts.clear();
+    g.ref_layer.clear();
+    g.ref_scale.clear();
+    g.ref_emb.clear();
+    const float a[4] = {1.27f, 0, 0, 0}, b[4] = {0, 1.27f, 0, 0}, c[4] = {0, 1.27f, 0, 0};
+    g.add_reference("a", 3, a);
+    g.add_reference("b", 5, b);
+    g.add_reference("c", 4, c);  // same as b: the lower index wins
+    float d = -1;
+    const float q[4] = {0.27f, 1.27f, 0, 0};
+    CHECK(paramgate_nearest(g, q, &d) == 1);
+    CHECK(d == doctest::Approx(0.27).epsilon(1e-5));
+    const float q2[4] = {1.0f, 0, 0, 1.0f};
+    CHECK(paramgate_nearest(g, q2, &d) == 0);
+    CHECK(d == doctest::Approx(std::sqrt(0.27 * 0.27 + 1.0)).epsilon(1e-5));
+    CHECK(paramgate_nearest(paramgate_rules{}, q, &d) == -1);
+}
+
+TEST_CASE("paramgate fit + cross-validation on a dataset with a known answer") {
+    // 8 prompts: [CLS] in two clusters (best layer 3 / 5), backbone err low (best
+    // t̂ 48) or high (best 46); two candidate tokens, candidate 0 better on average.
+    std::vector<calib_prompt> Y;
+    const std::vector<int32_t> S{3, 4, 5}, T{48, 47, 46};
+    for (int i = 0; i < 8; i++) {
+        calib_prompt y;
+        y.prompt = "prompt " + std::to_string(i);
+        const int cluster = i % 2, group = (i / 2) % 2;
+        y.cls = {cluster ? 0.0f : 1.0f, cluster ? 1.0f : 0.0f, 0.01f * (float)i, 0};
+        const float be = group ? 11.0f + 0.1f * (float)i : 1.0f + 0.1f * (float)i;
+        y.backbone = {be, be};
+        const int32_t lbest = cluster ? 5 : 3, tbest = group ? 46 : 48;
+        for (int c = 0; c < 2; c++)
+            for (int32_t l : S)
+                for (int32_t t : T) {
+                    theta_result r;
+                    r.cand = c;
+                    r.token = 2 + c;
+                    r.layer = l;
+                    r.tstop = t;
+                    const float base = 10.0f + (l != lbest ? 5.0f : 0.0f) + (t != tbest ? 3.0f : 0.0f);
+                    r.err = c == 0 ? std::vector<float>{base, base + 2} : std::vector<float>{base + 1.5f, base + 1.5f};
+                    y.thetas.push_back(r);
+                }
+        Y.push_back(y);
+    }
+    paramgate_rules g;
+    REQUIRE(fit_paramgate(Y, {}, S, T, &g, nullptr) == MA_OK);
+    CHECK(g.n_refs() == 8);
+    CHECK(g.ref_layer == std::vector<int32_t>{3, 5, 3, 5, 3, 5, 3, 5});
+    REQUIRE(g.kappa.size() == 2);
+    CHECK(g.kappa[0] == g.kappa[1]);  // t̄ = 47 never best: empty middle class
+    CHECK(g.kappa[0] > 1.7f);
+    CHECK(g.kappa[0] < 11.2f);
+    ablation a;
+    REQUIRE(cross_validate(Y, S, T, 4, &a, nullptr) == MA_OK);
+    CHECK(a.acc_layer == 1.0);
+    CHECK(a.acc_step == 1.0);
+    CHECK(a.oracle == doctest::Approx(11.0));
+    CHECK(a.gate_step == doctest::Approx(11.0));
+    CHECK(a.gate_token == doctest::Approx(11.25));  // mean of the two candidates
+    CHECK(a.tts == doctest::Approx(10.75));         // per seed: min(10, 11.5), min(12, 11.5)
+    CHECK(a.fixed > 11.0 + 1.0);                    // no single (ℓ, t̂) suits every prompt
+    CHECK(a.gate_layer <= a.fixed);
+    CHECK(a.backbone == doctest::Approx((1.0 + 1.1 + 1.4 + 1.5 + 11.2 + 11.3 + 11.6 + 11.7) / 8).epsilon(1e-5));
+    ma_error err{};
+    CHECK(cross_validate(Y, S, T, 9, &a, &err) == MA_ERR_INVALID_ARG);
+}
+
+TEST_CASE("kmeans2 on distances to the origin") {
+    std::vector<int32_t> c;
+    float lo = 0, hi = 0;
+    kmeans2({1.0f, 10.0f, 1.2f, 0.9f, 11.0f}, &c, &lo, &hi);
+    CHECK(c == std::vector<int32_t>{0, 1, 0, 0, 1});
+    CHECK(lo == doctest::Approx(3.1 / 3));
+    CHECK(hi == doctest::Approx(10.5));
+    kmeans2({2.0f, 2.0f}, &c, &lo, &hi);
+    CHECK(c == std::vector<int32_t>{0, 0});
+}
+
+TEST_CASE("action-detail tokens: classes by rule and lexicon") {
+    CHECK(classify_word("backward", "", "", "", "") == TOKEN_DIRECTION);
+    CHECK(classify_word("sideways", "", "", "", "") == TOKEN_DIRECTION);
+    CHECK(classify_word("slowly", "", "", "", "") == TOKEN_MANNER);
+    CHECK(classify_word("energetically", "", "", "", "") == TOKEN_MANNER);  // -ly rule, not in a list
+    CHECK(classify_word("only", "", "", "", "") == TOKEN_NONE);
+    CHECK(classify_word("drunk", "", "", "", "") == TOKEN_STYLE);
+    CHECK(classify_word("zombie", "", "", "-", "like") == TOKEN_STYLE);
+    CHECK(classify_word("penguin", "a", "like", "", "") == TOKEN_STYLE);
+    CHECK(classify_word("hand", "right", "his", "", "") == TOKEN_BODY);
+    CHECK(classify_word("waving", "", "", "", "") == TOKEN_VERB);
+    CHECK(classify_word("running", "", "", "", "") == TOKEN_VERB);   // doubled consonant
+    CHECK(classify_word("danced", "", "", "", "") == TOKEN_VERB);    // restored e
+    CHECK(classify_word("carries", "", "", "", "") == TOKEN_VERB);   // -ies
+    CHECK(classify_word("somersaulting", "", "", "", "") == TOKEN_VERB);  // -ing fallback
+    for (const char* w : {"a", "the", "person", "his", "her", "while", "and", "is", "with", "someone", "something", ","})
+        CHECK_MESSAGE(classify_word(w, "", "", "", "") == TOKEN_NONE, w);
+    CHECK(action_detail_pick(123, 1) == 0);
+    int32_t seen[4] = {0, 0, 0, 0};
+    for (uint64_t s = 0; s < 64; s++) {
+        const int32_t p = action_detail_pick(s, 4);
+        REQUIRE(p >= 0);
+        REQUIRE(p < 4);
+        CHECK(p == action_detail_pick(s, 4));
+        seen[p]++;
+    }
+    for (int i = 0; i < 4; i++) CHECK(seen[i] > 0);
+}
+
+TEST_CASE("action-detail tokens of example prompts (real WordPiece vocabulary)") {
+    ma_error err{};
+    ma_model* m = ma_model_load(ma_test::fixture("mdm/small_f32.mact").c_str(), ma_model_default_params(), &err);
+    REQUIRE_MESSAGE(m, err.message);
+    auto words = [&](const char* p) {
+        ma_action_token t[16];
+        int32_t n = 0;
+        REQUIRE(ma_action_tokens(m, p, t, 16, &n, &err) == MA_OK);
+        std::vector<std::string> w;
+        for (int32_t i = 0; i < n && i < 16; i++) {
+            w.push_back(std::string(t[i].word) + "/" + ma_token_class_name(t[i].cls));
+            // The index names the word's first WordPiece.
+            int32_t ids[64], wi[64], nn = 0;
+            REQUIRE(ma_tokenize(m, p, ids, wi, 64, &nn, &err) == MA_OK);
+            CHECK(wi[t[i].index] == t[i].word_index);
+            CHECK((t[i].index == 0 || wi[t[i].index - 1] != t[i].word_index));
+        }
+        return w;
+    };
+    CHECK(words("a person walks backward while waving his right hand") ==
+          std::vector<std::string>{"backward/direction", "right/direction", "walks/verb", "waving/verb", "hand/body"});
+    CHECK(words("A person jumps slowly like a zombie") ==
+          std::vector<std::string>{"slowly/manner", "zombie/style", "jumps/verb"});
+    CHECK(words("someone turns around while pointing forward") ==
+          std::vector<std::string>{"around/direction", "forward/direction", "turns/verb", "pointing/verb"});
+    CHECK(words("a drunk man staggers to the left and then sits down") ==
+          std::vector<std::string>{"left/direction", "down/direction", "drunk/style", "staggers/verb", "sits/verb"});
+    // A word split into pieces is named at its first piece; repeated words once.
+    CHECK(words("a person cartwheels, cartwheels again") == std::vector<std::string>{"cartwheels/verb"});
+    CHECK(words("the person and his") == std::vector<std::string>{});
+    int32_t n = -1;
+    CHECK(ma_action_tokens(m, "", nullptr, 0, &n, &err) == MA_ERR_TEXT);
+    CHECK(ma_action_tokens(m, "a person walks", nullptr, 0, &n, &err) == MA_OK);
+    CHECK(n == 1);
+    ma_model_free(m);
+}
