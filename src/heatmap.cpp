@@ -117,14 +117,23 @@ ma_status heatmap_geometry(const float* maps, int32_t n_maps, int32_t n_frames, 
                     hp.frame_px, hp.token_px, hp.max_cols, hp.text_scale);
     heatmap_layout L;
     const int s = hp.text_scale, glyph_h = 5 * s, pad = 6, gap = 12;
+    L.vmin = hp.vmin;
     L.vmax = hp.vmax;
-    if (!(L.vmax > 0)) {
-        L.vmax = 0;
+    if (hp.auto_scale) {
+        bool any = false;
         const size_t n = (size_t)n_maps * n_frames * n_tokens;
-        for (size_t i = 0; i < n; i++)
-            if (std::isfinite(maps[i])) L.vmax = std::max(L.vmax, maps[i]);
-        if (!(L.vmax > 0)) L.vmax = 1;
+        for (size_t i = 0; i < n; i++) {
+            if (!std::isfinite(maps[i])) continue;
+            L.vmin = any ? std::min(L.vmin, maps[i]) : maps[i];
+            L.vmax = any ? std::max(L.vmax, maps[i]) : maps[i];
+            any = true;
+        }
+        if (!any) L.vmin = 0, L.vmax = 1;
     }
+    if (!std::isfinite(L.vmin) || !std::isfinite(L.vmax))
+        return fail(err, MA_ERR_INVALID_ARG, "heatmap: colour scale %g..%g is not finite", (double)L.vmin,
+                    (double)L.vmax);
+    if (!(L.vmax > L.vmin)) L.vmax = L.vmin + (L.vmin == 0 ? 1.0f : std::fabs(L.vmin));  // a flat map
     int label_w = 0;
     for (int32_t j = 0; token_text && j < n_tokens; j++) label_w = std::max(label_w, label_width(token_text[j], s));
     L.panel_w = n_frames * hp.frame_px;
@@ -142,7 +151,8 @@ ma_status heatmap_geometry(const float* maps, int32_t n_maps, int32_t n_frames, 
     L.bar_y = L.y0;
     L.bar_w = 10;
     L.bar_h = std::max(L.panel_h, 3 * glyph_h);
-    L.width = L.bar_x + L.bar_w + 4 + label_width(scale_text(L.vmax).c_str(), s) + pad;
+    L.width = L.bar_x + L.bar_w + 4 +
+              std::max(label_width(scale_text(L.vmax).c_str(), s), label_width(scale_text(L.vmin).c_str(), s)) + pad;
     L.height = std::max(L.y0 + (L.rows - 1) * L.dy + L.panel_h + tick_h + pad, L.bar_y + L.bar_h + pad);
     if ((int64_t)L.width * L.height > (int64_t)1 << 26)
         return fail(err, MA_ERR_INVALID_ARG, "heatmap: a %d x %d picture is too large; use fewer steps or smaller cells",
@@ -160,14 +170,14 @@ ma_status render_heatmaps(const float* maps, int32_t n_maps, const int32_t* step
     if (st != MA_OK) return st;
     const int s = hp.text_scale, glyph_h = 5 * s;
     out->init(L.width, L.height, kPaper);
-    const float inv = 1.0f / L.vmax;
+    const float inv = 1.0f / (L.vmax - L.vmin);
     for (int32_t k = 0; k < n_maps; k++) {
         const int px = L.panel_x(k), py = L.panel_y(k);
         const float* A = maps + (size_t)k * n_frames * n_tokens;
         for (int32_t i = 0; i < n_frames; i++)
             for (int32_t j = 0; j < n_tokens; j++)
                 fill_rect(out, px + i * hp.frame_px, py + j * hp.token_px, hp.frame_px, hp.token_px,
-                          heat_color(A[(size_t)i * n_tokens + j] * inv));
+                          heat_color((A[(size_t)i * n_tokens + j] - L.vmin) * inv));
         outline(out, px, py, L.panel_w, L.panel_h, kFrame);
         if (steps) draw_label(out, px, py - glyph_h - 4, step_text(steps[k]).c_str(), s, kInk);
         const int ty = py + L.panel_h + 4;
@@ -184,7 +194,7 @@ ma_status render_heatmaps(const float* maps, int32_t n_maps, const int32_t* step
         fill_rect(out, L.bar_x, L.bar_y + r, L.bar_w, 1, heat_color(1.0f - (r + 0.5f) / (float)L.bar_h));
     outline(out, L.bar_x, L.bar_y, L.bar_w, L.bar_h, kFrame);
     draw_label(out, L.bar_x + L.bar_w + 4, L.bar_y, scale_text(L.vmax).c_str(), s, kInk);
-    draw_label(out, L.bar_x + L.bar_w + 4, L.bar_y + L.bar_h - glyph_h, "0", s, kInk);
+    draw_label(out, L.bar_x + L.bar_w + 4, L.bar_y + L.bar_h - glyph_h, scale_text(L.vmin).c_str(), s, kInk);
     if (layout) *layout = L;
     return MA_OK;
 }

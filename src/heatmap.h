@@ -24,7 +24,10 @@ struct heatmap_params {
     int   token_px = 12;    // pixels per token, y
     int   max_cols = 10;    // panels per row
     int   text_scale = 2;   // font scale of every label
-    float vmax = 0;         // top of the colour scale; <= 0: the largest finite value of the maps
+    // Colour scale: [vmin, vmax], or with auto_scale the smallest and largest
+    // finite values of the maps (a random model's near-uniform maps stay readable).
+    bool  auto_scale = true;
+    float vmin = 0, vmax = 1;
 };
 
 // Pixel geometry of a figure: panel k sits at (panel_x(k), panel_y(k)) and is
@@ -37,7 +40,7 @@ struct heatmap_layout {
     int   x0 = 0, y0 = 0, dx = 0, dy = 0;   // first panel's corner and the panel pitch
     int   label_x = 0;                      // token labels start here (left margin)
     int   bar_x = 0, bar_y = 0, bar_w = 0, bar_h = 0;
-    float vmax = 1;
+    float vmin = 0, vmax = 1;               // the colour scale used
     int panel_x(int k) const { return x0 + (k % cols) * dx; }
     int panel_y(int k) const { return y0 + (k / cols) * dy; }
 };

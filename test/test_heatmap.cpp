@@ -77,6 +77,7 @@ TEST_CASE("heatmap: one hot cell lights exactly its frame x token rectangle") {
             ma::heatmap_layout L;
             ma_error err{};
             REQUIRE(ma::render_heatmaps(a.data(), 1, &step, T, M, kTokens, hp, &img, &L, &err) == MA_OK);
+            CHECK(L.vmin == 0.0f);
             CHECK(L.vmax == 0.25f);
             CHECK(L.panel_w == T * 3);
             CHECK(L.panel_h == M * 11);
@@ -102,6 +103,8 @@ TEST_CASE("heatmap: several steps become a grid of panels with a shared scale") 
     const int32_t steps[K] = {49, 48, 47, 10, 0};
     ma::heatmap_params hp;
     hp.max_cols = 2;
+    hp.auto_scale = false;
+    hp.vmin = 0.0f;
     hp.vmax = 0.8f;
     ma::image img;
     ma::heatmap_layout L;
@@ -129,6 +132,32 @@ TEST_CASE("heatmap: several steps become a grid of panels with a shared scale") 
     CHECK(same(img.at(L.bar_x + 2, L.bar_y), ma::heat_color(1.0f - 0.5f / L.bar_h)));
     CHECK(same(img.at(L.bar_x + 2, L.bar_y + L.bar_h - 1), ma::heat_color(0.5f / L.bar_h)));
     CHECK(L.bar_x + L.bar_w < L.width);
+}
+
+TEST_CASE("heatmap: the automatic scale spans the maps' smallest to largest value") {
+    // Near-uniform rows (a random model's attention): 0.09 and 0.11 must still be the scale's ends.
+    const int T = 4, M = 2;
+    std::vector<float> a = {0.10f, 0.10f, 0.09f, 0.11f, 0.10f, 0.10f, 0.10f, 0.10f};
+    ma::image img;
+    ma::heatmap_layout L;
+    ma_error err{};
+    REQUIRE(ma::render_heatmaps(a.data(), 1, nullptr, T, M, nullptr, ma::heatmap_params(), &img, &L, &err) == MA_OK);
+    CHECK(L.vmin == 0.09f);
+    CHECK(L.vmax == 0.11f);
+    const int fp = ma::heatmap_params().frame_px, tp = ma::heatmap_params().token_px;
+    CHECK(same(img.at(L.x0 + 1 * fp, L.y0 + 0 * tp), kLow));   // frame 1, token 0 = 0.09
+    CHECK(same(img.at(L.x0 + 1 * fp, L.y0 + 1 * tp), kHigh));  // frame 1, token 1 = 0.11
+    CHECK(same(img.at(L.x0, L.y0), ma::heat_color(0.5f)));     // 0.10 is the middle (within rounding)
+    // A fixed scale clamps what lies outside it.
+    ma::heatmap_params hp;
+    hp.auto_scale = false;
+    hp.vmin = 0.095f;
+    hp.vmax = 0.105f;
+    REQUIRE(ma::render_heatmaps(a.data(), 1, nullptr, T, M, nullptr, hp, &img, &L, &err) == MA_OK);
+    CHECK(same(img.at(L.x0 + 1 * fp, L.y0 + 0 * tp), kLow));
+    CHECK(same(img.at(L.x0 + 1 * fp, L.y0 + 1 * tp), kHigh));
+    hp.vmax = std::nanf("");
+    CHECK(ma::render_heatmaps(a.data(), 1, nullptr, T, M, nullptr, hp, &img, &L, &err) == MA_ERR_INVALID_ARG);
 }
 
 TEST_CASE("heatmap: labels — glyphs pixel by pixel, token names per row, step titles") {
@@ -202,6 +231,7 @@ TEST_CASE("heatmap: bad input is an error, not a crash") {
     std::vector<float> z(12, std::nanf(""));
     ma::heatmap_layout L;
     REQUIRE(ma::render_heatmaps(z.data(), 1, nullptr, 3, 4, nullptr, ma::heatmap_params(), &img, &L, &err) == MA_OK);
+    CHECK(L.vmin == 0.0f);
     CHECK(L.vmax == 1.0f);
     CHECK(same(img.at(L.x0, L.y0), kLow));
 }

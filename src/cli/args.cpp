@@ -1,6 +1,7 @@
 // args.cpp — option parsing for the multiact tool (see args.h).
 #include "args.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -104,6 +105,25 @@ bool to_float(const char* opt, const char* s, double lo, double hi, double* out,
     }
     *out = v;
     return true;
+}
+
+bool to_int_list(const char* opt, const char* s, long long lo, long long hi, std::vector<long long>* out,
+                 std::string* why) {
+    const std::string all = s;
+    size_t begin = 0;
+    for (;;) {
+        const size_t end = std::min(all.find(',', begin), all.size());
+        const std::string item = all.substr(begin, end - begin);
+        if (item.empty()) {
+            *why = std::string(opt) + ": '" + all + "' has an empty item (expected e.g. 49,48,10)";
+            return false;
+        }
+        long long v = 0;
+        if (!to_int(opt, item.c_str(), lo, hi, &v, why)) return false;
+        out->push_back(v);
+        if (end == all.size()) return true;
+        begin = end + 1;
+    }
 }
 
 }  // namespace cli

@@ -32,5 +32,8 @@ void print_help(FILE* f, const char* usage, const char* about, const std::vector
 bool to_int(const char* opt, const char* s, long long lo, long long hi, long long* out, std::string* why);
 bool to_u64(const char* opt, const char* s, uint64_t* out, std::string* why);
 bool to_float(const char* opt, const char* s, double lo, double hi, double* out, std::string* why);
+// A comma-separated list of integers in lo..hi ("49,48,10"), appended to *out.
+bool to_int_list(const char* opt, const char* s, long long lo, long long hi, std::vector<long long>* out,
+                 std::string* why);
 
 }  // namespace cli

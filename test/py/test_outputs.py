@@ -211,6 +211,22 @@ def png_size(path):
     return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
 
 
+def small_twin(tmp):
+    """A small random-weight MDM + DistilBERT twin (8 decoder layers, latent 64)
+    from weights_converter, converted to tmp/small.mact; returns its path."""
+    twin = os.path.join(tmp, "twin")
+    conv = os.path.join(ROOT, "weights_converter")
+    subprocess.run([PY, os.path.join(conv, "twins.py"), "--out", twin, "--size", "small", "--seed", "1",
+                    "--what", "mdm,bert,stats"], check=True, capture_output=True)
+    model = os.path.join(tmp, "small.mact")
+    subprocess.run([PY, os.path.join(conv, "convert.py"), "mdm", "--mdm",
+                    os.path.join(twin, "mdm", "model000600000.pt"), "--bert",
+                    os.path.join(twin, "distilbert-base-uncased"), "--mean",
+                    os.path.join(twin, "HumanML3D", "Mean.npy"), "--std",
+                    os.path.join(twin, "HumanML3D", "Std.npy"), "-o", model], check=True, capture_output=True)
+    return model
+
+
 class EndToEnd(unittest.TestCase):
     """`multiact generate` on a small random-weight twin (weights_converter)."""
 
@@ -219,16 +235,7 @@ class EndToEnd(unittest.TestCase):
         if not os.path.exists(CLI):
             raise AssertionError("%s missing: build it with `make cli`" % CLI)
         cls.tmp = tempfile.mkdtemp(prefix="ma_e2e_")
-        twin = os.path.join(cls.tmp, "twin")
-        conv = os.path.join(ROOT, "weights_converter")
-        subprocess.run([PY, os.path.join(conv, "twins.py"), "--out", twin, "--size", "small", "--seed", "1",
-                        "--what", "mdm,bert,stats"], check=True, capture_output=True)
-        cls.model = os.path.join(cls.tmp, "small.mact")
-        subprocess.run([PY, os.path.join(conv, "convert.py"), "mdm", "--mdm",
-                        os.path.join(twin, "mdm", "model000600000.pt"), "--bert",
-                        os.path.join(twin, "distilbert-base-uncased"), "--mean",
-                        os.path.join(twin, "HumanML3D", "Mean.npy"), "--std",
-                        os.path.join(twin, "HumanML3D", "Std.npy"), "-o", cls.model], check=True, capture_output=True)
+        cls.model = small_twin(cls.tmp)
         cls.out = os.path.join(cls.tmp, "out", "nested")
         cls.T = 24
         cls.prompt = "a person walks backward while waving his right hand"
@@ -288,7 +295,8 @@ class EndToEnd(unittest.TestCase):
 
     def test_ctrl_c_cancels_and_writes_nothing(self):
         out = os.path.join(self.tmp, "cancelled")
-        p = subprocess.Popen([CLI, "generate", "--model", self.model, "--frames", "196", "--samples", "4",
+        # Enough work (~7 s) that the signal lands mid-denoising, not after it (4 samples took < 1.5 s).
+        p = subprocess.Popen([CLI, "generate", "--model", self.model, "--frames", "196", "--samples", "16",
                               "--threads", "1", "--out", out, "a person jumps"],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         import time
