@@ -440,3 +440,165 @@ TEST_CASE("action-detail tokens of example prompts (real WordPiece vocabulary)")
     CHECK(n == 1);
     ma_model_free(m);
 }
+
+namespace {
+
+struct tts_fixture {
+    ma_model* m = nullptr;
+    ma_session* s = nullptr;
+    ma_paramgate gate;
+    ma_error err{};
+    explicit tts_fixture(int32_t max_batch) {
+        m = ma_model_load(ma_test::fixture("mdm/small_f32.mact").c_str(), ma_model_default_params(), &err);
+        REQUIRE_MESSAGE(m, err.message);
+        ma_model_info info{};
+        REQUIRE(ma_model_get_info(m, &info) == MA_OK);
+        ma_session_params sp = ma_session_default_params();
+        sp.max_batch = max_batch;
+        sp.max_frames = 40;
+        sp.max_guided_layer = 5;
+        s = ma_session_create(m, sp, &err);
+        REQUIRE_MESSAGE(s, err.message);
+        paramgate_rules& g = gate.rules;
+        g.model_hash = info.file_hash;
+        g.token_mode = 1;
+        g.layers = {3, 4, 5};
+        g.steps = {48, 47, 46};
+        g.kappa = {-1e6f, 1e6f};  // every backbone err maps to t̂ = 47
+        g.dim = info.text_dim;
+        std::vector<float> e((size_t)g.dim, 0.1f);
+        g.add_reference("a person runs", 4, e.data());
+    }
+    ~tts_fixture() {
+        ma_session_free(s);
+        ma_model_free(m);
+    }
+};
+
+// Scores the backbone call (n == 1 first) with `first`, the candidates with base + i·step.
+struct fake_scores {
+    float first = 1, base = 5, step = 1;
+    int calls = 0;
+    static ma_status fn(void* u, const char* const*, const float*, int32_t n, int32_t, ma_deviation* out, ma_error*) {
+        fake_scores& f = *static_cast<fake_scores*>(u);
+        for (int32_t i = 0; i < n; i++) {
+            out[i] = ma_deviation{};
+            out[i].dual = f.calls == 0 ? f.first : f.base + f.step * (float)i;
+        }
+        f.calls++;
+        return MA_OK;
+    }
+};
+
+const char* const TTS_PROMPT = "a person walks backward while waving his right hand";
+
+}  // namespace
+
+TEST_CASE("multiact generation: keep-backbone option, ties, action-detail mode, batch limits") {
+    tts_fixture fx(4);
+    ma_generate_params gp = ma_generate_default_params();
+    gp.n_frames = 40;
+    const uint64_t seed = 5;
+    std::vector<float> bb((size_t)40 * MA_N_FEATURES), out(bb.size());
+    REQUIRE(ma_generate(fx.s, &TTS_PROMPT, &seed, 1, &gp, bb.data(), nullptr, &fx.err) == MA_OK);
+    ma_multiact_params mp = ma_multiact_default_params();
+    mp.token_mode = MA_TOKEN_MODE_TTS;
+    ma_multiact_report rep{};
+    fake_scores f;
+    deviation_scorer sc;
+    sc.fn = fake_scores::fn;
+    sc.user = &f;
+
+    SUBCASE("backbone best and kept") {
+        mp.keep_backbone = 1;
+        REQUIRE(generate_multiact(fx.s, sc, &fx.gate, TTS_PROMPT, seed, &gp, &mp, out.data(), nullptr, &rep, &fx.err) ==
+                MA_OK);
+        CHECK(rep.n_tried == 4);
+        CHECK(rep.winner == -1);
+        CHECK(rep.err == 1.0f);
+        CHECK(ma_test::max_abs_diff(out.data(), bb.data(), bb.size()) == 0.0);
+        CHECK(rep.choice.layer == 4);
+        CHECK(rep.choice.tstop == 47);
+        CHECK(std::string(rep.choice.neighbour_prompt) == "a person runs");
+    }
+    SUBCASE("backbone best but not kept (the default): the best candidate") {
+        f.base = 9;
+        f.step = -1;  // the last candidate is best
+        REQUIRE(generate_multiact(fx.s, sc, &fx.gate, TTS_PROMPT, seed, &gp, &mp, out.data(), nullptr, &rep, &fx.err) ==
+                MA_OK);
+        CHECK(rep.winner == 3);
+        CHECK(rep.err == 6.0f);
+        CHECK(rep.choice.token == rep.tried_tokens[3]);
+        CHECK(std::string(rep.choice.candidates[rep.choice.pick].word) == "waving");
+    }
+    SUBCASE("tied candidates: the first") {
+        f.step = 0;
+        REQUIRE(generate_multiact(fx.s, sc, &fx.gate, TTS_PROMPT, seed, &gp, &mp, out.data(), nullptr, &rep, &fx.err) ==
+                MA_OK);
+        CHECK(rep.winner == 0);
+        CHECK(std::string(rep.choice.candidates[rep.choice.pick].word) == "backward");
+    }
+    SUBCASE("action-detail: one guided generation with the seeded pick") {
+        mp.token_mode = MA_TOKEN_MODE_ACTION_DETAIL;
+        REQUIRE(generate_multiact(fx.s, sc, &fx.gate, TTS_PROMPT, seed, &gp, &mp, out.data(), nullptr, &rep, &fx.err) ==
+                MA_OK);
+        CHECK(rep.n_tried == 1);
+        CHECK(rep.choice.n_candidates == 5);
+        CHECK(rep.choice.pick == action_detail_pick(seed, 4));
+        CHECK(rep.tried_tokens[0] == rep.choice.candidates[rep.choice.pick].index);
+    }
+    SUBCASE("more candidates than the session's batch") {
+        tts_fixture small(2);
+        ma_error e{};
+        CHECK(generate_multiact(small.s, sc, &small.gate, TTS_PROMPT, seed, &gp, &mp, out.data(), nullptr, &rep, &e) ==
+              MA_ERR_INVALID_ARG);
+        CHECK(has(e, "max_batch"));
+    }
+}
+
+TEST_CASE("test-time scaling with the T2M evaluator twin picks the lowest-err candidate") {
+    tts_fixture fx(4);
+    // The twins' attention is nearly uniform: a large η makes the candidates differ.
+    fx.gate.rules.eta = 200.0f;
+    ma_evaluator* ev =
+        ma_evaluator_load(ma_test::fixture("evaluator/eval_full.mact").c_str(), ma_model_default_params(), &fx.err);
+    REQUIRE_MESSAGE(ev, fx.err.message);
+    ma_generate_params gp = ma_generate_default_params();
+    gp.n_frames = 40;
+    const uint64_t seed = 11;
+    const size_t per = (size_t)40 * MA_N_FEATURES;
+    std::vector<float> out(per), joints((size_t)40 * MA_N_JOINTS * 3);
+    ma_multiact_params mp = ma_multiact_default_params();
+    mp.token_mode = MA_TOKEN_MODE_TTS;
+    ma_multiact_report rep{};
+    REQUIRE(ma_generate_multiact(fx.s, ev, &fx.gate, TTS_PROMPT, seed, &gp, &mp, out.data(), joints.data(), &rep,
+                                 &fx.err) == MA_OK);
+    REQUIRE(rep.n_tried == 4);
+    // Independently: the backbone and each candidate generated on its own and scored.
+    std::vector<float> f(per);
+    ma_deviation d{};
+    REQUIRE(ma_generate(fx.s, &TTS_PROMPT, &seed, 1, &gp, f.data(), nullptr, &fx.err) == MA_OK);
+    REQUIRE(ma_eval_deviation(ev, &TTS_PROMPT, f.data(), 1, 40, &d, &fx.err) == MA_OK);
+    CHECK(rep.backbone.dual == doctest::Approx(d.dual).epsilon(1e-5));
+    CHECK(rep.backbone.n_parts == 2);
+    int32_t best = -1;
+    float best_err = 0;
+    std::vector<float> best_f;
+    for (int32_t i = 0; i < rep.n_tried; i++) {
+        ma_guidance_params gd = ma_guidance_default_params();
+        gd.mode = MA_MODE_FIXED;
+        gd.layer = 4;
+        gd.tstop = 47;
+        gd.tokens[0] = rep.tried_tokens[i];
+        gd.eta = 200.0f;
+        REQUIRE(ma_generate_guided(fx.s, &TTS_PROMPT, &seed, 1, &gp, &gd, f.data(), nullptr, &fx.err) == MA_OK);
+        REQUIRE(ma_eval_deviation(ev, &TTS_PROMPT, f.data(), 1, 40, &d, &fx.err) == MA_OK);
+        CHECK(rep.tried[i].dual == doctest::Approx(d.dual).epsilon(1e-4));
+        { char b[128]; std::snprintf(b, sizeof b, "token %d err %.9g", (int)rep.tried_tokens[i], (double)d.dual); MESSAGE(b); }
+        if (best < 0 || d.dual < best_err) best = i, best_err = d.dual, best_f = f;
+    }
+    CHECK(rep.winner == best);
+    CHECK(rep.err == doctest::Approx(best_err).epsilon(1e-4));
+    CHECK(ma_test::max_abs_diff(out.data(), best_f.data(), per) < 1e-3 * (1 + ma_test::max_abs(best_f.data(), per)));
+    ma_evaluator_free(ev);
+}
