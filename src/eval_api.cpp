@@ -11,6 +11,10 @@ struct ma_evaluator {
     ma::evaluator ev;
 };
 
+namespace ma {
+evaluator* evaluator_of(ma_evaluator* ev) { return ev ? &ev->ev : nullptr; }
+}  // namespace ma
+
 namespace {
 
 ma_status prepare_text(ma_evaluator* e, const char* text, ma::text_input* in, ma_error* err) {

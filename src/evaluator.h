@@ -69,4 +69,7 @@ ma_status motion_embedding_normalized(evaluator* ev, const float* motion, int32_
                                       ma_error* err);
 ma_status text_embedding(evaluator* ev, const text_input& in, float* emb, ma_error* err);
 
+// The internal evaluator of a public handle (eval_api.cpp), or null.
+evaluator* evaluator_of(ma_evaluator* ev);
+
 }  // namespace ma
