@@ -4,6 +4,10 @@
 
 #include "commands.h"
 
+namespace cli {
+int cmd_eval(int argc, char** argv, int first);  // cmd_eval.cpp
+}
+
 static void usage(FILE* f) {
     std::fprintf(f,
                  "multiact %s — text to human motion (MDM + DistilBERT, MultiAct guidance) on the CPU\n\n"
@@ -12,7 +16,8 @@ static void usage(FILE* f) {
                  "  generate   make motions from a prompt; writes results.npy, features.npy,\n"
                  "             joints.json, filmstrip.png and one GIF per sample\n"
                  "  tokens     show how a prompt is tokenized\n"
-                 "  info       describe a model file\n\n"
+                 "  info       describe a model file\n"
+                 "  eval       score motions against their prompt with the T2M evaluator (dual MM-dist)\n\n"
                  "`multiact COMMAND --help` lists the options of a command.\n",
                  ma_version_string());
 }
@@ -34,5 +39,6 @@ int main(int argc, char** argv) {
     if (!std::strcmp(cmd, "generate")) return cli::cmd_generate(argc, argv, 2);
     if (!std::strcmp(cmd, "tokens")) return cli::cmd_tokens(argc, argv, 2);
     if (!std::strcmp(cmd, "info")) return cli::cmd_info(argc, argv, 2);
+    if (!std::strcmp(cmd, "eval")) return cli::cmd_eval(argc, argv, 2);
     return cli::complain(2, "unknown command '%s' (try multiact --help)", cmd);
 }
