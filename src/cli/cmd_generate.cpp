@@ -369,10 +369,13 @@ int cmd_generate(int argc, char** argv, int first) {
                 (double)T / MA_FPS, MA_FPS, (int)n, n > 1 ? "s" : "", n > 1 ? "s" : "", (unsigned long long)o.seed,
                 n > 1 ? (std::string("..") + std::to_string(o.seed + n - 1)).c_str() : "", o.guidance);
     std::printf("mode     %s\n", theta.c_str());
-    if (!o.attention_out.empty())
-        std::printf("attention layer %d, %d step%s (t = %d..%d) -> %s\n", (int)gd.attention_layer,
-                    (int)cap.steps.size(), cap.steps.size() > 1 ? "s" : "", (int)cap.steps.front(),
-                    (int)cap.steps.back(), o.attention_out.c_str());
+    if (!o.attention_out.empty()) {
+        const std::string span = cap.steps.size() > 1 ? std::to_string(cap.steps.front()) + ".." +
+                                                            std::to_string(cap.steps.back())
+                                                      : std::to_string(cap.steps.front());
+        std::printf("attention layer %d, %d step%s (t = %s) -> %s\n", (int)gd.attention_layer, (int)cap.steps.size(),
+                    cap.steps.size() > 1 ? "s" : "", span.c_str(), o.attention_out.c_str());
+    }
     std::printf("time     %.2f s on %d thread%s (%.2f s per sample); memory %.1f MiB weights + %.1f MiB session\n", secs,
                 (int)threads, threads > 1 ? "s" : "", secs / n, mem.weights_bytes / 1048576.0,
                 (mem.session_bytes + mem.scratch_bytes + mem.guide_bytes) / 1048576.0);

@@ -110,6 +110,7 @@ class GuidedCLI(unittest.TestCase):
         p = run("generate", "--model", self.model, "--frames", "30", "--threads", "2", "--attention-out", out,
                 "--attention-steps", "49", "--out", self.path("png"), PROMPT)
         self.assertEqual(p.returncode, 0, p.stderr)
+        self.assertIn("attention layer 5, 1 step (t = 49)", p.stdout)
         w1, h1 = png_size(os.path.join(out, "attention_s00.png"))
         # One panel: 30 frames x 8 px wide (480 / 30, at most 8), 10 tokens x 16 px tall, plus labels and the bar.
         self.assertGreater(w1, 30 * 8)
