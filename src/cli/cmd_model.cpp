@@ -53,7 +53,8 @@ int cmd_tokens(int argc, char** argv, int first) {
     if (!parse(argc, argv, first, opts, &a, &why)) return complain(2, "tokens: %s", why.c_str());
     if (a.help) {
         print_help(stdout, "multiact tokens [--model PATH] \"text\"",
-                   "Prints the WordPiece ids of \"[CLS] text [SEP]\", their pieces and the word each came from.", opts);
+                   "Prints the WordPiece ids of \"[CLS] text [SEP]\", their pieces, the word each came from and its\n"
+                   "action-detail class, then the candidate tokens ParamGate chooses from (word, position, class).", opts);
         return 0;
     }
     if (a.positional.empty()) return complain(2, "tokens: give the text to tokenize (see --help)");
@@ -73,11 +74,23 @@ int cmd_tokens(int argc, char** argv, int first) {
         ma_model_free(m);
         return complain(1, "tokens: %s", err.message);
     }
-    std::printf("%d tokens\n%5s %7s %5s  %s\n", (int)n, "pos", "id", "word", "piece");
+    // Action-detail class of each word (at its first piece) and the candidate order.
+    std::vector<ma_action_token> cls((size_t)n), cand(MA_MAX_CANDIDATES * 4);
+    int32_t n_cls = 0, n_cand = 0;
+    ma_prompt_word_classes(m, text.c_str(), cls.data(), n, &n_cls, nullptr);
+    ma_action_tokens(m, text.c_str(), cand.data(), (int32_t)cand.size(), &n_cand, nullptr);
+    std::printf("%d tokens\n%5s %7s %5s  %-14s %s\n", (int)n, "pos", "id", "word", "piece", "class");
     for (int32_t i = 0; i < n; i++) {
         const char* piece = ma_token_text(m, ids[i]);
-        std::printf("%5d %7d %5d  %s\n", (int)i, (int)ids[i], (int)words[i], piece ? piece : "?");
+        const char* c = "";
+        for (int32_t k = 0; k < n_cls && k < n; k++)
+            if (cls[(size_t)k].index == i) c = ma_token_class_name(cls[(size_t)k].cls);
+        std::printf("%5d %7d %5d  %-14s %s\n", (int)i, (int)ids[i], (int)words[i], piece ? piece : "?", c);
     }
+    std::printf("action-detail candidates (ParamGate's token choices, in order):");
+    for (int32_t k = 0; k < n_cand && k < (int32_t)cand.size(); k++)
+        std::printf(" %s(pos %d, %s)", cand[(size_t)k].word, (int)cand[(size_t)k].index, ma_token_class_name(cand[(size_t)k].cls));
+    std::printf("%s\n", n_cand ? "" : " none");
     ma_model_free(m);
     return 0;
 }

@@ -6,6 +6,7 @@
 
 namespace cli {
 int cmd_eval(int argc, char** argv, int first);  // cmd_eval.cpp
+int cmd_calibrate(int argc, char** argv, int first);  // cmd_calibrate.cpp
 }
 
 static void usage(FILE* f) {
@@ -17,7 +18,8 @@ static void usage(FILE* f) {
                  "             joints.json, filmstrip.png and one GIF per sample\n"
                  "  tokens     show how a prompt is tokenized\n"
                  "  info       describe a model file\n"
-                 "  eval       score motions against their prompt with the T2M evaluator (dual MM-dist)\n\n"
+                 "  eval       score motions against their prompt with the T2M evaluator (dual MM-dist)\n"
+                 "  calibrate  build the ParamGate rules (dataset, fitted blob, ablation table)\n\n"
                  "`multiact COMMAND --help` lists the options of a command.\n",
                  ma_version_string());
 }
@@ -39,6 +41,7 @@ int main(int argc, char** argv) {
     if (!std::strcmp(cmd, "generate")) return cli::cmd_generate(argc, argv, 2);
     if (!std::strcmp(cmd, "tokens")) return cli::cmd_tokens(argc, argv, 2);
     if (!std::strcmp(cmd, "info")) return cli::cmd_info(argc, argv, 2);
+    if (!std::strcmp(cmd, "calibrate")) return cli::cmd_calibrate(argc, argv, 2);
     if (!std::strcmp(cmd, "eval")) return cli::cmd_eval(argc, argv, 2);
     return cli::complain(2, "unknown command '%s' (try multiact --help)", cmd);
 }
