@@ -1,0 +1,51 @@
+#!/bin/sh
+# Rebuilds the demo world and its models, resumably: every stage skips when its output exists,
+# and the training stages resume from their checkpoints (build/world/*/ckpt.pt) when interrupted.
+#   sh world/build_demo.sh            # everything, seed 8, ~40 min on 2 shared cores
+#   WORK=/tmp/w STEPS_MDM=50 ... sh world/build_demo.sh   # a quick smoke run
+set -eu
+cd "$(dirname "$0")/.."
+PY=${PY:-/usr/bin/python3}
+WORK=${WORK:-build/world}
+SEED=${SEED:-8}
+N_TRAIN=${N_TRAIN:-6000}
+N_TEST=${N_TEST:-400}
+STEPS_TEXT=${STEPS_TEXT:-1000}
+STEPS_MDM=${STEPS_MDM:-1600}
+STEPS_EVAL=${STEPS_EVAL:-2500}
+TYPE=${TYPE:-f16}
+DEMO=${DEMO:-models/demo.mact}
+EVAL=${EVAL:-models/eval.mact}
+mkdir -p "$WORK"
+stage() { echo "== $1 ($(date +%H:%M:%S))"; }
+
+stage "dataset"
+[ -f "$WORK/test.npz" ] || "$PY" world/dataset.py --out "$WORK" --seed "$SEED" --n-train "$N_TRAIN" --n-test "$N_TEST"
+
+stage "text encoder (masked LM)"
+[ -f "$WORK/text/distilbert/pytorch_model.bin" ] || \
+    "$PY" world/train_text.py --data "$WORK" --out "$WORK/text" --steps "$STEPS_TEXT" --seed "$SEED"
+
+stage "evaluator (in the background) and MDM"
+EVAL_PID=""
+if [ ! -f "$WORK/eval/t2m/text_mot_match/model/finest.tar" ]; then
+    "$PY" world/train_eval.py --data "$WORK" --out "$WORK/eval" --steps "$STEPS_EVAL" --seed "$SEED" \
+        > "$WORK/eval.log" 2>&1 &
+    EVAL_PID=$!
+fi
+[ -f "$WORK/mdm/model.pt" ] || \
+    "$PY" world/train_mdm.py --data "$WORK" --text "$WORK/text/distilbert" --out "$WORK/mdm" \
+        --steps "$STEPS_MDM" --seed "$SEED"
+if [ -n "$EVAL_PID" ]; then
+    wait "$EVAL_PID" || { echo "evaluator training failed, see $WORK/eval.log"; exit 1; }
+    tail -n 1 "$WORK/eval.log"
+fi
+
+stage "export through weights_converter/convert.py"
+if [ ! -f "$DEMO" ] || [ ! -f "$EVAL" ] || [ "$WORK/mdm/model.pt" -nt "$DEMO" ]; then
+    "$PY" world/export.py --work "$WORK" --type "$TYPE" --demo "$DEMO" --eval "$EVAL"
+fi
+
+stage "tests"
+"$PY" world/test_world.py
+stage "done"

@@ -1,0 +1,307 @@
+"""Contrastive training of a small T2M-architecture text/motion evaluator on the world
+(networks as evaluator.md §2: MovementConvEncoder, MotionEncoderBiGRUCo, TextEncoderBiGRUCo).
+
+Word vectors: GloVe-like vectors of our own for the world's lemmas: a window-5 co-occurrence
+matrix over the training captions, PPMI, truncated SVD (k = 48, scaled by sqrt of the singular
+values), mapped to 300-d by a fixed random orthonormal projection; sos/eos/unk get small random
+vectors. Tokens are 'lemma/POS' from captions.LEXICON, wrapped as the dataset does (sos, <= 20
+tokens, eos, unk padding to 22), POS one-hots with the VIP lists (evaluator.md §5.3).
+Motion: features normalized with the evaluator statistics (here the training Mean / group Std,
+float64), lengths cut to a multiple of 4, zero padding to 196, contacts dropped (259 dims).
+Loss: T2M's contrastive loss (margin 10): squared distance for matching pairs, squared hinge
+(10 - d) for every other pair in the batch whose clips differ in primitive / side / style. The
+movement encoder is trained jointly (T2M pre-trains it as an autoencoder; we do not).
+Resumable from OUT/ckpt.pt.
+
+    /usr/bin/python3 world/train_eval.py --data build/world --out build/world/eval --steps 2000
+writes OUT/t2m/text_mot_match/model/finest.tar, OUT/glove/our_vab_{data.npy,words.pkl,idx.pkl},
+OUT/t2m_mean.npy, OUT/t2m_std.npy.
+"""
+import argparse
+import json
+import math
+import os
+import pickle
+import sys
+import time
+
+import numpy as np
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+import captions as C  # noqa: E402
+import dataset  # noqa: E402
+
+HP = dict(dim_word=300, dim_pos=15, text_hidden=128, motion_hidden=192, coemb=128, movement_hidden=128,
+          movement_latent=128, dim_pose=263, max_text_len=20, max_motion_length=196, unit_length=4)
+POS = ["VERB", "NOUN", "DET", "ADP", "NUM", "AUX", "PRON", "ADJ", "ADV", "Loc_VIP", "Body_VIP", "Obj_VIP",
+       "Act_VIP", "Desc_VIP", "OTHER"]
+VIP = {
+    "Loc_VIP": "left right clockwise counterclockwise anticlockwise forward back backward up down straight curve",
+    "Body_VIP": "arm chin foot feet face hand mouth leg waist eye knee shoulder thigh",
+    "Obj_VIP": "stair dumbbell chair window floor car ball handrail baseball basketball",
+    "Act_VIP": "walk run swing pick bring kick put squat throw hop dance jump turn stumble dance stop sit lift lower "
+               "raise wash stand kneel stroll rub bend balance flap jog shuffle lean rotate spin spread climb",
+    "Desc_VIP": "slowly carefully fast careful slow quickly happy angry sad happily angrily sadly",
+}
+
+
+class MovementConvEncoder(nn.Module):
+    def __init__(self, inp, hid, out):
+        super().__init__()
+        self.main = nn.Sequential(nn.Conv1d(inp, hid, 4, 2, 1), nn.Dropout(0.2), nn.LeakyReLU(0.2, inplace=True),
+                                  nn.Conv1d(hid, out, 4, 2, 1), nn.Dropout(0.2), nn.LeakyReLU(0.2, inplace=True))
+        self.out_net = nn.Linear(out, out)
+
+    def forward(self, x):
+        return self.out_net(self.main(x.permute(0, 2, 1)).permute(0, 2, 1))
+
+
+class BiGRUCo(nn.Module):
+    """TextEncoderBiGRUCo (word_size given) or MotionEncoderBiGRUCo (word_size None)."""
+
+    def __init__(self, inp, hid, out, word_size=None, pos_size=15):
+        super().__init__()
+        self.text = word_size is not None
+        if self.text:
+            self.pos_emb = nn.Linear(pos_size, word_size)
+            self.input_emb = nn.Linear(word_size, hid)
+            self.output_net = nn.Sequential(nn.Linear(2 * hid, out), nn.LayerNorm(out), nn.LeakyReLU(0.2, True),
+                                            nn.Linear(out, out))
+        else:
+            self.input_emb = nn.Linear(inp, hid)
+            self.output_net = nn.Sequential(nn.Linear(2 * hid, hid), nn.LayerNorm(hid), nn.LeakyReLU(0.2, True),
+                                            nn.Linear(hid, out))
+        self.gru = nn.GRU(hid, hid, batch_first=True, bidirectional=True)
+        self.hidden = nn.Parameter(torch.randn((2, 1, hid), requires_grad=True))
+
+    def forward(self, x, lens, pos=None):
+        if self.text:
+            x = x + self.pos_emb(pos)
+        h = self.input_emb(x)
+        h0 = self.hidden.repeat(1, x.shape[0], 1)
+        packed = nn.utils.rnn.pack_padded_sequence(h, lens.cpu(), batch_first=True, enforce_sorted=False)
+        _, hn = self.gru(packed, h0)
+        return self.output_net(torch.cat([hn[0], hn[1]], -1))
+
+
+def glove_like(token_lists, dim=300, k=48, seed=0):
+    words = ["sos", "eos", "unk"]
+    for toks in token_lists:
+        for t in toks:
+            w = t.split("/")[0]
+            if w not in words:
+                words.append(w)
+    idx = {w: i for i, w in enumerate(words)}
+    V = len(words)
+    M = np.zeros((V, V))
+    for toks in token_lists:
+        ids = [idx[t.split("/")[0]] for t in toks]
+        for i, a in enumerate(ids):
+            for j in range(max(0, i - 5), min(len(ids), i + 6)):
+                if j != i:
+                    M[a, ids[j]] += 1.0 / abs(i - j)
+    tot = M.sum()
+    pr = M.sum(1, keepdims=True) / tot
+    pc = M.sum(0, keepdims=True) / tot
+    with np.errstate(divide="ignore"):
+        pmi = np.log(np.maximum(M / tot, 1e-30) / np.maximum(pr * pc, 1e-30))
+    ppmi = np.where(M > 0, np.maximum(pmi, 0), 0)
+    U, S, _ = np.linalg.svd(ppmi)
+    k = min(k, V - 1)
+    E = U[:, :k] * np.sqrt(S[:k])
+    rng = np.random.default_rng(seed)
+    Q, _ = np.linalg.qr(rng.standard_normal((dim, k)))
+    E = E @ Q.T
+    E[:3] = rng.standard_normal((3, dim)) * 0.05
+    E /= np.maximum(np.linalg.norm(E, axis=1, keepdims=True), 1e-6)
+    return words, idx, E.astype(np.float32)
+
+
+def text_arrays(tokens, idx, E):
+    """(word vectors [22,300], pos one-hots [22,15], sent_len) as the T2M dataset builds them."""
+    toks = list(tokens)[:20]
+    toks = ["sos/OTHER"] + toks + ["eos/OTHER"]
+    n = len(toks)
+    toks += ["unk/OTHER"] * (22 - n)
+    vip = {w: k for k, ws in VIP.items() for w in ws.split()}
+    wv = np.zeros((22, E.shape[1]), np.float32)
+    oh = np.zeros((22, 15), np.float32)
+    for i, t in enumerate(toks):
+        w, p = t.split("/")
+        if w in idx:
+            wv[i] = E[idx[w]]
+            oh[i, POS.index(vip[w] if w in vip else (p if p in POS else "OTHER"))] = 1
+        else:
+            wv[i] = E[idx["unk"]]
+            oh[i, 14] = 1
+    return wv, oh, n
+
+
+def spec_key(s):
+    one = s["upper"] in ("wave_one", "raise_one", "punch", "point", "dribble", "drink", "scratch_head")
+    return (s["loco"], s["upper"], s["style"], s["side"] if one else -1)
+
+
+class Evaluator(nn.Module):
+    def __init__(self):
+        super().__init__()
+        h = HP
+        self.movement_encoder = MovementConvEncoder(h["dim_pose"] - 4, h["movement_hidden"], h["movement_latent"])
+        self.motion_encoder = BiGRUCo(h["movement_latent"], h["motion_hidden"], h["coemb"])
+        self.text_encoder = BiGRUCo(None, h["text_hidden"], h["coemb"], word_size=h["dim_word"])
+
+    def motion(self, x, lens):
+        m = self.movement_encoder(x[..., :-4])
+        return self.motion_encoder(m, lens // 4)
+
+    def textemb(self, wv, oh, n):
+        return self.text_encoder(wv, n, oh)
+
+
+def motion_batch(X, off, lens, idx, rng, crop=True):
+    x = torch.zeros(len(idx), 196, 263)
+    L = np.zeros(len(idx), np.int64)
+    for b, i in enumerate(idx):
+        n = int(lens[i])
+        if crop and rng.uniform() < 0.3 and n >= 48:   # T2M's random -1 unit crop variation
+            n -= 4
+        n = min(n, 196) // 4 * 4
+        s0 = off[i] + (int(rng.integers(lens[i] - n + 1)) if crop else 0)
+        x[b, :n] = X[s0:s0 + n]
+        L[b] = n
+    return x, torch.from_numpy(L)
+
+
+def r_precision(model, X, off, lens, T, specs, rng, pool=32, rounds=4):
+    """Top-1/2/3 retrieval rate of the matching caption among `pool` (evaluator.md §7.2)."""
+    hits = np.zeros(3)
+    tot = 0
+    keys = [spec_key(s) for s in specs]
+    with torch.no_grad():
+        for _ in range(rounds):
+            perm = rng.permutation(len(lens))
+            for s in range(0, len(perm) - pool + 1, pool):
+                idx = perm[s:s + pool]
+                x, L = motion_batch(X, off, lens, idx, rng, crop=False)
+                mo = model.motion(x, L)
+                wv, oh, n = (torch.stack([T[i][j] for i in idx]) for j in range(3))
+                te = model.textemb(wv, oh, n)
+                d = torch.cdist(te, mo)
+                order = d.argsort(1)
+                for r in range(pool):
+                    # a caption counts as matched by any clip of the same primitive combination
+                    same = [k for k in range(pool) if keys[idx[k]] == keys[idx[r]]]
+                    rank = min(int((order[r] == k).nonzero()[0]) for k in same)
+                    hits += np.array([rank < 1, rank < 2, rank < 3])
+                    tot += 1
+    return hits / max(tot, 1)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--data", default="build/world")
+    ap.add_argument("--out", default="build/world/eval")
+    ap.add_argument("--steps", type=int, default=2000)
+    ap.add_argument("--batch", type=int, default=64)
+    ap.add_argument("--lr", type=float, default=1e-3)
+    ap.add_argument("--seed", type=int, default=8)
+    a = ap.parse_args()
+    torch.set_num_threads(1)
+    torch.manual_seed(a.seed)
+    os.makedirs(a.out, exist_ok=True)
+    d = dataset.load_split(os.path.join(a.data, "train.npz"))
+    te_d = dataset.load_split(os.path.join(a.data, "test.npz"))
+    mean = np.load(os.path.join(a.data, "Mean.npy")).astype(np.float64)
+    std = np.load(os.path.join(a.data, "Std.npy")).astype(np.float64)
+    X = torch.from_numpy((d["features"] - mean) / std).float()
+    Xte = torch.from_numpy((te_d["features"] - mean) / std).float()
+    toks = [[C.pos_tokens(c) for c in cs] for cs in d["captions"]]
+    words, idx, E = glove_like([t for ts in toks for t in ts], seed=a.seed)
+    for cs in te_d["captions"]:      # the test captions only use words seen in training
+        for c in cs:
+            assert all(t.split("/")[0] in idx for t in C.pos_tokens(c)), c
+
+    def arrays(tl):
+        wv, oh, n = text_arrays(tl, idx, E)
+        return torch.from_numpy(wv), torch.from_numpy(oh), torch.tensor(n)
+    TA = [[arrays(t) for t in ts] for ts in toks]
+    TE = [arrays(C.pos_tokens(cs[0])) for cs in te_d["captions"]]
+    n_val = min(300, len(d["lengths"]) // 5)
+    n_tr = len(d["lengths"]) - n_val
+    keys = [spec_key(s) for s in d["specs"]]
+    model = Evaluator()
+    opt = torch.optim.Adam(model.parameters(), lr=a.lr)
+    ck = os.path.join(a.out, "ckpt.pt")
+    step, log = 0, []
+    if os.path.exists(ck):
+        s = torch.load(ck)
+        model.load_state_dict(s["model"])
+        opt.load_state_dict(s["opt"])
+        step, log = s["step"], s["log"]
+        print("resuming at step %d" % step)
+    rng = np.random.default_rng(a.seed + step)
+    t0 = time.time()
+    model.train()
+    margin = 10.0
+    while step < a.steps:
+        lr = a.lr * 0.5 * (1 + math.cos(math.pi * step / a.steps))
+        for g in opt.param_groups:
+            g["lr"] = lr
+        bi = rng.integers(n_tr, size=a.batch)
+        x, L = motion_batch(X, d["offsets"], d["lengths"], bi, rng)
+        cj = rng.integers(3, size=a.batch)
+        wv, oh, n = (torch.stack([TA[i][c][j] for i, c in zip(bi, cj)]) for j in range(3))
+        mo = model.motion(x, L)
+        tx = model.textemb(wv, oh, n)
+        dist = torch.cdist(tx, mo)
+        k = np.array([hash(keys[i]) for i in bi])
+        neg = torch.from_numpy(k[:, None] != k[None, :])
+        pos = torch.eye(a.batch, dtype=torch.bool)
+        loss = (dist[pos] ** 2).mean() + (F.relu(margin - dist[neg]) ** 2).mean()
+        opt.zero_grad()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
+        opt.step()
+        step += 1
+        log.append(float(loss))
+        if step % 100 == 0:
+            print("step %d loss %.4f (last-100 mean %.4f) %.1f s" % (step, float(loss), np.mean(log[-100:]),
+                                                                     time.time() - t0), flush=True)
+        if step % 200 == 0 or step == a.steps:
+            torch.save({"model": model.state_dict(), "opt": opt.state_dict(), "step": step, "log": log}, ck)
+    model.eval()
+    erng = np.random.default_rng(a.seed + 99)
+    vsel = np.arange(n_tr, n_tr + n_val)
+    voff = d["offsets"][vsel]
+    vlen = d["lengths"][vsel]
+    VT = [TA[i][0] for i in vsel]
+    r_val = r_precision(model, X, voff, vlen, VT, [d["specs"][i] for i in vsel], erng)
+    r_te = r_precision(model, Xte, te_d["offsets"], te_d["lengths"], TE, te_d["specs"], erng)
+    print("evaluator R-precision top1/2/3: validation (train distribution) %s, held-out composites %s" % (
+        np.round(r_val, 3), np.round(r_te, 3)))
+    mdir = os.path.join(a.out, "t2m", "text_mot_match", "model")
+    os.makedirs(mdir, exist_ok=True)
+    torch.save({"text_encoder": model.text_encoder.state_dict(), "motion_encoder": model.motion_encoder.state_dict(),
+                "movement_encoder": model.movement_encoder.state_dict(), "opt_evaluator": opt.state_dict(),
+                "epoch": int(step * a.batch // n_tr), "iter": step}, os.path.join(mdir, "finest.tar"))
+    gdir = os.path.join(a.out, "glove")
+    os.makedirs(gdir, exist_ok=True)
+    np.save(os.path.join(gdir, "our_vab_data.npy"), E)
+    with open(os.path.join(gdir, "our_vab_words.pkl"), "wb") as f:
+        pickle.dump(words, f, protocol=3)
+    with open(os.path.join(gdir, "our_vab_idx.pkl"), "wb") as f:
+        pickle.dump(idx, f, protocol=3)
+    np.save(os.path.join(a.out, "t2m_mean.npy"), mean)
+    np.save(os.path.join(a.out, "t2m_std.npy"), std)
+    with open(os.path.join(a.out, "log.json"), "w") as f:
+        json.dump({"steps": step, "final_loss_mean100": float(np.mean(log[-100:])), "loss": log[::10],
+                   "r_precision_val": r_val.tolist(), "r_precision_heldout": r_te.tolist(),
+                   "n_words": len(words)}, f)
+
+
+if __name__ == "__main__":
+    main()
