@@ -602,3 +602,28 @@ TEST_CASE("test-time scaling with the T2M evaluator twin picks the lowest-err ca
     CHECK(ma_test::max_abs_diff(out.data(), best_f.data(), per) < 1e-3 * (1 + ma_test::max_abs(best_f.data(), per)));
     ma_evaluator_free(ev);
 }
+
+TEST_CASE("paramgate blob: resealed random corruptions are rejected or parse to valid rules, never crash") {
+    const std::vector<uint8_t> good = blob_of(sample_rules());
+    std::mt19937 rng(3);
+    int rejected = 0;
+    for (int trial = 0; trial < 3000; trial++) {
+        std::vector<uint8_t> b = good;
+        const int flips = 1 + (int)(rng() % 4);
+        for (int k = 0; k < flips; k++)
+            b[PARAMGATE_HEADER + rng() % (b.size() - PARAMGATE_HEADER)] = (uint8_t)rng();
+        if (rng() % 4 == 0) b.resize(PARAMGATE_HEADER + rng() % (b.size() - PARAMGATE_HEADER));
+        for (int i = 0; i < 8; i++) b[16 + (size_t)i] = (uint8_t)((uint64_t)(b.size() - PARAMGATE_HEADER) >> (8 * i));
+        reseal(&b);
+        paramgate_rules r;
+        ma_error err{};
+        const ma_status st = paramgate_parse(b.data(), b.size(), &r, &err);
+        if (st != MA_OK) {
+            rejected++;
+            CHECK(err.message[0] != '\0');
+        } else {
+            CHECK(paramgate_validate(r, nullptr) == MA_OK);
+        }
+    }
+    CHECK(rejected > 1000);
+}
