@@ -68,21 +68,14 @@ uint32_t get_u32(const uint8_t* q) {
 }  // namespace
 
 void paramgate_rules::add_reference(const std::string& prompt, int32_t best_layer, const float* emb) {
-    float amax = 0;
-    for (int32_t i = 0; i < dim; i++) amax = std::fmax(amax, std::fabs(emb[i]));
-    const float scale = amax / 127.0f;
     ref_prompts.push_back(prompt);
     ref_layer.push_back(best_layer);
-    ref_scale.push_back(scale);
-    for (int32_t i = 0; i < dim; i++) {
-        const float q = scale > 0 ? std::nearbyint(emb[i] / scale) : 0.0f;
-        ref_emb.push_back((int8_t)std::fmax(-127.0f, std::fmin(127.0f, q)));
-    }
+    for (int32_t i = 0; i < dim; i++) ref_emb.push_back(f32_to_f16(emb[i]));
 }
 
 void paramgate_rules::reference(int32_t r, float* out) const {
-    const int8_t* q = ref_emb.data() + (size_t)r * dim;
-    for (int32_t i = 0; i < dim; i++) out[i] = ref_scale[r] * (float)q[i];
+    const uint16_t* q = ref_emb.data() + (size_t)r * dim;
+    for (int32_t i = 0; i < dim; i++) out[i] = f16_to_f32(q[i]);
 }
 
 ma_status paramgate_validate(const paramgate_rules& g, ma_error* err) {
@@ -119,7 +112,7 @@ ma_status paramgate_validate(const paramgate_rules& g, ma_error* err) {
     if (g.dim < 1 || g.dim > 4096) return fail(err, MA_ERR_FORMAT, "paramgate: embedding width %d outside 1..4096", (int)g.dim);
     const size_t n = g.ref_prompts.size();
     if (n > 65536) return fail(err, MA_ERR_FORMAT, "paramgate: %zu references (at most 65536)", n);
-    if (g.ref_layer.size() != n || g.ref_scale.size() != n || g.ref_emb.size() != n * (size_t)g.dim)
+    if (g.ref_layer.size() != n || g.ref_emb.size() != n * (size_t)g.dim)
         return fail(err, MA_ERR_FORMAT, "paramgate: reference arrays disagree in length");
     for (size_t r = 0; r < n; r++) {
         bool known = false;
@@ -127,10 +120,11 @@ ma_status paramgate_validate(const paramgate_rules& g, ma_error* err) {
         if (!known)
             return fail(err, MA_ERR_FORMAT, "paramgate: reference %zu has layer %d, not one of the candidate layers", r,
                         (int)g.ref_layer[r]);
-        if (!std::isfinite(g.ref_scale[r]) || g.ref_scale[r] < 0)
-            return fail(err, MA_ERR_FORMAT, "paramgate: reference %zu has an invalid scale", r);
         if (g.ref_prompts[r].size() > 4096)
             return fail(err, MA_ERR_FORMAT, "paramgate: reference %zu prompt longer than 4096 bytes", r);
+        for (int32_t i = 0; i < g.dim; i++)
+            if ((g.ref_emb[r * (size_t)g.dim + (size_t)i] & 0x7c00u) == 0x7c00u)
+                return fail(err, MA_ERR_FORMAT, "paramgate: reference %zu embedding has a non-finite value", r);
     }
     return MA_OK;
 }
@@ -152,11 +146,10 @@ ma_status paramgate_serialize(const paramgate_rules& g, std::vector<uint8_t>* ou
     put_u32(&p, (uint32_t)g.ref_prompts.size());
     for (size_t r = 0; r < g.ref_prompts.size(); r++) {
         put_u32(&p, (uint32_t)g.ref_layer[r]);
-        put_f32(&p, g.ref_scale[r]);
         put_u32(&p, (uint32_t)g.ref_prompts[r].size());
         for (char c : g.ref_prompts[r]) p.push_back((uint8_t)c);
     }
-    for (int8_t q : g.ref_emb) p.push_back((uint8_t)q);
+    for (uint16_t h : g.ref_emb) p.push_back((uint8_t)(h & 0xff)), p.push_back((uint8_t)(h >> 8));
     out->clear();
     out->reserve(PARAMGATE_HEADER + p.size());
     for (char c : MAGIC) out->push_back((uint8_t)c);
@@ -218,22 +211,21 @@ ma_status paramgate_parse(const void* data, size_t size, paramgate_rules* out, m
     g.dim = (int32_t)dim;
     for (uint32_t i = 0; i < nref; i++) {
         int32_t layer;
-        float scale;
         uint32_t len;
         const uint8_t* text;
-        if (!r.i32(&layer) || !r.f32(&scale) || !r.u32(&len))
+        if (!r.i32(&layer) || !r.u32(&len))
             return fail(err, MA_ERR_FORMAT, "paramgate blob truncated in reference %u", i);
         if (len > 4096 || !r.take(len, &text))
             return fail(err, MA_ERR_FORMAT, "paramgate blob: reference %u prompt length %u exceeds the data", i, len);
         g.ref_layer.push_back(layer);
-        g.ref_scale.push_back(scale);
         g.ref_prompts.emplace_back(reinterpret_cast<const char*>(text), len);
     }
     const uint8_t* emb;
     uint64_t eb;
-    if (!mul_ok(nref, dim, &eb) || !r.take((size_t)eb, &emb))
-        return fail(err, MA_ERR_FORMAT, "paramgate blob truncated in the embeddings (%u x %u bytes)", nref, dim);
-    g.ref_emb.assign(reinterpret_cast<const int8_t*>(emb), reinterpret_cast<const int8_t*>(emb) + eb);
+    if (!mul_ok((uint64_t)nref * 2u, dim, &eb) || !r.take((size_t)eb, &emb))
+        return fail(err, MA_ERR_FORMAT, "paramgate blob truncated in the embeddings (%u x %u halves)", nref, dim);
+    g.ref_emb.resize((size_t)nref * dim);
+    for (size_t i = 0; i < g.ref_emb.size(); i++) g.ref_emb[i] = (uint16_t)(emb[2 * i] | emb[2 * i + 1] << 8);
     if (r.at != r.n)
         return fail(err, MA_ERR_FORMAT, "paramgate blob: %zu bytes after the embeddings", r.n - r.at);
     ma_status st = paramgate_validate(g, err);
@@ -284,10 +276,10 @@ int32_t paramgate_nearest(const paramgate_rules& g, const float* cls, float* dis
     int32_t best = -1;
     double bd = 0;
     for (int32_t r = 0; r < g.n_refs(); r++) {
-        const int8_t* q = g.ref_emb.data() + (size_t)r * g.dim;
+        const uint16_t* q = g.ref_emb.data() + (size_t)r * g.dim;
         double d = 0;
         for (int32_t i = 0; i < g.dim; i++) {
-            const double e = (double)cls[i] - (double)g.ref_scale[r] * q[i];
+            const double e = (double)cls[i] - (double)f16_to_f32(q[i]);
             d += e * e;
         }
         if (best < 0 || d < bd) {

@@ -16,9 +16,8 @@
 //     u32 n_steps (1..64)   i32 steps[n_steps]              T as t0 > t1 > …, each -1..999
 //     f32 kappa[n_steps - 1]   κ0 <= κ1 <= … (finite): err <= κ0 → t0, κ(i-1) < err <= κ(i) → t(i), else last
 //     u32 dim (1..4096)     u32 n_refs (0..65536)
-//     n_refs references:    i32 best_layer (one of S); f32 scale (finite, >= 0);
-//                           u32 text_len (0..4096); text bytes (the prompt)
-//     i8 emb[n_refs][dim]   [CLS] embedding of reference r ≈ scale_r · emb[r][:] (symmetric int8)
+//     n_refs references:    i32 best_layer (one of S); u32 text_len (0..4096); text bytes (the prompt)
+//     f16 emb[n_refs][dim]  [CLS] embedding of each reference, IEEE half (finite)
 //   The payload must end exactly after the embeddings.
 #pragma once
 
@@ -44,13 +43,12 @@ struct paramgate_rules {
     int32_t  dim = 0;                       // [CLS] width (the text encoder's)
     std::vector<std::string> ref_prompts;
     std::vector<int32_t> ref_layer;         // ℓ̄ of each reference
-    std::vector<float>   ref_scale;         // int8 scale per reference
-    std::vector<int8_t>  ref_emb;           // [n_refs][dim]
+    std::vector<uint16_t> ref_emb;          // [n_refs][dim] f16
 
     int32_t n_refs() const { return (int32_t)ref_prompts.size(); }
-    // Quantizes and appends one reference (emb of `dim` floats).
+    // Appends one reference (emb of `dim` floats, stored as f16).
     void add_reference(const std::string& prompt, int32_t best_layer, const float* emb);
-    // Dequantized embedding of reference r into out[dim].
+    // Embedding of reference r (f16 → f32) into out[dim].
     void reference(int32_t r, float* out) const;
 };
 

@@ -91,15 +91,16 @@ TEST_CASE("paramgate blob: round trip keeps every field") {
     CHECK(r.ref_prompts == g.ref_prompts);
     CHECK(r.ref_layer == g.ref_layer);
     CHECK(r.ref_emb == g.ref_emb);
-    // int8 quantization: within half a step of the original embedding.
+    // f16 storage: within half an f16 ulp of the original embedding.
     std::vector<float> e(16), q(16);
     for (int32_t i = 0; i < 16; i++) e[(size_t)i] = std::sin(0.7f * (float)(i + 1) * 2.0f);
     r.reference(1, q.data());
-    for (int32_t i = 0; i < 16; i++) CHECK(std::fabs(q[(size_t)i] - e[(size_t)i]) <= 0.5f * r.ref_scale[1] + 1e-7f);
-    // Header + payload: 32 + 16 (mode..iters) + 4+12 + 4+12 + 8 + 8 + refs + 48 embedding bytes.
+    for (int32_t i = 0; i < 16; i++)
+        CHECK(std::fabs(q[(size_t)i] - e[(size_t)i]) <= std::ldexp(std::fabs(e[(size_t)i]), -11) + 1e-7f);
+    // Header + payload: 32 + 16 (mode..iters) + 4+12 + 4+12 + 8 + 8 + refs + 3·16 halves.
     size_t refs = 0;
-    for (const auto& p : g.ref_prompts) refs += 12 + p.size();
-    CHECK(b.size() == 32 + 16 + 16 + 16 + 8 + 8 + refs + 48);
+    for (const auto& p : g.ref_prompts) refs += 8 + p.size();
+    CHECK(b.size() == 32 + 16 + 16 + 16 + 8 + 8 + refs + 96);
 }
 
 TEST_CASE("paramgate blob: corrupt, truncated, wrong version and malformed blobs get clear errors") {
@@ -298,19 +299,18 @@ TEST_CASE("paramgate: t̂ by thresholds and ℓ by nearest [CLS] neighbour") {
     CHECK(paramgate_step(g, 9.0f) == 46);
     g.ref_prompts.clear();
     g.ref_layer.clear();
-    g.ref_scale.clear();
     g.ref_emb.clear();
-    const float a[4] = {1.27f, 0, 0, 0}, b[4] = {0, 1.27f, 0, 0}, c[4] = {0, 1.27f, 0, 0};
+    const float a[4] = {1.25f, 0, 0, 0}, b[4] = {0, 1.25f, 0, 0}, c[4] = {0, 1.25f, 0, 0};  // exact in f16
     g.add_reference("a", 3, a);
     g.add_reference("b", 5, b);
     g.add_reference("c", 4, c);  // same as b: the lower index wins
     float d = -1;
-    const float q[4] = {0.27f, 1.27f, 0, 0};
+    const float q[4] = {0.25f, 1.25f, 0, 0};
     CHECK(paramgate_nearest(g, q, &d) == 1);
-    CHECK(d == doctest::Approx(0.27).epsilon(1e-5));
+    CHECK(d == doctest::Approx(0.25).epsilon(1e-6));
     const float q2[4] = {1.0f, 0, 0, 1.0f};
     CHECK(paramgate_nearest(g, q2, &d) == 0);
-    CHECK(d == doctest::Approx(std::sqrt(0.27 * 0.27 + 1.0)).epsilon(1e-5));
+    CHECK(d == doctest::Approx(std::sqrt(0.25 * 0.25 + 1.0)).epsilon(1e-6));
     CHECK(paramgate_nearest(paramgate_rules{}, q, &d) == -1);
 }
 
