@@ -111,8 +111,9 @@ test-cpp: $(TESTBIN) fixtures
 
 test: test-py test-cpp
 
-asan:
-	$(MAKE) BUILD=build-asan OPT="-O1 -g" SAN="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all" test-cpp
+# The sanitizer build reuses the fixtures of the main build.
+asan: fixtures
+	$(MAKE) BUILD=build-asan FIXDIR=$(FIXDIR) OPT="-O1 -g" SAN="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all" test-cpp
 
 bench: $(BENCH_BIN) $(CLI) fixtures
 	$(PY) bench/run.py --build $(BUILD)
@@ -120,7 +121,7 @@ bench: $(BENCH_BIN) $(CLI) fixtures
 deps:
 	apt-get update -qq
 	DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
-	    g++ make doctest-dev libstb-dev python3-torch python3-numpy libopenblas0-openmp nodejs npm
+	    g++ make doctest-dev libstb-dev python3-torch python3-numpy python3-pil libopenblas0-openmp nodejs npm
 
 clean:
 	rm -rf build build-asan
