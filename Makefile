@@ -121,7 +121,8 @@ bench: $(BENCH_BIN) $(CLI) fixtures
 deps:
 	apt-get update -qq
 	DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
-	    g++ make doctest-dev libstb-dev python3-torch python3-numpy python3-pil libopenblas0-openmp nodejs npm
+	    g++ make doctest-dev libstb-dev python3-torch python3-numpy python3-pil libopenblas0-openmp
+	command -v npm >/dev/null || DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends nodejs npm
 
 clean:
 	rm -rf build build-asan
