@@ -11,7 +11,8 @@ SEED=${SEED:-8}
 N_TRAIN=${N_TRAIN:-6000}
 N_TEST=${N_TEST:-400}
 STEPS_TEXT=${STEPS_TEXT:-1000}
-STEPS_MDM=${STEPS_MDM:-1600}
+# The shipped MDM: 1600 steps (cosine schedule for 1600), then resumed to 2000 (schedule for 2000).
+STEPS_MDM=${STEPS_MDM:-"1600 2000"}
 STEPS_EVAL=${STEPS_EVAL:-2500}
 TYPE=${TYPE:-f16}
 DEMO=${DEMO:-models/demo.mact}
@@ -33,9 +34,16 @@ if [ ! -f "$WORK/eval/t2m/text_mot_match/model/finest.tar" ]; then
         > "$WORK/eval.log" 2>&1 &
     EVAL_PID=$!
 fi
-[ -f "$WORK/mdm/model.pt" ] || \
-    "$PY" world/train_mdm.py --data "$WORK" --text "$WORK/text/distilbert" --out "$WORK/mdm" \
-        --steps "$STEPS_MDM" --seed "$SEED"
+for S in $STEPS_MDM; do LAST=$S; done
+DONE=$("$PY" -c "import json,sys; print(json.load(open(sys.argv[1]))['steps'])" "$WORK/mdm/log.json" 2>/dev/null || echo 0)
+if [ ! -f "$WORK/mdm/model.pt" ] || [ "$DONE" != "$LAST" ]; then
+    for S in $STEPS_MDM; do
+        [ "$DONE" -ge "$S" ] 2>/dev/null && continue
+        "$PY" world/train_mdm.py --data "$WORK" --text "$WORK/text/distilbert" --out "$WORK/mdm" \
+            --steps "$S" --seed "$SEED"
+        DONE=$S
+    done
+fi
 if [ -n "$EVAL_PID" ]; then
     wait "$EVAL_PID" || { echo "evaluator training failed, see $WORK/eval.log"; exit 1; }
     tail -n 1 "$WORK/eval.log"
