@@ -225,6 +225,43 @@ int cmd_calibrate(int argc, char** argv, int first) {
     }
 
     const std::string csv = o.out + (o.prune ? "/prune.csv" : "/dataset.csv");
+    // The rows belong to one backbone and one evaluator: DIR/<csv>.id records both, and a
+    // resumed run with other files (e.g. a retrained model) refuses to mix them.
+    {
+        uint64_t h = 1469598103934665603ull;  // FNV-1a 64 over the evaluator file
+        if (FILE* f = std::fopen(o.evaluator.c_str(), "rb")) {
+            int c;
+            while ((c = std::fgetc(f)) != EOF) h = (h ^ (uint64_t)c) * 1099511628211ull;
+            std::fclose(f);
+        }
+        char id[160];
+        std::snprintf(id, sizeof id, "model %016llx evaluator %016llx frames %d eta %.9g iters %d\n",
+                      (unsigned long long)info.file_hash, (unsigned long long)h, (int)o.frames, o.eta, (int)o.iters);
+        const std::string idp = csv + ".id";
+        std::string old;
+        if (FILE* f = std::fopen(idp.c_str(), "rb")) {
+            char b[192] = {0};
+            old = std::fgets(b, sizeof b, f) ? b : "";
+            std::fclose(f);
+        }
+        if (!old.empty() && old != id) {
+            ma_evaluator_free(ev);
+            ma_model_free(model);
+            return complain(1, "calibrate: %s was computed with other files (%s); this run has %s"
+                               "use another --out, or delete the dataset to recompute it",
+                            csv.c_str(), old.substr(0, old.size() - 1).c_str(), id);
+        }
+        if (old.empty()) {
+            FILE* f = std::fopen(idp.c_str(), "wb");
+            if (!f || std::fputs(id, f) < 0) {
+                if (f) std::fclose(f);
+                ma_evaluator_free(ev);
+                ma_model_free(model);
+                return complain(1, "calibrate: cannot write %s", idp.c_str());
+            }
+            std::fclose(f);
+        }
+    }
     std::map<calib_key, calib_row> rows;
     if (!read_dataset(csv, &rows, &why)) {
         ma_evaluator_free(ev);
