@@ -96,8 +96,11 @@ ma_status pre_step(void* user, const generate_state& g, int32_t t, float* x_t, m
 
 ma_status check_params(const ma_session* s, const ma_guidance_params* gd, ma_error* err) {
     const mdm_hparams& hp = s->model->mdm.hp;
-    if (gd->mode < MA_MODE_BACKBONE || gd->mode >= MA_MODE_COUNT)
-        return fail(err, MA_ERR_INVALID_ARG, "guidance mode %d unknown", (int)gd->mode);
+    int32_t mode = 0;  // read as an integer: a C caller may pass any value
+    static_assert(sizeof(mode) == sizeof(gd->mode), "ma_mode is 32-bit");
+    std::memcpy(&mode, &gd->mode, sizeof mode);
+    if (mode < MA_MODE_BACKBONE || mode >= MA_MODE_COUNT)
+        return fail(err, MA_ERR_INVALID_ARG, "guidance mode %d unknown", (int)mode);
     if (gd->mode == MA_MODE_BACKBONE && !gd->attention) return MA_OK;
     const int32_t need = gd->mode == MA_MODE_AANDE ? hp.n_layers - 1 : gd->mode == MA_MODE_FIXED ? gd->layer : -1;
     if (gd->mode == MA_MODE_FIXED && (gd->layer < 0 || gd->layer >= hp.n_layers))

@@ -236,7 +236,8 @@ TEST_CASE("guided api: invalid guidance is an error that names the value") {
     g.tstop = 50;
     CHECK(run(e, g).st == MA_ERR_INVALID_ARG);
     g = fixed_params();
-    g.mode = (ma_mode)17;
+    const int32_t junk = 17;  // what a C caller could pass; stored without an enum conversion
+    std::memcpy(&g.mode, &junk, sizeof junk);
     CHECK(run(e, g).st == MA_ERR_INVALID_ARG);
     ma_session_params sp = ma_session_default_params();
     sp.max_guided_layer = 8;

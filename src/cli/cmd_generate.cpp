@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "args.h"
+#include "multiact_mode.h"
 #include "attention_out.h"
 #include "commands.h"
 #include "outputs.h"
@@ -75,13 +76,21 @@ int32_t find_word(const ma_model* m, const std::vector<int32_t>& ids, const std:
 // Checks of the guidance options that need no model.
 bool check_mode_options(const gen_options& o, std::string* why) {
     const bool fixed = o.mode == "fixed", aande = o.mode == "aande";
-    if (o.mode == "multiact") {
-        *why = "--mode multiact picks θ per prompt with ParamGate and needs --paramgate, which is not available yet; "
-               "use --mode fixed with --token/--word, --layer and --tstop";
-        return false;
+    if (o.mode == "multiact") {  // ParamGate chooses θ: none of it may be given
+        if (!o.tokens.empty() || !o.word.empty() || o.layer_set || o.tstop_set || o.eta_set || o.iters_set ||
+            o.scale_set) {
+            *why = "--mode multiact chooses token, layer and tstop with ParamGate (phi comes from the blob): "
+                   "drop --token/--word/--layer/--tstop/--eta/--iters/--aande-scale";
+            return false;
+        }
+        if (!o.attention_out.empty()) {
+            *why = "--attention-out is not available with --mode multiact";
+            return false;
+        }
+        return true;
     }
     if (!fixed && !aande && o.mode != "backbone") {
-        *why = "--mode: '" + o.mode + "' is not one of backbone, fixed, aande";
+        *why = "--mode: '" + o.mode + "' is not one of backbone, fixed, aande, multiact";
         return false;
     }
     if (!o.tokens.empty() && !o.word.empty()) {
@@ -141,7 +150,8 @@ std::string quoted_tokens(const ma_model* m, const std::vector<int32_t>& ids, co
 
 int cmd_generate(int argc, char** argv, int first) {
     gen_options o;
-    const std::vector<option> opts = {
+    multiact_options mo;
+    std::vector<option> opts = {
         {"--model", "PATH", "model file (.mact); default models/demo.mact",
          [&](const char* v, std::string*) { o.model = v; return true; }},
         {"--prompt", "TEXT", "the prompt (or give it as the last argument)",
@@ -166,7 +176,7 @@ int cmd_generate(int argc, char** argv, int first) {
          }},
         {"--no-render", nullptr, "skip filmstrip.png, the GIFs and the heatmap PNGs",
          [&](const char*, std::string*) { o.render = false; return true; }},
-        {"--mode", "M", "backbone (default), fixed (MultiAct, one θ) or aande (Attend-and-Excite*)",
+        {"--mode", "M", "backbone (default), fixed (MultiAct, one θ), aande (Attend-and-Excite*) or multiact (θ from ParamGate: --paramgate, --evaluator)",
          [&](const char* v, std::string*) { o.mode = v; return true; }},
         {"--token", "N", "guided WordPiece index ([CLS] = 0); repeat or N,M,... to sum several losses",
          [&](const char* v, std::string* w) { return to_int_list("--token", v, 0, 511, &o.tokens, w); }},
@@ -203,6 +213,7 @@ int cmd_generate(int argc, char** argv, int first) {
         {"--attention-steps", "T,...", "steps to export, e.g. 49,48,10 (default: every step)",
          [&](const char* v, std::string* w) { return to_int_list("--attention-steps", v, 0, 999, &o.attention_steps, w); }},
     };
+    add_multiact_options(&opts, &mo);
     parsed a;
     std::string why;
     if (!parse(argc, argv, first, opts, &a, &why)) return complain(2, "generate: %s", why.c_str());
@@ -211,6 +222,12 @@ int cmd_generate(int argc, char** argv, int first) {
         return 0;
     }
     if (!check_mode_options(o, &why)) return complain(2, "generate: %s", why.c_str());
+    const bool use_gate = o.mode == "multiact";
+    if (use_gate && !multiact_requested(mo))
+        return complain(2, "generate: --mode multiact needs --paramgate BLOB and --evaluator E");
+    if (!use_gate && multiact_requested(mo))
+        return complain(2, "generate: --paramgate/--evaluator/--token-mode need --mode multiact");
+    if (use_gate && !check_multiact_options(mo, &why)) return complain(2, "generate: %s", why.c_str());
     if (!a.positional.empty()) {
         if (!o.prompt.empty()) return complain(2, "generate: give the prompt either with --prompt or as an argument, not both");
         for (const auto& s : a.positional) o.prompt += (o.prompt.empty() ? "" : " ") + s;
@@ -289,6 +306,23 @@ int cmd_generate(int argc, char** argv, int first) {
         gd.attention_layer = (int32_t)o.attention_layer;
         gd.attention = attention_collect;
         gd.attention_user = &cap;
+    }
+
+    if (use_gate) {  // ParamGate: its own session and batch of candidates, per seed
+        generation g;
+        g.prompt = o.prompt;
+        g.n_frames = T;
+        for (int32_t i = 0; i < n; i++) g.seeds.push_back(o.seed + (uint64_t)i);
+        const int rc = run_multiact(model, mo, o.prompt, g.seeds, T, (float)o.guidance, threads, &g.features, &g.joints);
+        ma_model_free(model);
+        if (rc != 0) return rc == 130 ? complain(130, "generate: cancelled; nothing was written") : rc;
+        if (!make_dirs(o.out, &why)) return complain(1, "generate: %s", why.c_str());
+        std::vector<std::string> written;
+        if (write_outputs(o.out, g, o.render, &written, &err) != MA_OK) return complain(1, "generate: %s", err.message);
+        std::printf("wrote   ");
+        for (const auto& w : written) std::printf(" %s", w.c_str());
+        std::printf("\n");
+        return 0;
     }
 
     ma_session_params sp = ma_session_default_params();
