@@ -13,7 +13,7 @@ N_TEST=${N_TEST:-400}
 STEPS_TEXT=${STEPS_TEXT:-1000}
 # The shipped MDM: 1600 steps (cosine schedule for 1600), then resumed to 2000 (schedule for 2000).
 STEPS_MDM=${STEPS_MDM:-"1600 2000"}
-STEPS_EVAL=${STEPS_EVAL:-2500}
+STEPS_EVAL=${STEPS_EVAL:-2000}
 TYPE=${TYPE:-f16}
 DEMO=${DEMO:-models/demo.mact}
 EVAL=${EVAL:-models/eval.mact}

@@ -9,7 +9,8 @@ tokens, eos, unk padding to 22), POS one-hots with the VIP lists (evaluator.md Â
 Motion: features normalized with the evaluator statistics (here the training Mean / group Std,
 float64), lengths cut to a multiple of 4, zero padding to 196, contacts dropped (259 dims).
 Loss: T2M's contrastive loss (margin 10): squared distance for matching pairs, squared hinge
-(10 - d) for every other pair in the batch whose clips differ in primitive / side / style. The
+(10 - d) for every pair in the batch whose text names a primitive (or side / style) the clip does
+not contain; a part caption of a composite clip is not a negative (per-part MM-dist stays sound). The
 movement encoder is trained jointly (T2M pre-trains it as an autoencoder; we do not).
 Resumable from OUT/ckpt.pt.
 
@@ -141,6 +142,19 @@ def text_arrays(tokens, idx, E):
     return wv, oh, n
 
 
+def spec_parts(s):
+    """the primitives a caption of this clip names: a standing upper-body clip names only the action."""
+    one = s["upper"] in ("wave_one", "raise_one", "punch", "point", "dribble", "drink", "scratch_head")
+    p = set()
+    if s["upper"]:
+        p.add((s["upper"], s["side"] if one else -1))
+    if s["loco"] != "stand" or not s["upper"]:
+        p.add((s["loco"],))
+    if s["style"]:
+        p.add(("style", s["style"]))
+    return frozenset(p)
+
+
 def spec_key(s):
     one = s["upper"] in ("wave_one", "raise_one", "punch", "point", "dribble", "drink", "scratch_head")
     return (s["loco"], s["upper"], s["style"], s["side"] if one else -1)
@@ -232,7 +246,7 @@ def main():
     TE = [arrays(C.pos_tokens(cs[0])) for cs in te_d["captions"]]
     n_val = min(300, len(d["lengths"]) // 5)
     n_tr = len(d["lengths"]) - n_val
-    keys = [spec_key(s) for s in d["specs"]]
+    parts = [spec_parts(s) for s in d["specs"]]
     model = Evaluator()
     opt = torch.optim.Adam(model.parameters(), lr=a.lr)
     ck = os.path.join(a.out, "ckpt.pt")
@@ -258,8 +272,10 @@ def main():
         mo = model.motion(x, L)
         tx = model.textemb(wv, oh, n)
         dist = torch.cdist(tx, mo)
-        k = np.array([hash(keys[i]) for i in bi])
-        neg = torch.from_numpy(k[:, None] != k[None, :])
+        # text i and motion j are a negative pair unless every primitive text i names is in clip j
+        # (a part caption of a composite clip is neither pulled in nor pushed away)
+        pb = [parts[i] for i in bi]
+        neg = torch.tensor([[not (pb[i] <= pb[j]) for j in range(a.batch)] for i in range(a.batch)])
         pos = torch.eye(a.batch, dtype=torch.bool)
         loss = (dist[pos] ** 2).mean() + (F.relu(margin - dist[neg]) ** 2).mean()
         opt.zero_grad()
