@@ -5,6 +5,7 @@ reference for the C++ side: f16 and bf16 round to nearest even, Q8_0 follows
 ma::quantize_row_q8_0_ref bit for bit (see quantize_q8_0).
 """
 import mmap
+import os
 import struct
 import zlib
 
@@ -242,6 +243,22 @@ def write_mact(path, metadata, tensors, alignment=DEFAULT_ALIGNMENT):
     data_size = rel
     file_size = data_offset + data_size
     crc = zlib.crc32(tables)
+    # Written beside the target and renamed over it: a program that has the old
+    # file mapped keeps a valid mapping (rewriting in place would SIGBUS it),
+    # and a failed write leaves no partial container.
+    tmp = "%s.tmp%d" % (path, os.getpid())
+    try:
+        crc = _write_body(tmp, tables, plan, data_size, crc, metadata, data_offset, file_size, alignment)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return {"file_size": file_size, "data_offset": data_offset, "checksum": crc & 0xFFFFFFFF,
+            "tensors": {p[0]: (p[2], p[4]) for p in plan}}
+
+
+def _write_body(path, tables, plan, data_size, crc, metadata, data_offset, file_size, alignment):
     with open(path, "wb") as f:
         f.write(b"\0" * HEADER_BYTES)
         f.write(tables)
@@ -265,8 +282,9 @@ def write_mact(path, metadata, tensors, alignment=DEFAULT_ALIGNMENT):
         f.write(MAGIC + struct.pack("<III", VERSION, alignment, 0))
         f.write(struct.pack("<QQQQQ", len(metadata), len(plan), data_offset, data_size, file_size))
         f.write(struct.pack("<II", crc & 0xFFFFFFFF, 0))
-    return {"file_size": file_size, "data_offset": data_offset, "checksum": crc & 0xFFFFFFFF,
-            "tensors": {p[0]: (p[2], p[4]) for p in plan}}
+        f.flush()
+        os.fsync(f.fileno())
+    return crc
 
 
 # ---------------------------------------------------------------- reader
