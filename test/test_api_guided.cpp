@@ -136,8 +136,6 @@ TEST_CASE("guided api: guiding a word equals guiding the index of its first Word
     REQUIRE_MESSAGE(by_index.st == MA_OK, by_index.msg);
 
     ma_guidance_params w = fixed_params();
-    const int32_t per_word[2] = {4, 4};
-    (void)per_word;
     w.word = "backward";
     run_out one = run(e, w, 1);  // prompt 1 only
     REQUIRE_MESSAGE(one.st == MA_OK, one.msg);
