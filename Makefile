@@ -78,7 +78,7 @@ $(BUILD)/examples/%: examples/%.cpp $(LIB) multiact.hpp
 	@mkdir -p $(dir $@)
 	$(CXX) $(CXXFLAGS) -I. -o $@ $< $(LIB) $(LDFLAGS)
 
-$(BUILD)/bench/%: bench/%.cpp $(LIB)
+$(BUILD)/bench/%: bench/%.cpp bench/bench_util.h $(LIB)
 	@mkdir -p $(dir $@)
 	$(CXX) $(CXXFLAGS) -I. -o $@ $< $(LIB) $(LDFLAGS)
 

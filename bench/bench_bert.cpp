@@ -7,21 +7,11 @@
 #include <string>
 #include <vector>
 
+#include "bench/bench_util.h"
 #include "src/bert.h"
 
 // A 12-token prompt ([CLS] ... [SEP]); bench/torch_bert.py encodes the same ids.
 static const int32_t kIds[] = {101, 1037, 2711, 7365, 2830, 1998, 2059, 4332, 2105, 2000, 2187, 102};
-
-static double peak_rss_mb() {
-    FILE* f = std::fopen("/proc/self/status", "r");
-    if (!f) return 0;
-    char line[256];
-    double kb = 0;
-    while (std::fgets(line, sizeof line, f))
-        if (std::sscanf(line, "VmHWM: %lf", &kb) == 1) break;
-    std::fclose(f);
-    return kb / 1024.0;
-}
 
 int main() {
     const char* dir = std::getenv("MA_FIXTURES");

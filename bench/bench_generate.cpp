@@ -14,18 +14,8 @@
 #include <string>
 #include <vector>
 
+#include "bench/bench_util.h"
 #include "multiact.hpp"
-
-static double peak_rss_mb() {
-    FILE* f = std::fopen("/proc/self/status", "r");
-    if (!f) return 0;
-    char line[256];
-    double kb = 0;
-    while (std::fgets(line, sizeof line, f))
-        if (std::sscanf(line, "VmHWM: %lf", &kb) == 1) break;
-    std::fclose(f);
-    return kb / 1024.0;
-}
 
 static int run_type(const char* typ) {
     const char* dir = std::getenv("MA_FIXTURES");
