@@ -48,16 +48,9 @@ void tape::reset(arena* a, pool* p) {
 }
 
 gvar* tape::new_var(int64_t rows, int64_t cols, bool requires_grad) {
-    gvar* v = a_->alloc_n<gvar>(1);
     float* val = a_->alloc_n<float>((size_t)(rows * cols));
-    if (!v || !val) { oom_ = true; return nullptr; }
-    *v = gvar{};
-    v->val = val;
-    v->rows = rows;
-    v->cols = cols;
-    v->ld = cols;
-    v->requires_grad = requires_grad;
-    return v;
+    if (!val) { oom_ = true; return nullptr; }
+    return input(val, rows, cols, cols, requires_grad);
 }
 
 // Nodes are arena records reached through a pointer array that grows in
