@@ -91,6 +91,14 @@ def _wmin(x, h):
     return -_wmax(-np.asarray(x, dtype=np.float64), h)
 
 
+def _wpct(x, h, q):
+    """running q-th percentile over a centred window of 2h+1 frames (edges repeated)."""
+    x = np.asarray(x, dtype=np.float64)
+    p = np.concatenate([np.full(h, x[0]), x, np.full(h, x[-1])])
+    w = np.stack([p[i:i + len(x)] for i in range(2 * h + 1)])
+    return np.percentile(w, q, axis=0)
+
+
 def _unit(v):
     return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-9)
 
@@ -133,9 +141,10 @@ def signals(J, fps=20):
                     np.linalg.norm(Js[:, [7, 8]] - Js[:, [4, 5]], axis=-1).sum(1) * 0.5)
     leg = max(float(leg), 0.3)
     s["leg"] = leg
-    ank = Js[:, [7, 8], 1]
+    ank = _g(Js[:, [7, 8], 1], 1.0)
     low = ank.min(1)
-    floor = _g(_wmin(low, int(round(0.75 * fps))), 3.0)
+    floor = _g(_wpct(low, int(0.75 * fps), 20), 3.0)   # robust to noise: a running 20th percentile
+    s["floor"] = floor
     s["lift"] = ank - floor[:, None]                     # [T,2] ankle height above the floor
     s["lift_diff"] = _g(ank[:, 0] - ank[:, 1], 6.0)      # left minus right, slow part
     s["low_lift"] = low - floor                          # both feet above the floor by this much
@@ -176,10 +185,9 @@ TH = dict(
     turn_around=2.2,        # rad: beyond this a turn is a turn around
     turn_speed=0.3,         # m/s: a turn stays in place
     jog_speed=1.85,         # m/s: faster than any walk
-    jog_lift_frac=0.44,     # fraction of time a foot is off the floor (duty < 0.56)
-    lift_thr=0.03,          # m: a foot is off the floor
+    jog_lift_frac=0.49,     # fraction of time a foot is off the floor (above 30% of its step height)
     hop_diff=0.13,          # m: one ankle held above the other (slow part)
-    jump_lift=0.04,         # m: both feet off the floor
+    jump_lift=0.06,         # m: both feet off the floor
     crouch_drop=0.15,       # legs: pelvis lowered by this fraction of the leg
     crouch_speed=0.12,      # m/s: a crouch stays in place (the slowest sneaky side step is 0.19)
     stand_height=1.069,     # pelvis over ankle / leg of a standing world body
@@ -199,15 +207,17 @@ def _loco(s, out):
     hop_m = _keep_long(_close(hop_m & bounce, 6), int(0.8 * fps))
     # jump: both feet clearly off the floor together, feet side by side in height
     jl = _g(s["low_lift"], 0.7)
-    jump_f = (jl > TH["jump_lift"]) & (np.abs(lift[:, 0] - lift[:, 1]) < 0.1) & ~hop_m
+    rise = s["root_y"] - _wpct(s["root_y"], fps, 50)
+    jump_f = (jl > TH["jump_lift"]) & (np.abs(lift[:, 0] - lift[:, 1]) < 0.1) & (rise > 0.04) & ~hop_m
     jump_m = np.zeros(T, bool)
     for a, b in _runs(jump_f):
         if b - a >= 3:
             jump_m[max(0, a - 4):b + 4] = True
     # jog: faster than a walk, or a gait whose feet are off the floor most of the time
-    off = _g((lift > TH["lift_thr"]).astype(float).mean(1), 8.0)
-    peak = _wmax(lift.max(1), fps // 2)
-    jog_m = ((speed > TH["jog_speed"]) | ((off > TH["jog_lift_frac"]) & (peak > 0.1))) & ~hop_m & ~jump_m
+    peak = np.stack([_wmax(lift[:, i], fps // 2) for i in (0, 1)], -1)
+    off = _g(((lift > 0.3 * peak) & (peak > 0.06)).astype(float).mean(1), 8.0)
+    s["off"] = off
+    jog_m = ((speed > TH["jog_speed"]) | ((off > TH["jog_lift_frac"]) & (peak.min(1) > 0.08))) & ~hop_m & ~jump_m
     jog_m = _keep_long(_close(jog_m, 6), int(0.8 * fps))
     # crouch: pelvis lowered, in place
     drop = TH["stand_height"] - s["height"]
@@ -263,8 +273,8 @@ def _punches(fw, u, fps):
     """frames of a train of at least two punches: short forward extensions of the fist at about
     shoulder height (< 0.5 s each), each retracted again, no more than 1.6 s apart."""
     T = len(fw)
-    ext = (fw > 0.34) & (u > -0.15)
-    back = fw < 0.28
+    ext = (fw > 0.32) & (u > -0.15)
+    back = fw < 0.27
     hits = []
     for a, b in _runs(ext):
         if b - a > int(0.5 * fps):
@@ -284,7 +294,7 @@ def _upper(s, out):
     T, fps = s["T"], s["fps"]
     W = _g(s["wrist"], 1.0)     # [T,2,3] out, up, fwd
     H = _g(s["head"], 1.0)
-    hp = W - _g(W, 6.0)         # fast part (above about 1 Hz)
+    hp = s["wrist"] - _g(s["wrist"], 6.0)   # fast part (above about 1 Hz), lightly smoothed
     rms = np.sqrt(_g(hp ** 2, 8.0))
     wo, wu, wf = W[..., 0], W[..., 1], W[..., 2]
     n_hold = int(0.5 * fps)
@@ -302,10 +312,10 @@ def _upper(s, out):
         m["drink"] = _keep_long(_close((np.linalg.norm(W[:, side] - mouth, axis=-1) < 0.12) & (dh[:, 1] < -0.02),
                                        3), int(0.25 * fps))
         m["point"] = _keep_long(_close((fw > 0.38) & (np.abs(u) < 0.15) & (np.abs(o) < 0.2), 3), n_hold)
-        m["punch"] = _punches(fw, u, fps)
+        m["punch"] = _punches(s["wrist"][:, side, 2], s["wrist"][:, side, 1], fps)
         m["out"] = _keep_long(_close((o > 0.38) & (np.abs(u) < 0.15), 3), n_hold)
         low = _wmax(u, fps // 2) < -0.22
-        m["dribble"] = _keep_long(_close(low & (fw > 0.12) & (rms[:, side, 1] > 0.03) &
+        m["dribble"] = _keep_long(_close(low & (fw > 0.12) & (rms[:, side, 1] > 0.025) &
                                          (rms[:, side, 1] > 0.8 * rms[:, side, 2]), 4), int(0.75 * fps))
         per[side] = m
     n_min = int(0.25 * fps)
@@ -402,7 +412,8 @@ def _style(s, out):
                 busy[:, int(k[-1])] |= out[k][1]
             elif k not in P.ONE_HANDED:
                 busy |= out[k][1][:, None]
-        ups = [np.median(s["wrist"][~busy[:, i], i, 1]) for i in (0, 1) if (~busy[:, i]).sum() > fps]
+        busy = np.stack([_wmax(busy[:, i].astype(float), fps // 2) > 0 for i in (0, 1)], -1)  # and its ramps
+        ups = [np.median(s["wrist"][~busy[:, i], i, 1]) for i in (0, 1) if (~busy[:, i]).sum() > fps // 2]
         happy = bool(ups) and max(ups) > -0.42
     res["happy"] = bool(happy) and not res["sneaky"]
     slow, quick = False, False
