@@ -10,13 +10,24 @@ Motion: features normalized with the evaluator statistics (here the training Mea
 float64), lengths cut to a multiple of 4, zero padding to 196, contacts dropped (259 dims).
 Loss: T2M's contrastive loss (margin 10): squared distance for matching pairs, squared hinge
 (10 - d) for every pair in the batch whose text names a primitive (or side / style) the clip does
-not contain; a part caption of a composite clip is not a negative (per-part MM-dist stays sound). The
-movement encoder is trained jointly (T2M pre-trains it as an autoencoder; we do not).
+not contain. Part positives (default; --no-part-positives gives the previous model): about a third
+of the text slots (--part-frac) hold a part text instead of a full caption. Part texts come from the
+caption grammar, seeded per clip: the locomotion as a sentence ("a person walks backward") and as a
+gerund fragment ("walking backward"), the upper-body action as a gerund fragment ("waving his right
+hand"), a present-tense fragment ("waves his right hand") and a sentence; a styled clip also gets its
+styled locomotion sentence. A part text is a positive for every clip in the batch that contains what it
+names (the side of a one-handed action included, when the text names one) and a negative for every
+other clip. Without part positives, a part caption of a composite clip is neither. The movement
+encoder is trained jointly (T2M pre-trains it as an autoencoder; we do not).
 Resumable from OUT/ckpt.pt.
 
     /usr/bin/python3 world/train_eval.py --data build/world --out build/world/eval --steps 2000
 writes OUT/t2m/text_mot_match/model/finest.tar, OUT/glove/our_vab_{data.npy,words.pkl,idx.pkl},
 OUT/t2m_mean.npy, OUT/t2m_std.npy.
+
+    /usr/bin/python3 world/train_eval.py --data build/world --report build/world/eval_v3
+prints the per-part report of a trained folder (part_report: own vs lacking part MM-dist on the
+held-out composites, part R-precision, the dual on fresh one-part clips of each held-out pair).
 """
 import argparse
 import json
@@ -155,6 +166,57 @@ def spec_parts(s):
     return frozenset(p)
 
 
+ONE_HANDED = ("wave_one", "raise_one", "punch", "point", "dribble", "drink", "scratch_head")
+ANY_SIDE = -2
+
+
+def clip_parts(s):
+    """spec_parts plus a side-agnostic entry (upper, ANY_SIDE) for a one-handed action, so that a part
+    text which names no side ("throws punches") is covered by a clip of either side."""
+    p = set(spec_parts(s))
+    if s["upper"] in ONE_HANDED:
+        p.add((s["upper"], ANY_SIDE))
+    return frozenset(p)
+
+
+def part_texts(s, rng):
+    """Part texts of a clip from the caption grammar, as groups [(text, named primitives), ...] (one group
+    for the locomotion, one for the upper-body action). A standing upper-body clip has no locomotion
+    group (its captions name only the action, as spec_parts)."""
+    params = s["params"]
+    lo, up, st = s["loco"], s["upper"], s["style"]
+    lp = params["loco"]
+    groups = []
+
+    def subj():
+        return C.SUBJECTS[int(rng.integers(len(C.SUBJECTS)))]
+
+    if lo != "stand" or not up:
+        key = C._loco_key(s, params)
+        g = []
+        for pres, ger in C.LOCO[key]:
+            sj, poss = subj()
+            g.append(("%s %s" % (sj, C._fill(pres, rng, poss, lp.get("side", 0), lp.get("clockwise", False))),
+                      frozenset([(lo,)])))
+            sj, poss = subj()
+            g.append((C._fill(ger, rng, poss, lp.get("side", 0), lp.get("clockwise", False)), frozenset([(lo,)])))
+        if st:
+            for _ in range(2):
+                g.append((C.caption(dict(s, upper=None), params, rng), frozenset([(lo,), ("style", st)])))
+        groups.append(g)
+    if up:
+        g = []
+        side = s["side"]
+        for pres, ger in C.UPPER[up]:
+            named = frozenset([(up, (side if "{side}" in pres else ANY_SIDE) if up in ONE_HANDED else -1)])
+            for form in range(3):
+                sj, poss = subj()
+                t = C._fill(ger if form == 0 else pres, rng, poss, side, False)
+                g.append((t if form < 2 else "%s %s" % (sj, t), named))
+        groups.append(g)
+    return groups
+
+
 def spec_key(s):
     one = s["upper"] in ("wave_one", "raise_one", "punch", "point", "dribble", "drink", "scratch_head")
     return (s["loco"], s["upper"], s["style"], s["side"] if one else -1)
@@ -215,6 +277,194 @@ def r_precision(model, X, off, lens, T, specs, rng, pool=32, rounds=4):
     return hits / max(tot, 1)
 
 
+UPPER_LEMMAS = set("wave raise lift put throw punch clap point hold stretch dribble bounce take drink scratch".split())
+
+
+def split_prompt(p):
+    """The deviation measure's split (multiact.md §3): first " while ", else " as ", else " and "."""
+    for c in (" while ", " as ", " and "):
+        i = p.find(c)
+        if i >= 0:
+            return p[:i], p[i + len(c):]
+    return None
+
+
+def canonical_parts(s, side=None):
+    """("a person <locomotion>", "<upper-body gerund>", named, named) from the grammar's first templates."""
+    params = s["params"]
+    lp = params["loco"]
+    side = s["side"] if side is None else side
+    pres = C.LOCO[C._loco_key(s, params)][0][0]
+    upres, uger = C.UPPER[s["upper"]][0]
+    pre = "a person " + C._fill(pres, None, "his", lp.get("side", 0), lp.get("clockwise", False))
+    suf = C._fill(uger, None, "his", side, False)
+    one = s["upper"] in ONE_HANDED
+    return pre, suf, frozenset([(s["loco"],)]), frozenset([(s["upper"], (side if "{side}" in upres else ANY_SIDE)
+                                                            if one else -1)])
+
+
+def part_report(model, idx, E, data, seed=8, pool=32, rounds=4):
+    """Per-part MM-dist on the held-out composites (test split): own parts vs clips lacking the part,
+    the dual MM-dist, a part-level R-precision, and the dual on fresh one-part clips of each pair."""
+    import compose
+    import features
+    te = dataset.load_split(os.path.join(data, "test.npz"))
+    mean = np.load(os.path.join(data, "Mean.npy")).astype(np.float64)
+    std = np.load(os.path.join(data, "Std.npy")).astype(np.float64)
+    model.eval()
+    rng = np.random.default_rng(seed + 123)
+
+    def temb(texts):
+        out = []
+        with torch.no_grad():
+            for k in range(0, len(texts), 256):
+                arr = [text_arrays(C.pos_tokens(t), idx, E) for t in texts[k:k + 256]]
+                wv = torch.from_numpy(np.stack([q[0] for q in arr]))
+                oh = torch.from_numpy(np.stack([q[1] for q in arr]))
+                n = torch.tensor([q[2] for q in arr])
+                out.append(model.textemb(wv, oh, n))
+        return torch.cat(out)
+
+    def memb(Xn, off, lens):
+        out = []
+        with torch.no_grad():
+            for k in range(0, len(lens), 50):
+                x, L = motion_batch(Xn, off, lens, np.arange(k, min(k + 50, len(lens))), rng, crop=False)
+                out.append(model.motion(x, L))
+        return torch.cat(out)
+
+    Xte = torch.from_numpy((te["features"] - mean) / std).float()
+    mo = memb(Xte, te["offsets"], te["lengths"])
+    specs = te["specs"]
+    cp = [clip_parts(s) for s in specs]
+    N = len(specs)
+    rep = {}
+    # (a) canonical parts and (b) the test captions split as the deviation measure splits them
+    for kind in ("canonical", "caption_split"):
+        texts, named, owner, role = [], [], [], []
+        for i, s in enumerate(specs):
+            pre, suf, npre, nsuf = canonical_parts(s)
+            if kind == "canonical":
+                texts += [pre, suf]
+                named += [npre, nsuf]
+                owner += [i, i]
+                role += ["prefix", "suffix"]
+                continue
+            for c in te["captions"][i]:
+                sp = split_prompt(c)
+                if sp is None or not sp[0].strip() or not sp[1].strip():
+                    continue
+                for r, frag in zip(("prefix", "suffix"), sp):
+                    up = any(C.LEXICON[w][0] in UPPER_LEMMAS for w in C.words(frag))
+                    texts.append(frag)
+                    named.append(nsuf if up else npre)
+                    owner.append(i)
+                    role.append(r)
+        D = torch.cdist(temb(texts), mo).numpy()           # [texts, clips]
+        owner = np.array(owner)
+        role = np.array(role)
+        own = D[np.arange(len(texts)), owner]
+        lack = np.array([[not (named[t] <= cp[j]) for j in range(N)] for t in range(len(texts))])
+        lack_mean = np.array([D[t, lack[t]].mean() for t in range(len(texts))])
+        r = {}
+        for ro in ("prefix", "suffix"):
+            m = role == ro
+            r[ro] = {"own": float(own[m].mean()), "lacking": float(lack_mean[m].mean()),
+                     "gap": float((lack_mean[m] - own[m]).mean()), "n": int(m.sum())}
+        if kind == "canonical":
+            r["dual_own"] = float(np.sqrt(own[role == "prefix"] ** 2 + own[role == "suffix"] ** 2).mean())
+            # part R-precision: the clip's own part text ranks it among pool-1 clips lacking that part
+            hits, tot = {"prefix": np.zeros(3), "suffix": np.zeros(3)}, {"prefix": 0, "suffix": 0}
+            for _ in range(rounds):
+                for t in range(len(texts)):
+                    cand = np.nonzero(lack[t])[0]
+                    if len(cand) < pool - 1:
+                        continue
+                    js = rng.choice(cand, pool - 1, replace=False)
+                    rank = int((D[t, js] < D[t, owner[t]]).sum())
+                    hits[role[t]] += np.array([rank < 1, rank < 2, rank < 3])
+                    tot[role[t]] += 1
+            for ro in ("prefix", "suffix"):
+                r[ro]["part_r_precision"] = (hits[ro] / max(tot[ro], 1)).tolist()
+            r["part_r_precision"] = ((hits["prefix"] + hits["suffix"]) / max(1, tot["prefix"] + tot["suffix"])).tolist()
+        rep[kind] = r
+    # (c) the dual MM-dist of each held-out pair's canonical prompt (right side) on: held-out clips of
+    # the pair (both parts), fresh locomotion-only clips, fresh standing upper-body-only clips
+    held = sorted(set((s["loco"], s["upper"]) for s in specs))
+    frng = np.random.default_rng(seed + 321)
+    groups = {"both": [], "loco_only": [], "upper_only": []}
+    pairs = {}
+    for lo, up in held:
+        both = [i for i, s in enumerate(specs) if s["loco"] == lo and s["upper"] == up
+                and (s["side"] == 1 or up not in ONE_HANDED)]
+        fresh = {}
+        for g, spec in (("loco_only", dict(loco=lo, upper=None, side=1, style=None)),
+                        ("upper_only", dict(loco="stand", upper=up, side=1, style=None))):
+            fs, ps = [], []
+            for _ in range(8):
+                T = int(frng.integers(60, 121))
+                J, _, params = compose.synthesize(spec, frng, T)
+                f, _ = features.process(J)
+                fs.append(((f - mean) / std).astype(np.float32))
+                ps.append(params)
+            lens = np.array([len(f) for f in fs])
+            off = np.concatenate([[0], np.cumsum(lens)])
+            fresh[g] = memb(torch.from_numpy(np.concatenate(fs)), off, lens)
+        s0 = dict(specs[both[0]], side=1)
+        pre, suf, _, _ = canonical_parts(s0, side=1)
+        tp = temb([pre, suf])
+        row = {"prompt": pre + " while " + suf}
+        res = {}
+        for g, m in (("both", mo[both]), ("loco_only", fresh["loco_only"]), ("upper_only", fresh["upper_only"])):
+            dd = torch.cdist(tp, m).numpy()
+            dual = np.sqrt(dd[0] ** 2 + dd[1] ** 2)
+            res[g] = dual
+            row[g] = {"prefix": float(dd[0].mean()), "suffix": float(dd[1].mean()), "dual": float(dual.mean())}
+        for g in ("loco_only", "upper_only"):
+            row["auc_vs_" + g] = float((res["both"][:, None] < res[g][None, :]).mean())
+            groups[g].append(row["auc_vs_" + g])
+        groups["both"].append(row["both"]["dual"])
+        pairs["%s+%s" % (lo, up)] = row
+    rep["pairs"] = pairs
+    rep["dual_summary"] = {g: float(np.mean([p[g]["dual"] for p in pairs.values()]))
+                           for g in ("both", "loco_only", "upper_only")}
+    rep["dual_summary"].update({"auc_vs_loco_only": float(np.mean(groups["loco_only"])),
+                                "auc_vs_upper_only": float(np.mean(groups["upper_only"]))})
+    return rep
+
+
+def load_trained(folder):
+    """Evaluator and word vectors from a train_eval.py output folder."""
+    model = Evaluator()
+    s = torch.load(os.path.join(folder, "t2m", "text_mot_match", "model", "finest.tar"))
+    model.text_encoder.load_state_dict(s["text_encoder"])
+    model.motion_encoder.load_state_dict(s["motion_encoder"])
+    model.movement_encoder.load_state_dict(s["movement_encoder"])
+    E = np.load(os.path.join(folder, "glove", "our_vab_data.npy"))
+    with open(os.path.join(folder, "glove", "our_vab_idx.pkl"), "rb") as f:
+        idx = pickle.load(f)
+    return model.eval(), idx, E
+
+
+def print_report(rep):
+    for kind in ("canonical", "caption_split"):
+        r = rep[kind]
+        print("%s parts: prefix own %.2f lacking %.2f (gap %.2f) | suffix own %.2f lacking %.2f (gap %.2f)" % (
+            kind, r["prefix"]["own"], r["prefix"]["lacking"], r["prefix"]["gap"], r["suffix"]["own"],
+            r["suffix"]["lacking"], r["suffix"]["gap"]) + (
+            " | dual own %.2f | part R-precision %s (prefix %s, suffix %s)" % (
+                r["dual_own"], np.round(r["part_r_precision"], 3), np.round(r["prefix"]["part_r_precision"], 3),
+                np.round(r["suffix"]["part_r_precision"], 3))
+            if kind == "canonical" else ""))
+    ds = rep["dual_summary"]
+    print("dual MM-dist of the pair's prompt: held-out clips with both parts %.2f, locomotion only %.2f, "
+          "upper-body only %.2f; P(both < loco only) %.3f, P(both < upper only) %.3f" % (
+              ds["both"], ds["loco_only"], ds["upper_only"], ds["auc_vs_loco_only"], ds["auc_vs_upper_only"]))
+    for k, p in rep["pairs"].items():
+        print("  %-24s both %.1f/%.1f/%.1f  loco-only %.1f/%.1f/%.1f  upper-only %.1f/%.1f/%.1f  (prefix/suffix/dual)"
+              % (k, *(p[g][q] for g in ("both", "loco_only", "upper_only") for q in ("prefix", "suffix", "dual"))))
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--data", default="build/world")
@@ -223,8 +473,20 @@ def main():
     ap.add_argument("--batch", type=int, default=64)
     ap.add_argument("--lr", type=float, default=1e-3)
     ap.add_argument("--seed", type=int, default=8)
+    ap.add_argument("--no-part-positives", dest="part_pos", action="store_false",
+                    help="train on full captions only (the previous evaluator)")
+    ap.add_argument("--part-frac", type=float, default=1 / 3, help="share of text slots holding a part text")
+    ap.add_argument("--report", metavar="FOLDER", help="only print the per-part report of a trained folder")
+    ap.add_argument("--report-json", help="also write the report there")
     a = ap.parse_args()
     torch.set_num_threads(1)
+    if a.report:
+        rep = part_report(*load_trained(a.report), a.data, seed=a.seed)
+        print_report(rep)
+        if a.report_json:
+            with open(a.report_json, "w") as f:
+                json.dump(rep, f, indent=1)
+        return
     torch.manual_seed(a.seed)
     os.makedirs(a.out, exist_ok=True)
     d = dataset.load_split(os.path.join(a.data, "train.npz"))
@@ -246,7 +508,27 @@ def main():
     TE = [arrays(C.pos_tokens(cs[0])) for cs in te_d["captions"]]
     n_val = min(300, len(d["lengths"]) // 5)
     n_tr = len(d["lengths"]) - n_val
-    parts = [spec_parts(s) for s in d["specs"]]
+    parts = [clip_parts(s) for s in d["specs"]]
+    if a.part_pos:
+        # part texts per clip (seeded by the clip index), deduplicated into one table of text arrays
+        ptab, pids, pnamed, ptext = {}, [], [], []
+        for i, s in enumerate(d["specs"]):
+            prng = np.random.default_rng([a.seed, 1, i])
+            gs = []
+            for g in part_texts(s, prng):
+                ids = []
+                for t, nm in g:
+                    tl = C.pos_tokens(t)
+                    assert all(w.split("/")[0] in idx for w in tl), t
+                    if (t, nm) not in ptab:
+                        ptab[(t, nm)] = len(ptext)
+                        ptext.append(arrays(tl))
+                        pnamed.append(nm)
+                    ids.append(ptab[(t, nm)])
+                gs.append(ids)
+            pids.append(gs)
+        PW, PO, PN = (torch.stack([p[j] for p in ptext]) for j in range(3))
+        print("part positives: %d distinct part texts, part-frac %.3f" % (len(ptext), a.part_frac), flush=True)
     model = Evaluator()
     opt = torch.optim.Adam(model.parameters(), lr=a.lr)
     ck = os.path.join(a.out, "ckpt.pt")
@@ -269,14 +551,27 @@ def main():
         x, L = motion_batch(X, d["offsets"], d["lengths"], bi, rng)
         cj = rng.integers(3, size=a.batch)
         wv, oh, n = (torch.stack([TA[i][c][j] for i, c in zip(bi, cj)]) for j in range(3))
+        pb = [parts[i] for i in bi]           # what clip j contains
+        named = list(pb)                      # what text i names (a full caption: all of its clip)
+        is_part = np.zeros(a.batch, bool)
+        if a.part_pos:
+            is_part = rng.uniform(size=a.batch) < a.part_frac
+            for b in np.nonzero(is_part)[0]:
+                gs = pids[bi[b]]
+                g = gs[int(rng.integers(len(gs)))]
+                u = g[int(rng.integers(len(g)))]
+                wv[b], oh[b], n[b] = PW[u], PO[u], PN[u]
+                named[b] = pnamed[u]
         mo = model.motion(x, L)
         tx = model.textemb(wv, oh, n)
         dist = torch.cdist(tx, mo)
-        # text i and motion j are a negative pair unless every primitive text i names is in clip j
-        # (a part caption of a composite clip is neither pulled in nor pushed away)
-        pb = [parts[i] for i in bi]
-        neg = torch.tensor([[not (pb[i] <= pb[j]) for j in range(a.batch)] for i in range(a.batch)])
-        pos = torch.eye(a.batch, dtype=torch.bool)
+        # text i and motion j are a negative pair unless every primitive text i names is in clip j.
+        # A full caption is a positive for its own clip only; a part text is a positive for every clip
+        # that contains what it names (without part positives, a part caption of a composite clip is
+        # neither pulled in nor pushed away).
+        cov = torch.tensor([[named[i] <= pb[j] for j in range(a.batch)] for i in range(a.batch)])
+        neg = ~cov
+        pos = torch.eye(a.batch, dtype=torch.bool) | (cov & torch.from_numpy(is_part)[:, None])
         loss = (dist[pos] ** 2).mean() + (F.relu(margin - dist[neg]) ** 2).mean()
         opt.zero_grad()
         loss.backward()
