@@ -270,23 +270,26 @@ def _loco(s, out):
 
 
 def _punches(fw, u, fps):
-    """frames of a train of at least two punches: short forward extensions of the fist at about
-    shoulder height (< 0.5 s each), each retracted again, no more than 1.6 s apart."""
+    """frames of punching: short forward extensions of the fist at about shoulder height
+    (< 0.5 s each, reaching 0.38 m in front of the shoulder), retracted before and after; hits
+    no more than 1.6 s apart are joined."""
     T = len(fw)
     ext = (fw > 0.32) & (u > -0.15)
     back = fw < 0.27
     hits = []
     for a, b in _runs(ext):
-        if b - a > int(0.5 * fps):
+        if b - a > int(0.5 * fps) or fw[a:b].max() < 0.38:
             continue
         before = back[max(0, a - fps):a].any()
         after = back[b:b + fps].any()
         if before and after:
             hits.append((a, b))
     m = np.zeros(T, bool)
+    for a, b in hits:
+        m[max(0, a - 4):min(T, b + 4)] = True
     for (a1, b1), (a2, b2) in zip(hits[:-1], hits[1:]):
         if a2 - b1 <= int(1.6 * fps):
-            m[max(0, a1 - 3):min(T, b2 + 3)] = True
+            m[b1:a2] = True
     return m
 
 
