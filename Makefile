@@ -3,6 +3,7 @@
 #   make test       fixtures from PyTorch + every test
 #   make asan       the tests under AddressSanitizer + UndefinedBehaviorSanitizer
 #   make bench      speed and memory against PyTorch on this machine
+#   make bench-quality  the demo world's ground-truth benchmark (detectors, modes)
 #   make deps       Debian packages that building and testing need
 #
 # Variables (override on the command line):
@@ -48,7 +49,7 @@ CLI      := $(BUILD)/multiact
 TESTBIN  := $(BUILD)/test_multiact
 FIXDIR   := $(BUILD)/fixtures
 
-.PHONY: all lib cli examples test test-cpp test-py fixtures asan bench deps clean check-header
+.PHONY: all lib cli examples test test-cpp test-py fixtures asan bench bench-quality deps clean check-header
 all: lib cli examples
 
 lib: $(LIB)
@@ -105,6 +106,7 @@ $(BUILD)/test_tools/%: test/tools/%.cpp $(LIB)
 test-py: $(TOOL_BIN) $(CLI)
 	$(PY) -m unittest discover -s weights_converter -p 'test_*.py'
 	MA_BUILD=$(BUILD) $(PY) -m unittest discover -s test/py -p 'test_*.py'
+	$(PY) -m unittest discover -s world -p 'test_*.py'
 
 test-cpp: $(TESTBIN) fixtures
 	MA_FIXTURES=$(FIXDIR) $(TESTBIN) $(TEST_ARGS)
@@ -117,6 +119,12 @@ asan: fixtures
 
 bench: $(BENCH_BIN) $(CLI) fixtures
 	$(PY) bench/run.py --build $(BUILD)
+
+# Detectors validated on fresh generator clips, then every mode on the held-out composites
+# (about 30 minutes on 2 cores; runs are cached under $(BUILD)/world/bench_quality/runs).
+bench-quality: $(CLI)
+	$(PY) world/detect.py --validate --out $(BUILD)/world/detect_validation.json
+	$(PY) world/bench_quality.py --cli $(CLI) --out $(BUILD)/world/bench_quality --sweep
 
 deps:
 	apt-get update -qq

@@ -11,8 +11,9 @@ SEED=${SEED:-8}
 N_TRAIN=${N_TRAIN:-6000}
 N_TEST=${N_TEST:-400}
 STEPS_TEXT=${STEPS_TEXT:-1000}
-# The shipped MDM: 1600 steps (cosine schedule for 1600), then resumed to 2000 (schedule for 2000).
-STEPS_MDM=${STEPS_MDM:-"1600 2000"}
+# The shipped MDM: 1600 steps (cosine schedule for 1600), resumed to 2000 (schedule for 2000),
+# then resumed to 6000 (schedule for 6000: a warm restart at lr 4.6e-4).
+STEPS_MDM=${STEPS_MDM:-"1600 2000 6000"}
 STEPS_EVAL=${STEPS_EVAL:-2000}
 TYPE=${TYPE:-f16}
 DEMO=${DEMO:-models/demo.mact}
@@ -50,8 +51,19 @@ if [ -n "$EVAL_PID" ]; then
 fi
 
 stage "export through weights_converter/convert.py"
-if [ ! -f "$DEMO" ] || [ ! -f "$EVAL" ] || [ "$WORK/mdm/model.pt" -nt "$DEMO" ]; then
+if [ ! -f "$DEMO" ] || [ ! -f "$EVAL" ] || [ "$WORK/mdm/model.pt" -nt "$DEMO" ] || \
+   [ "$WORK/eval/t2m/text_mot_match/model/finest.tar" -nt "$EVAL" ]; then
     "$PY" world/export.py --work "$WORK" --type "$TYPE" --demo "$DEMO" --eval "$EVAL"
+fi
+
+stage "ParamGate calibration (multiact calibrate)"
+if [ ! -f "$WORK/calib/paramgate.bin" ] || [ "$DEMO" -nt "$WORK/calib/paramgate.bin" ] || [ "$EVAL" -nt "$WORK/calib/paramgate.bin" ]; then
+    make -s cli
+    rm -rf "$WORK/calib"
+    build/multiact calibrate --model "$DEMO" --evaluator "$EVAL" --prompts models/calib_prompts.txt \
+        --out "$WORK/calib" --seeds 2 --frames 120 --candidates 3 > "$WORK/calib.log"
+    cp "$WORK/calib/paramgate.bin" models/paramgate.bin
+    cp "$WORK/calib.log" models/calib_report.txt
 fi
 
 stage "tests"
