@@ -263,16 +263,17 @@ def summarize(rows, kinds):
 
 
 def evaluate(name, feats_per_prompt, plist, scorer, rng):
-    """rows per prompt for one mode: detection, err, R-precision, skate, jitter."""
-    texts = [p for p, _, _ in plist]
+    """rows per prompt for one mode: detection, err, R-precision (pools drawn from every benchmark
+    prompt), skate, jitter."""
+    texts = [p for p, _, _ in prompts()]
     temb = scorer.text(texts)
     rows = []
-    for i, ((p, spec, kind), F) in enumerate(zip(plist, feats_per_prompt)):
+    for (p, spec, kind), F in zip(plist, feats_per_prompt):
         keys = required(spec)
         J = [features.recover_from_ric(f) for f in F]
         ok, per = zip(*[judge(j, keys) for j in J])
         memb = scorer.motion(F)
-        r = r_precision(memb, [i] * len(F), texts, temb, rng)
+        r = r_precision(memb, [texts.index(p)] * len(F), texts, temb, rng)
         lo_keys = [k for k in keys if k.split(":")[0] in P.LOCOMOTION]
         up_keys = [k for k in keys if k not in lo_keys]
         rows.append({
@@ -343,22 +344,24 @@ def sweeps(a, runner, plist, scorer, fixed, rng):
             out["eta"].append(dict(eta=eta, **s))
     finally:
         a.seeds = saved
-    # attention of layer ℓ on the guided token at step 49 (the first guided step), backbone vs fixed
+    # attention of layer ℓ on the guided token at step 49 (the first guided step), backbone vs fixed θ
+    # at each η of the sweep: does the guidance move the attention it optimizes?
     p = comp[0][0]
-    step = 49
-    for name, extra in (("backbone", []), ("fixed", runner.mode_args("fixed", p, fixed))):
-        tok = int(runner.mode_args("fixed", p, fixed)[3])
-        d = os.path.join(a.out, "attention", name)
+    steps = [49, 48, 40, 25, 0]
+    tok = int(runner.mode_args("fixed", p, fixed)[3])
+    runs = [("backbone", [])] + [("fixed η=%g" % e, runner.mode_args("fixed", p, dict(fixed, eta=e))) for e in a.etas]
+    for name, extra in runs:
+        d = os.path.join(a.out, "attention", name.replace(" ", "_").replace("=", ""))
         os.makedirs(d, exist_ok=True)
         subprocess.run([a.cli, "generate", "--model", a.model, "--samples", "1", "--seed", str(a.seed), "--frames",
                         str(a.frames), "--threads", str(a.threads), "--out", os.path.join(d, "gen"),
                         "--attention-out", d, "--attention-layer", str(fixed["layer"]),
-                        "--attention-steps", "%d,48,40,25,0" % step] + extra + [p],
+                        "--attention-steps", ",".join(map(str, steps))] + extra + [p],
                        check=True, capture_output=True)
         A = np.load(os.path.join(d, "attention_s00.npy"))
-        out["attention"].append({"mode": name, "prompt": p, "token": tok, "layer": fixed["layer"],
-                                 "steps": [step, 48, 40, 25, 0],
+        out["attention"].append({"mode": name, "prompt": p, "token": tok, "layer": fixed["layer"], "steps": steps,
                                  "mean_attention_on_token": [float(x) for x in A[:, :, tok].mean(1)],
+                                 "loss_atn": [float(x) for x in ((1 - A[:, :, tok]) ** 2).mean(1)],
                                  "max_token_share": [float(x) for x in A.mean(1).max(1)],
                                  "heatmap": os.path.relpath(os.path.join(d, "attention_s00.png"), ROOT)})
     return out
@@ -380,7 +383,7 @@ def main():
     ap.add_argument("--modes", default=",".join(MODES))
     ap.add_argument("--sweep", action="store_true", help="add the layer / η sweeps and attention diagnostics")
     ap.add_argument("--layers", type=int, default=8)
-    ap.add_argument("--etas", default="0.02,0.2,2")
+    ap.add_argument("--etas", default="0.02,0.2,2,20,200")
     a = ap.parse_args()
     a.etas = [float(x) for x in a.etas.split(",")]
     torch.set_num_threads(1)
@@ -446,12 +449,15 @@ def main():
         md += ["", "Fixed θ, η sweep (composites, 4 seeds, ℓ %d):" % fixed["layer"], "",
                "| η | every part | upper-body part | dual MM-dist |", "|---|---|---|---|"]
         md += ["| %g | %.2f | %.2f | %.2f |" % (r["eta"], r["all"], r["part_upper"], r["err"]) for r in sw["eta"]]
-        md += ["", "Attention of layer %d on the guided token (%s), mean over frames, at steps %s:" % (
-            fixed["layer"], sw["attention"][0]["prompt"], sw["attention"][0]["steps"]), ""]
-        for r in sw["attention"]:
-            md.append("* %s: %s (largest token share %s); heatmap `%s`" % (
-                r["mode"], " ".join("%.3f" % x for x in r["mean_attention_on_token"]),
-                " ".join("%.3f" % x for x in r["max_token_share"]), r["heatmap"]))
+        at = sw["attention"]
+        md += ["", "Attention of layer %d on the guided token %d of \"%s\" (seed %d), mean over frames, and the "
+               "guidance loss L_atn = mean (1 − A)², after the step's guidance:" % (
+                   fixed["layer"], at[0]["token"], at[0]["prompt"], a.seed), "",
+               "| run | " + " | ".join("A at t=%d" % t for t in at[0]["steps"]) + " | L_atn at t=%d | heatmaps |" % at[0]["steps"][0],
+               "|---|" + "---|" * (len(at[0]["steps"]) + 2)]
+        for r in at:
+            md.append("| %s | %s | %.4f | `%s` |" % (r["mode"], " | ".join("%.4f" % x for x in r["mean_attention_on_token"]),
+                                                   r["loss_atn"][0], r["heatmap"]))
     md += ["", "(%.0f s; `make bench-quality`; the dual MM-dist of this script and `multiact eval` agree to %.1e)" % (
         res["seconds"], res.get("cli_vs_python_err_max_abs", float("nan")))]
     text = "\n".join(md)
