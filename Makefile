@@ -120,11 +120,15 @@ asan: fixtures
 bench: $(BENCH_BIN) $(CLI) fixtures
 	$(PY) bench/run.py --build $(BUILD)
 
-# Detectors validated on fresh generator clips, then every mode on the held-out composites
-# (about 30 minutes on 2 cores; runs are cached under $(BUILD)/world/bench_quality/runs).
+# Detectors validated on fresh generator clips, then every mode on the held-out composites, with
+# ParamGate calibrated at the paper's φ and at the η the calibration chose for the demo model
+# (about 50 minutes on 2 cores; runs are cached under $(BUILD)/world/bench_quality*/runs).
 bench-quality: $(CLI)
 	$(PY) world/detect.py --validate --out $(BUILD)/world/detect_validation.json
-	$(PY) world/bench_quality.py --cli $(CLI) --out $(BUILD)/world/bench_quality --sweep
+	$(PY) world/bench_quality.py --cli $(CLI) --out $(BUILD)/world/bench_quality --sweep \
+	    --paramgate models/paramgate_paper_phi.bin --calib-report models/calib_report_paper_phi.txt
+	$(PY) world/bench_quality.py --cli $(CLI) --out $(BUILD)/world/bench_quality_calibrated --sweep --etas calibrated \
+	    --modes backbone,fixed,multiact-ad,multiact-tts
 
 deps:
 	apt-get update -qq

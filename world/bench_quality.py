@@ -89,7 +89,7 @@ def required(spec):
 class Runner:
     def __init__(self, a):
         self.a = a
-        self.cache = os.path.join(a.out, "runs")
+        self.cache = a.cache or os.path.join(a.out, "runs")
 
     def _tokens(self, prompt):
         """[(position, word)] of the action-detail candidates, from `multiact tokens`."""
@@ -106,7 +106,7 @@ class Runner:
         tok = cand[min(fixed["candidate"], len(cand) - 1)][0] if cand else 1
         if mode == "fixed":
             return ["--mode", "fixed", "--token", str(tok), "--layer", str(fixed["layer"]),
-                    "--tstop", str(fixed["tstop"]), "--eta", str(fixed.get("eta", 0.02))]
+                    "--tstop", str(fixed["tstop"]), "--eta", str(fixed.get("eta", a.eta))]
         if mode == "aande":
             return ["--mode", "aande", "--token", str(tok)]
         tm = "tts" if mode == "multiact-tts" else "action-detail"
@@ -228,14 +228,21 @@ def r_precision(memb, own, prompt_texts, temb, rng, pool=32):
 
 # ---- the benchmark ---------------------------------------------------------------------------
 def fixed_theta(a):
+    """the fixed mode's θ: the calibration report's "fixed best θ" row (world/build_demo.sh keeps
+    the report next to the blob); its first line names φ's η when it is not the paper's."""
+    text = ""
+    if os.path.exists(a.calib_report):
+        with open(a.calib_report) as f:
+            text = f.read()
+    if a.eta is None:
+        m = re.search(r"φ: η = ([0-9.eE+-]+)", text)
+        a.eta = float(m.group(1)) if m else 0.02
     if a.fixed:
         c, l, t = (int(x) for x in a.fixed.split(","))
         return {"candidate": c, "layer": l, "tstop": t}
-    # the calibration's "fixed best θ" row (world/build_demo.sh keeps its report next to the blob)
-    with open(a.calib_report) as f:
-        m = re.search(r"fixed best θ.*candidate (\d+), ℓ (\d+), t̂ (\d+)", f.read())
+    m = re.search(r"fixed best θ.*candidate (\d+), ℓ (\d+), t̂ (\d+)", text)
     if not m:
-        raise RuntimeError("no 'fixed best θ' row in %s" % a.calib_report)
+        raise RuntimeError("no 'fixed best θ' row in %s (give --fixed)" % a.calib_report)
     return {"candidate": int(m.group(1)), "layer": int(m.group(2)), "tstop": int(m.group(3))}
 
 
@@ -278,7 +285,7 @@ def evaluate(name, feats_per_prompt, plist, scorer, rng):
         up_keys = [k for k in keys if k not in lo_keys]
         rows.append({
             "mode": name, "prompt": p, "kind": kind, "keys": keys,
-            "all": float(np.mean(ok)),
+            "all": float(np.mean(ok)), "ok": [bool(x) for x in ok],
             "part_loco": float(np.mean([x[lo_keys[0]] for x in per])) if lo_keys else None,
             "part_upper": float(np.mean([x[up_keys[0]] for x in per])) if up_keys else None,
             "err": float(scorer.err(p, memb).mean()), "r1": float(r[0]), "r3": float(r[2]),
@@ -312,15 +319,27 @@ def fmt(x, pct=False):
     return ("%.2f" % x) if pct else ("%.2f" % x if abs(x) < 100 else "%.0f" % x)
 
 
-def table(summary, order, kind):
-    lines = ["| %s | every part + co-occur | locomotion part | upper-body part | dual MM-dist | R-prec top-1 / top-3 |"
-             " skating ratio | jitter (m/s³) |" % kind,
-             "|---|---|---|---|---|---|---|---|"]
+def paired(rows, name, kind, base="backbone"):
+    """samples (same prompt, same seed) where `name` has every part and `base` not, and the reverse."""
+    a = {r["prompt"]: r["ok"] for r in rows if r["mode"] == name and r["kind"] == kind}
+    b = {r["prompt"]: r["ok"] for r in rows if r["mode"] == base and r["kind"] == kind}
+    if name == base or not b or not a:
+        return None
+    win = sum(x and not y for p in a for x, y in zip(a[p], b[p]))
+    loss = sum(y and not x for p in a for x, y in zip(a[p], b[p]))
+    return win, loss
+
+
+def table(summary, order, kind, rows):
+    lines = ["| %s | every part + co-occur | won / lost vs backbone | locomotion part | upper-body part | dual MM-dist |"
+             " R-prec top-1 / top-3 | skating ratio | jitter (m/s³) |" % kind,
+             "|---|---|---|---|---|---|---|---|---|"]
     for name in order:
         s = summary[name][kind]
-        lines.append("| %s | %s | %s | %s | %s | %s / %s | %s | %s |" % (
-            name, fmt(s["all"], 1), fmt(s["part_loco"], 1), fmt(s["part_upper"], 1), fmt(s["err"]),
-            fmt(s["r1"], 1), fmt(s["r3"], 1), fmt(s["skate"], 1), fmt(s["jitter"])))
+        pw = paired(rows, name, kind) if not name.startswith("generator") else None
+        lines.append("| %s | %s | %s | %s | %s | %s | %s / %s | %s | %s |" % (
+            name, fmt(s["all"], 1), "%d / %d" % pw if pw else "–", fmt(s["part_loco"], 1), fmt(s["part_upper"], 1),
+            fmt(s["err"]), fmt(s["r1"], 1), fmt(s["r3"], 1), fmt(s["skate"], 1), fmt(s["jitter"])))
     return "\n".join(lines)
 
 
@@ -333,7 +352,7 @@ def sweeps(a, runner, plist, scorer, fixed, rng):
     a.seeds = 4
     try:
         for lay in range(a.layers):
-            f = dict(fixed, layer=lay)
+            f = dict(fixed, layer=lay, eta=a.eta)
             F = [runner.run("fixed", p, runner.mode_args("fixed", p, f))[0] for p, _, _ in comp]
             s = summarize(evaluate("ℓ=%d" % lay, F, comp, scorer, rng), ["composite"])["composite"]
             out["layer"].append(dict(layer=lay, **s))
@@ -381,21 +400,25 @@ def main():
     ap.add_argument("--frames", type=int, default=120)
     ap.add_argument("--threads", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--modes", default=",".join(MODES))
+    ap.add_argument("--eta", type=float, default=None,
+                    help="φ's η of the fixed mode (default: the calibration report's, else 0.02; the multiact modes take the blob's)")
+    ap.add_argument("--cache", default=None, help="folder of cached runs (default OUT/runs)")
     ap.add_argument("--sweep", action="store_true", help="add the layer / η sweeps and attention diagnostics")
     ap.add_argument("--layers", type=int, default=8)
-    ap.add_argument("--etas", default="0.02,0.2,2,20,200")
+    ap.add_argument("--etas", default="0.02,0.2,2,20,200", help="η values of the sweep, or 'calibrated' for the fixed η only")
     a = ap.parse_args()
-    a.etas = [float(x) for x in a.etas.split(",")]
     torch.set_num_threads(1)
     os.makedirs(a.out, exist_ok=True)
     t0 = time.time()
     plist = prompts()
     fixed = fixed_theta(a)
+    a.etas = [a.eta] if a.etas == "calibrated" else [float(x) for x in a.etas.split(",")]
     runner = Runner(a)
     scorer = Scorer(a.evaluator)
     modes = a.modes.split(",")
     res = {"config": {"seeds": a.seeds, "first_seed": a.seed, "frames": a.frames, "model": os.path.relpath(a.model, ROOT),
-                      "evaluator": os.path.relpath(a.evaluator, ROOT), "fixed_theta": fixed,
+                      "evaluator": os.path.relpath(a.evaluator, ROOT), "fixed_theta": fixed, "fixed_eta": a.eta,
+                      "paramgate": os.path.relpath(a.paramgate, ROOT),
                       "prompts": [p for p, _, _ in plist]}, "rows": [], "thetas": {}}
     summary = {}
     Jr, Fr = real_clips([s for _, s, _ in plist], a.seeds, a.frames, seed=4242)
@@ -428,9 +451,11 @@ def main():
     order = ["generator clips (ceiling)"] + modes
     md = ["Held-out composite prompts (%d prompts × %d seeds, %d frames):" % (
         sum(k == "composite" for _, _, k in plist), a.seeds, a.frames), "",
-          table(summary, order, "composite"), "",
+          table(summary, order, "composite", res["rows"]), "",
+          "(won / lost: samples of the same prompt and seed where the mode shows every part and the backbone "
+          "does not, and the reverse)", "",
           "Single-action prompts (%d prompts × %d seeds):" % (sum(k == "single" for _, _, k in plist), a.seeds), "",
-          table(summary, order, "single")]
+          table(summary, order, "single", res["rows"])]
     md += ["", "Per held-out prompt, every part + co-occur (upper-body part) by mode:", "",
            "| prompt | " + " | ".join(order) + " |", "|---|" + "---|" * len(order)]
     for i, (p, _, k) in enumerate(plist):
@@ -443,7 +468,8 @@ def main():
         md.append("| %s | %s |" % (p, " | ".join(cells)))
     if a.sweep:
         sw = res["sweeps"]
-        md += ["", "Fixed θ, layer sweep (composites, 4 seeds, t̂ %d, candidate %d):" % (fixed["tstop"], fixed["candidate"]),
+        md += ["", "Fixed θ, layer sweep (composites, 4 seeds, t̂ %d, candidate %d, η %g):" % (
+            fixed["tstop"], fixed["candidate"], a.eta),
                "", "| ℓ | every part | upper-body part | dual MM-dist |", "|---|---|---|---|"]
         md += ["| %d | %.2f | %.2f | %.2f |" % (r["layer"], r["all"], r["part_upper"], r["err"]) for r in sw["layer"]]
         md += ["", "Fixed θ, η sweep (composites, 4 seeds, ℓ %d):" % fixed["layer"], "",

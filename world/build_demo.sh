@@ -56,14 +56,43 @@ if [ ! -f "$DEMO" ] || [ ! -f "$EVAL" ] || [ "$WORK/mdm/model.pt" -nt "$DEMO" ] 
     "$PY" world/export.py --work "$WORK" --type "$TYPE" --demo "$DEMO" --eval "$EVAL"
 fi
 
-stage "ParamGate calibration (multiact calibrate)"
-if [ ! -f "$WORK/calib/paramgate.bin" ] || [ "$DEMO" -nt "$WORK/calib/paramgate.bin" ] || [ "$EVAL" -nt "$WORK/calib/paramgate.bin" ]; then
+stage "ParamGate: φ's step size η for this model, then the calibration (multiact calibrate)"
+# The paper's η = 0.02 was set for its 512-wide MDM. A quick probe on the calibration prompts (one
+# layer, one t̂, two candidate tokens) scores each η by the "fixed best θ" dual MM-dist; the full
+# calibration then runs at the best η (models/paramgate.bin) and at the paper's η
+# (models/paramgate_paper_phi.bin). The benchmark's held-out prompts play no part in this choice.
+ETAS=${ETAS:-"0.02 2 20 200 2000"}
+CAL="--model $DEMO --evaluator $EVAL --prompts models/calib_prompts.txt --seeds 2 --frames 120"
+if [ ! -f "$WORK/calib/paramgate.bin" ] || [ "$DEMO" -nt "$WORK/calib/paramgate.bin" ] || \
+   [ "$EVAL" -nt "$WORK/calib/paramgate.bin" ]; then
     make -s cli
+    BEST=""
+    BEST_ERR=""
+    : > "$WORK/eta_probe.txt"
+    for E in $ETAS; do
+        rm -rf "$WORK/eta_probe_$E"
+        build/multiact calibrate $CAL --out "$WORK/eta_probe_$E" --candidates 2 --layers 5 --steps 46 --eta "$E" \
+            > "$WORK/eta_probe_$E.log"
+        ERR=$(awk '/fixed best θ/ {print $4}' "$WORK/eta_probe_$E.log")
+        BB=$(awk '/^  backbone/ {print $2}' "$WORK/eta_probe_$E.log")
+        echo "η $E: fixed θ $ERR (backbone $BB)" | tee -a "$WORK/eta_probe.txt"
+        if [ -z "$BEST" ] || awk -v a="$ERR" -v b="$BEST_ERR" 'BEGIN { exit !(a < b) }'; then
+            BEST=$E
+            BEST_ERR=$ERR
+        fi
+    done
+    echo "chosen η = $BEST" | tee -a "$WORK/eta_probe.txt"
+    for E in "$BEST" 0.02; do
+        rm -rf "$WORK/calib_eta$E"
+        build/multiact calibrate $CAL --out "$WORK/calib_eta$E" --candidates 3 --eta "$E" > "$WORK/calib_eta$E.log"
+    done
+    cp "$WORK/calib_eta0.02/paramgate.bin" models/paramgate_paper_phi.bin
+    cp "$WORK/calib_eta0.02.log" models/calib_report_paper_phi.txt
+    cp "$WORK/eta_probe.txt" models/eta_probe.txt
     rm -rf "$WORK/calib"
-    build/multiact calibrate --model "$DEMO" --evaluator "$EVAL" --prompts models/calib_prompts.txt \
-        --out "$WORK/calib" --seeds 2 --frames 120 --candidates 3 > "$WORK/calib.log"
+    cp -r "$WORK/calib_eta$BEST" "$WORK/calib"
     cp "$WORK/calib/paramgate.bin" models/paramgate.bin
-    cp "$WORK/calib.log" models/calib_report.txt
+    (echo "φ: η = $BEST (probe: models/eta_probe.txt), r = 18"; cat "$WORK/calib_eta$BEST.log") > models/calib_report.txt
 fi
 
 stage "tests"
