@@ -172,12 +172,7 @@ def jitter(J):
     return float(np.linalg.norm(np.diff(J, 3, axis=0), axis=-1).mean() * FPS ** 3)
 
 
-def split_prompt(p):
-    for c in (" while ", " as ", " and "):
-        i = p.find(c)
-        if i >= 0:
-            return p[:i], p[i + len(c):]
-    return None
+split_prompt = C.split_prompt
 
 
 class Scorer:

@@ -185,6 +185,15 @@ def caption(spec, params, rng):
     return "while %s, %s %s" % (ger, subj, upres)
 
 
+def split_prompt(p):
+    """The deviation measure's split (multiact.md §3): first " while ", else " as ", else " and "."""
+    for c in (" while ", " as ", " and "):
+        i = p.find(c)
+        if i >= 0:
+            return p[:i], p[i + len(c):]
+    return None
+
+
 def words(text):
     return text.replace(",", " ").replace(".", " ").split()
 

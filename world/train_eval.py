@@ -280,15 +280,6 @@ def r_precision(model, X, off, lens, T, specs, rng, pool=32, rounds=4):
 UPPER_LEMMAS = set("wave raise lift put throw punch clap point hold stretch dribble bounce take drink scratch".split())
 
 
-def split_prompt(p):
-    """The deviation measure's split (multiact.md §3): first " while ", else " as ", else " and "."""
-    for c in (" while ", " as ", " and "):
-        i = p.find(c)
-        if i >= 0:
-            return p[:i], p[i + len(c):]
-    return None
-
-
 def canonical_parts(s, side=None):
     """("a person <locomotion>", "<upper-body gerund>", named, named) from the grammar's first templates."""
     params = s["params"]
@@ -351,7 +342,7 @@ def part_report(model, idx, E, data, seed=8, pool=32, rounds=4):
                 role += ["prefix", "suffix"]
                 continue
             for c in te["captions"][i]:
-                sp = split_prompt(c)
+                sp = C.split_prompt(c)
                 if sp is None or not sp[0].strip() or not sp[1].strip():
                     continue
                 for r, frag in zip(("prefix", "suffix"), sp):
