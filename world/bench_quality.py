@@ -117,8 +117,10 @@ class Runner:
         a = self.a
         cmd = ["generate", "--model", a.model, "--samples", str(a.seeds), "--seed", str(a.seed), "--frames",
                str(a.frames), "--threads", str(a.threads), "--no-render"] + extra
-        key = hashlib.sha1(json.dumps([cmd, prompt, os.path.getmtime(a.model), os.path.getmtime(a.cli),
-                                       os.path.getmtime(a.paramgate)]).encode()).hexdigest()[:16]
+        stamps = [os.path.getmtime(a.model), os.path.getmtime(a.cli)]
+        if "--paramgate" in extra:
+            stamps += [os.path.getmtime(a.paramgate), os.path.getmtime(a.evaluator)]
+        key = hashlib.sha1(json.dumps([cmd, prompt] + stamps).encode()).hexdigest()[:16]
         d = os.path.join(self.cache, key)
         f = os.path.join(d, "features.npy")
         if not os.path.exists(f):
