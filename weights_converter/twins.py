@@ -208,20 +208,26 @@ def write_safetensors(path, tensors, metadata=None):
             f.write(b)
 
 
+def write_hf_config(out_dir, dim, hidden_dim, max_pos, n_heads, n_layers, vocab_size, dropout, model_max_length):
+    """config.json and tokenizer_config.json of a Hugging Face distilbert-base-uncased folder."""
+    config = {"activation": "gelu", "architectures": ["DistilBertForMaskedLM"], "attention_dropout": dropout,
+              "dim": dim, "dropout": dropout, "hidden_dim": hidden_dim, "initializer_range": 0.02,
+              "max_position_embeddings": max_pos, "model_type": "distilbert", "n_heads": n_heads,
+              "n_layers": n_layers, "pad_token_id": 0, "qa_dropout": 0.1, "seq_classif_dropout": 0.2,
+              "sinusoidal_pos_embds": False, "tie_weights_": True, "vocab_size": vocab_size}
+    with open(os.path.join(out_dir, "config.json"), "w") as f:
+        json.dump(config, f, indent=2, sort_keys=True)
+    with open(os.path.join(out_dir, "tokenizer_config.json"), "w") as f:
+        json.dump({"do_lower_case": True, "model_max_length": model_max_length}, f)
+
+
 def write_bert(out_dir, size="small", seed=0, fmt="bin", prefix=True, vocab_path=None):
     """fmt: 'bin' (torch legacy pickle, as the 2019 hub file), 'safetensors', or 'both'."""
     cfg = SIZES[size]["bert"]
     os.makedirs(out_dir, exist_ok=True)
     sd = bert_state_dict(_Init(seed + 1000), prefix=prefix, **cfg)
-    config = {"activation": "gelu", "architectures": ["DistilBertForMaskedLM"], "attention_dropout": 0.1,
-              "dim": cfg["dim"], "dropout": 0.1, "hidden_dim": cfg["hidden_dim"], "initializer_range": 0.02,
-              "max_position_embeddings": cfg["max_pos"], "model_type": "distilbert", "n_heads": cfg["n_heads"],
-              "n_layers": cfg["n_layers"], "pad_token_id": 0, "qa_dropout": 0.1, "seq_classif_dropout": 0.2,
-              "sinusoidal_pos_embds": False, "tie_weights_": True, "vocab_size": cfg["vocab_size"]}
-    with open(os.path.join(out_dir, "config.json"), "w") as f:
-        json.dump(config, f, indent=2, sort_keys=True)
-    with open(os.path.join(out_dir, "tokenizer_config.json"), "w") as f:
-        json.dump({"do_lower_case": True, "model_max_length": 512}, f)
+    write_hf_config(out_dir, cfg["dim"], cfg["hidden_dim"], cfg["max_pos"], cfg["n_heads"], cfg["n_layers"],
+                    cfg["vocab_size"], dropout=0.1, model_max_length=512)
     vocab_src = vocab_path or REAL_VOCAB
     if os.path.exists(vocab_src):
         with open(vocab_src, "rb") as f:

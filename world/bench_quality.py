@@ -90,13 +90,17 @@ class Runner:
     def __init__(self, a):
         self.a = a
         self.cache = a.cache or os.path.join(a.out, "runs")
+        self._cand = {}
 
     def _tokens(self, prompt):
         """[(position, word)] of the action-detail candidates, from `multiact tokens`."""
+        if prompt in self._cand:
+            return self._cand[prompt]
         out = subprocess.run([self.a.cli, "tokens", "--model", self.a.model, prompt], check=True,
                              capture_output=True, text=True).stdout
         line = [x for x in out.splitlines() if x.startswith("action-detail candidates")][0]
-        return [(int(p), w) for w, p in re.findall(r"(\S+)\(pos (\d+),", line)]
+        self._cand[prompt] = [(int(p), w) for w, p in re.findall(r"(\S+)\(pos (\d+),", line)]
+        return self._cand[prompt]
 
     def mode_args(self, mode, prompt, fixed):
         a = self.a

@@ -44,21 +44,13 @@ import torch.nn.functional as F
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
+sys.path.insert(0, os.path.join(os.path.dirname(HERE), "test", "ref"))
 import captions as C  # noqa: E402
 import dataset  # noqa: E402
+from t2m_ref import POS, VIP  # noqa: E402  (T2M's POS slots and VIP word lists, evaluator.md §5.3)
 
 HP = dict(dim_word=300, dim_pos=15, text_hidden=128, motion_hidden=192, coemb=128, movement_hidden=128,
           movement_latent=128, dim_pose=263, max_text_len=20, max_motion_length=196, unit_length=4)
-POS = ["VERB", "NOUN", "DET", "ADP", "NUM", "AUX", "PRON", "ADJ", "ADV", "Loc_VIP", "Body_VIP", "Obj_VIP",
-       "Act_VIP", "Desc_VIP", "OTHER"]
-VIP = {
-    "Loc_VIP": "left right clockwise counterclockwise anticlockwise forward back backward up down straight curve",
-    "Body_VIP": "arm chin foot feet face hand mouth leg waist eye knee shoulder thigh",
-    "Obj_VIP": "stair dumbbell chair window floor car ball handrail baseball basketball",
-    "Act_VIP": "walk run swing pick bring kick put squat throw hop dance jump turn stumble dance stop sit lift lower "
-               "raise wash stand kneel stroll rub bend balance flap jog shuffle lean rotate spin spread climb",
-    "Desc_VIP": "slowly carefully fast careful slow quickly happy angry sad happily angrily sadly",
-}
 
 
 class MovementConvEncoder(nn.Module):

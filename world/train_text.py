@@ -27,8 +27,10 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
 sys.path.insert(0, os.path.join(ROOT, "test", "ref"))
+sys.path.insert(0, os.path.join(ROOT, "weights_converter"))
 import captions as C  # noqa: E402
 import dataset  # noqa: E402
+import twins  # noqa: E402
 from distilbert_ref import DistilBertRef  # noqa: E402
 
 HP = dict(dim=128, n_layers=3, n_heads=4, hidden_dim=256, max_positions=128, vocab_size=30522)
@@ -84,15 +86,8 @@ def save_hf(model, out):
     sd["vocab_projector.weight"] = sd["distilbert.embeddings.word_embeddings.weight"]
     sd["vocab_projector.bias"] = model.vocab_projector_bias.detach().clone()
     torch.save(sd, os.path.join(out, "pytorch_model.bin"))
-    cfg = {"activation": "gelu", "architectures": ["DistilBertForMaskedLM"], "attention_dropout": 0.0,
-           "dim": HP["dim"], "dropout": 0.0, "hidden_dim": HP["hidden_dim"], "initializer_range": 0.02,
-           "max_position_embeddings": HP["max_positions"], "model_type": "distilbert", "n_heads": HP["n_heads"],
-           "n_layers": HP["n_layers"], "pad_token_id": 0, "qa_dropout": 0.1, "seq_classif_dropout": 0.2,
-           "sinusoidal_pos_embds": False, "tie_weights_": True, "vocab_size": HP["vocab_size"]}
-    with open(os.path.join(out, "config.json"), "w") as f:
-        json.dump(cfg, f, indent=2, sort_keys=True)
-    with open(os.path.join(out, "tokenizer_config.json"), "w") as f:
-        json.dump({"do_lower_case": True, "model_max_length": HP["max_positions"]}, f)
+    twins.write_hf_config(out, HP["dim"], HP["hidden_dim"], HP["max_positions"], HP["n_heads"], HP["n_layers"],
+                          HP["vocab_size"], dropout=0.0, model_max_length=HP["max_positions"])
     shutil.copyfile(C.VOCAB, os.path.join(out, "vocab.txt"))
 
 
