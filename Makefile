@@ -9,7 +9,7 @@
 # Variables (override on the command line):
 #   ARCH=-march=native   target ISA for the whole build; ARCH= gives a portable
 #                        baseline build that runs the scalar kernels.
-#   MA_DISPATCH=1        portable build that picks AVX2/AVX-512 kernels at run time.
+#   MULTIACT_DISPATCH=1  portable build that picks AVX2/AVX-512 kernels at run time.
 #   BUILD=build          output folder.
 # -ffast-math stays off: padded keys are masked with -inf before softmax and
 # the parity tests compare against IEEE arithmetic.
@@ -22,16 +22,20 @@ ARCH     ?= -march=native
 OPT      ?= -O2
 SAN      ?=
 WARN     := -Wall -Wextra -Wpedantic -Wshadow -Werror
-CXXFLAGS := -std=c++17 $(OPT) $(ARCH) $(WARN) -pthread $(SAN) $(EXTRA_CXXFLAGS)
+CPPFLAGS := -I. -Isrc
+CXXFLAGS := -std=c++17 $(OPT) $(ARCH) $(WARN) -pthread $(SAN) $(CPPFLAGS) $(EXTRA_CXXFLAGS)
 LDFLAGS  := -pthread $(SAN)
 
-ifeq ($(MA_DISPATCH),1)
+ifeq ($(MULTIACT_DISPATCH),1)
   ARCH := 
-  CXXFLAGS += -DMA_DISPATCH=1
+  CXXFLAGS += -DMULTIACT_DISPATCH=1
 endif
 
-LIB_SRC  := $(wildcard src/*.cpp)
-CLI_SRC  := $(wildcard src/cli/*.cpp)
+# The runtime (src/<part>/) is the library; the tool (examples/cli/) uses it and
+# adds drawing (draw/) and the ParamGate fitter (calib/).
+LIB_SRC  := $(wildcard src/*/*.cpp)
+CLI_SRC  := $(wildcard examples/cli/*.cpp examples/cli/*/*.cpp)
+CLI_PART := $(filter-out examples/cli/main.cpp,$(CLI_SRC))
 TEST_SRC := $(wildcard test/*.cpp)
 TOOL_SRC := $(wildcard test/tools/*.cpp)
 TOOL_BIN := $(TOOL_SRC:test/tools/%.cpp=$(BUILD)/test_tools/%)
@@ -41,6 +45,7 @@ BENCH_SRC:= $(wildcard bench/*.cpp)
 LIB_OBJ  := $(LIB_SRC:%.cpp=$(BUILD)/obj/%.o)
 CLI_OBJ  := $(CLI_SRC:%.cpp=$(BUILD)/obj/%.o)
 TEST_OBJ := $(TEST_SRC:%.cpp=$(BUILD)/obj/%.o)
+CLI_PART_OBJ := $(CLI_PART:%.cpp=$(BUILD)/obj/%.o)
 EX_BIN   := $(EX_SRC:examples/%.cpp=$(BUILD)/examples/%)
 BENCH_BIN:= $(BENCH_SRC:bench/%.cpp=$(BUILD)/bench/%)
 
@@ -57,9 +62,9 @@ cli: $(CLI)
 examples: $(EX_BIN)
 
 # Per-ISA kernel files get their ISA flags only in a run-time dispatch build.
-ifeq ($(MA_DISPATCH),1)
-$(BUILD)/obj/src/%_avx2.o:   ISAFLAGS := -mavx2 -mfma -mf16c
-$(BUILD)/obj/src/%_avx512.o: ISAFLAGS := -mavx512f -mavx512bw -mavx512vl -mavx512dq -mfma -mf16c
+ifeq ($(MULTIACT_DISPATCH),1)
+$(BUILD)/obj/src/cpu/%_avx2.o:   ISAFLAGS := -mavx2 -mfma -mf16c
+$(BUILD)/obj/src/cpu/%_avx512.o: ISAFLAGS := -mavx512f -mavx512bw -mavx512vl -mavx512dq -mfma -mf16c
 endif
 
 $(BUILD)/obj/%.o: %.cpp
@@ -77,14 +82,15 @@ $(CLI): $(CLI_OBJ) $(LIB)
 
 $(BUILD)/examples/%: examples/%.cpp $(LIB) multiact.hpp
 	@mkdir -p $(dir $@)
-	$(CXX) $(CXXFLAGS) -I. -o $@ $< $(LIB) $(LDFLAGS)
+	$(CXX) $(CXXFLAGS) -o $@ $< $(LIB) $(LDFLAGS)
 
 $(BUILD)/bench/%: bench/%.cpp bench/bench_util.h $(LIB)
 	@mkdir -p $(dir $@)
-	$(CXX) $(CXXFLAGS) -I. -o $@ $< $(LIB) $(LDFLAGS)
+	$(CXX) $(CXXFLAGS) -o $@ $< $(LIB) $(LDFLAGS)
 
-$(TESTBIN): $(TEST_OBJ) $(LIB)
-	$(CXX) $(CXXFLAGS) -o $@ $(TEST_OBJ) $(LIB) $(LDFLAGS)
+# The tests also cover the tool's drawing and fitting code.
+$(TESTBIN): $(TEST_OBJ) $(CLI_PART_OBJ) $(LIB)
+	$(CXX) $(CXXFLAGS) -o $@ $(TEST_OBJ) $(CLI_PART_OBJ) $(LIB) $(LDFLAGS)
 
 # Fixtures: every test/ref/gen_*.py writes its files under $(FIXDIR)/<name>/
 # from PyTorch modules on seeded weights. Regenerated when a script changes.
@@ -101,15 +107,15 @@ fixtures: $(FIX_STAMPS)
 # Small C++ programs that Python tests drive (e.g. numpy reading our files).
 $(BUILD)/test_tools/%: test/tools/%.cpp $(LIB)
 	@mkdir -p $(dir $@)
-	$(CXX) $(CXXFLAGS) -I. -o $@ $< $(LIB) $(LDFLAGS)
+	$(CXX) $(CXXFLAGS) -o $@ $< $(LIB) $(LDFLAGS)
 
 test-py: $(TOOL_BIN) $(CLI)
 	$(PY) -m unittest discover -s weights_converter -p 'test_*.py'
-	MA_BUILD=$(BUILD) $(PY) -m unittest discover -s test/py -p 'test_*.py'
+	MULTIACT_BUILD=$(BUILD) $(PY) -m unittest discover -s test/py -p 'test_*.py'
 	$(PY) -m unittest discover -s world -p 'test_*.py'
 
 test-cpp: $(TESTBIN) fixtures
-	MA_FIXTURES=$(FIXDIR) $(TESTBIN) $(TEST_ARGS)
+	MULTIACT_FIXTURES=$(FIXDIR) $(TESTBIN) $(TEST_ARGS)
 
 test: test-py test-cpp
 

@@ -8,39 +8,39 @@
 #include <vector>
 
 #include "bench/bench_util.h"
-#include "src/bert.h"
+#include "text/bert.h"
 
 // A 12-token prompt ([CLS] ... [SEP]); bench/torch_bert.py encodes the same ids.
 static const int32_t kIds[] = {101, 1037, 2711, 7365, 2830, 1998, 2059, 4332, 2105, 2000, 2187, 102};
 
 int main() {
-    const char* dir = std::getenv("MA_FIXTURES");
+    const char* dir = std::getenv("MULTIACT_FIXTURES");
     const std::string base = std::string(dir ? dir : "build/fixtures") + "/bert/";
     const int32_t n = (int32_t)(sizeof(kIds) / sizeof(kIds[0]));
     std::vector<uint8_t> mask((size_t)n, 1);
     for (const char* typ : {"f32", "f16", "bf16", "q8_0"}) {
         const std::string path = base + "full_" + typ + ".mact";
-        ma::mact_file f;
-        ma_error err{};
-        if (f.open(path.c_str(), true, false, &err) != MA_OK) {
+        multiact::mact_file f;
+        multiact_error err{};
+        if (f.open(path.c_str(), true, false, &err) != MULTIACT_OK) {
             std::fprintf(stderr, "bench_bert: %s\n", err.message);
             continue;
         }
-        ma::bert_model m;
-        if (ma::bert_load(f, "bert.", &m, &err) != MA_OK) {
+        multiact::bert_model m;
+        if (multiact::bert_load(f, "bert.", &m, &err) != MULTIACT_OK) {
             std::fprintf(stderr, "bench_bert: %s\n", err.message);
             return 1;
         }
         std::vector<float> out((size_t)n * m.hp.dim);
-        ma::arena a;
-        if (ma::arena_init(&a, ma::bert_scratch_bytes(m.hp, n, 1), &err) != MA_OK) return 1;
+        multiact::arena a;
+        if (multiact::arena_init(&a, multiact::bert_scratch_bytes(m.hp, n, 1), &err) != MULTIACT_OK) return 1;
         for (int threads : {1, 2}) {
-            ma::pool* p = threads > 1 ? ma::pool_create(threads, &err) : nullptr;
+            multiact::pool* p = threads > 1 ? multiact::pool_create(threads, &err) : nullptr;
             const int warm = 3, reps = 20;
             std::vector<double> ms;
             for (int r = 0; r < warm + reps; r++) {
                 const auto t0 = std::chrono::steady_clock::now();
-                if (ma::bert_forward(m, p, &a, kIds, mask.data(), 1, n, out.data(), &err) != MA_OK) {
+                if (multiact::bert_forward(m, p, &a, kIds, mask.data(), 1, n, out.data(), &err) != MULTIACT_OK) {
                     std::fprintf(stderr, "bench_bert: %s\n", err.message);
                     return 1;
                 }
@@ -52,9 +52,9 @@ int main() {
                         "\"ms\":%.3f,\"ms_min\":%.3f,\"ms_max\":%.3f,\"peak_rss_mb\":%.1f}\n",
                         typ, n, threads, ms[ms.size() / 2], ms.front(), ms.back(), peak_rss_mb());
             std::fflush(stdout);
-            ma::pool_free(p);
+            multiact::pool_free(p);
         }
-        ma::arena_free(&a);
+        multiact::arena_free(&a);
     }
     return 0;
 }

@@ -14,22 +14,22 @@
 #include "multiact.hpp"
 
 int main() {
-    const char* fx = std::getenv("MA_FIXTURES");
+    const char* fx = std::getenv("MULTIACT_FIXTURES");
     const std::string path = std::string(fx ? fx : "build/fixtures") + "/evaluator/eval_full.mact";
-    ma_error err{};
-    ma_evaluator* ev = ma_evaluator_load(path.c_str(), ma_model_default_params(), &err);
+    multiact_error err{};
+    multiact_evaluator* ev = multiact_evaluator_load(path.c_str(), multiact_model_default_params(), &err);
     if (!ev) { std::fprintf(stderr, "bench_eval: %s (run make fixtures)\n", err.message); return 1; }
-    const int D = ma_evaluator_embed_dim(ev);
-    std::vector<float> feats(196 * MA_N_FEATURES), te(D), me(D);
+    const int D = multiact_evaluator_embed_dim(ev);
+    std::vector<float> feats(196 * MULTIACT_N_FEATURES), te(D), me(D);
     for (int t = 0; t < 196; t++)
-        for (int d = 0; d < MA_N_FEATURES; d++) feats[t * MA_N_FEATURES + d] = 0.1f * std::sin(0.05f * t * (1 + d % 7) + d);
+        for (int d = 0; d < MULTIACT_N_FEATURES; d++) feats[t * MULTIACT_N_FEATURES + d] = 0.1f * std::sin(0.05f * t * (1 + d % 7) + d);
     const char* caption = "a person walks forward while waving his right hand";  // same as torch_eval.py
     std::vector<double> ms;
     double dist = 0;
     for (int r = 0; r < 3 + 20; r++) {
         const auto t0 = std::chrono::steady_clock::now();
-        if (ma_eval_text_embedding(ev, caption, te.data(), &err) != MA_OK ||
-            ma_eval_motion_embedding(ev, feats.data(), 196, me.data(), &err) != MA_OK) {
+        if (multiact_eval_text_embedding(ev, caption, te.data(), &err) != MULTIACT_OK ||
+            multiact_eval_motion_embedding(ev, feats.data(), 196, me.data(), &err) != MULTIACT_OK) {
             std::fprintf(stderr, "bench_eval: %s\n", err.message);
             return 1;
         }
@@ -45,6 +45,6 @@ int main() {
     std::printf("{\"bench\":\"eval\",\"impl\":\"multiact\",\"type\":\"f32\",\"frames\":196,\"threads\":1,"
                 "\"ms\":%.3f,\"ms_min\":%.3f,\"ms_max\":%.3f,\"peak_rss_mb\":%.1f,\"note\":\"mm_dist %.4f\"}\n",
                 ms[ms.size() / 2], ms.front(), ms.back(), ru.ru_maxrss / 1024.0, dist);
-    ma_evaluator_free(ev);
+    multiact_evaluator_free(ev);
     return 0;
 }

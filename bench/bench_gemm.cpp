@@ -1,4 +1,4 @@
-// bench_gemm.cpp — speed of ma::linear for every weight type on the model's
+// bench_gemm.cpp — speed of multiact::linear for every weight type on the model's
 // shapes. One JSON object per line:
 //   {"bench":"gemm","impl":"multiact","type":"f32","M":120,"K":512,"N":512,"threads":1,"ms":..,"ms_min":..,
 //    "gflops":..,"note":"kernels avx512+vnni"}   (ms = median of --reps runs after 3 warm-ups)
@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "../src/kernels.h"
+#include "cpu/kernels.h"
 
 namespace {
 
@@ -30,10 +30,10 @@ std::vector<std::string> split_list(const char* s) {
     return out;
 }
 
-bool type_from_name(const std::string& s, ma::type* t) {
-    for (int i = 0; i < (int)ma::TYPE_COUNT; i++)
-        if (s == ma::type_name((ma::type)i)) {
-            *t = (ma::type)i;
+bool type_from_name(const std::string& s, multiact::type* t) {
+    for (int i = 0; i < (int)multiact::TYPE_COUNT; i++)
+        if (s == multiact::type_name((multiact::type)i)) {
+            *t = (multiact::type)i;
             return true;
         }
     return false;
@@ -74,7 +74,7 @@ int main(int argc, char** argv) {
         shapes.resize(2);
         Ms = {120, 392};
     }
-    std::fprintf(stderr, "bench_gemm: kernels %s\n", ma_kernel_name());
+    std::fprintf(stderr, "bench_gemm: kernels %s\n", multiact_kernel_name());
 
     const int64_t maxK = 1024, maxN = 1536, maxM = 392;
     uint64_t seed = 42;
@@ -85,45 +85,45 @@ int main(int argc, char** argv) {
     for (auto& v : bias) v = uni(&seed);
 
     for (int nt : threads) {
-        ma_error err{};
-        ma::pool* p = ma::pool_create(nt, &err);
+        multiact_error err{};
+        multiact::pool* p = multiact::pool_create(nt, &err);
         if (!p) {
             std::fprintf(stderr, "bench_gemm: %s\n", err.message);
             return 1;
         }
         for (const std::string& tn : types) {
-            ma::type t;
+            multiact::type t;
             if (!type_from_name(tn, &t)) {
                 std::fprintf(stderr, "bench_gemm: unknown type '%s'\n", tn.c_str());
                 return 2;
             }
             for (const kn& s : shapes) {
                 // weights of this shape in storage type t
-                std::vector<uint8_t> wb((size_t)(s.N * ma::row_bytes(t, s.K)));
+                std::vector<uint8_t> wb((size_t)(s.N * multiact::row_bytes(t, s.K)));
                 for (int64_t r = 0; r < s.N; r++) {
                     const float* src = &w[(size_t)(r * s.K)];
-                    uint8_t* dst = &wb[(size_t)(r * ma::row_bytes(t, s.K))];
-                    if (t == ma::TYPE_F32) {
+                    uint8_t* dst = &wb[(size_t)(r * multiact::row_bytes(t, s.K))];
+                    if (t == multiact::TYPE_F32) {
                         std::memcpy(dst, src, (size_t)s.K * 4);
-                    } else if (t == ma::TYPE_Q8_0) {
-                        ma::quantize_row_q8_0_ref(src, reinterpret_cast<ma::block_q8_0*>(dst), s.K);
+                    } else if (t == multiact::TYPE_Q8_0) {
+                        multiact::quantize_row_q8_0_ref(src, reinterpret_cast<multiact::block_q8_0*>(dst), s.K);
                     } else {
                         uint16_t* h = reinterpret_cast<uint16_t*>(dst);
                         for (int64_t k = 0; k < s.K; k++)
-                            h[k] = t == ma::TYPE_F16 ? ma::f32_to_f16(src[k]) : ma::f32_to_bf16(src[k]);
+                            h[k] = t == multiact::TYPE_F16 ? multiact::f32_to_f16(src[k]) : multiact::f32_to_bf16(src[k]);
                     }
                 }
-                ma::weight W;
+                multiact::weight W;
                 W.typ = t;
                 W.rows = s.N;
                 W.cols = s.K;
                 W.data = wb.data();
                 for (int64_t M : Ms) {
-                    std::vector<uint8_t> scratch(ma::linear_scratch_bytes(W, M) + 1);
+                    std::vector<uint8_t> scratch(multiact::linear_scratch_bytes(W, M) + 1);
                     std::vector<double> ms;
                     for (int r = 0; r < reps + 3; r++) {
                         auto t0 = std::chrono::steady_clock::now();
-                        ma::linear(p, W, bias.data(), x.data(), s.K, M, y.data(), s.N, scratch.data());
+                        multiact::linear(p, W, bias.data(), x.data(), s.K, M, y.data(), s.N, scratch.data());
                         auto t1 = std::chrono::steady_clock::now();
                         if (r >= 3) ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
                     }
@@ -134,12 +134,12 @@ int main(int argc, char** argv) {
                                 "\"N\":%lld,\"threads\":%d,\"ms\":%.4f,\"ms_min\":%.4f,\"gflops\":%.2f,"
                                 "\"note\":\"kernels %s\"}\n",
                                 tn.c_str(), (long long)M, (long long)s.K, (long long)s.N, nt, med, ms[0], gflops,
-                                ma_kernel_name());
+                                multiact_kernel_name());
                     std::fflush(stdout);
                 }
             }
         }
-        ma::pool_free(p);
+        multiact::pool_free(p);
     }
     return 0;
 }

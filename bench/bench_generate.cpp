@@ -18,56 +18,56 @@
 #include "multiact.hpp"
 
 static int run_type(const char* typ) {
-    const char* dir = std::getenv("MA_FIXTURES");
+    const char* dir = std::getenv("MULTIACT_FIXTURES");
     const std::string path = std::string(dir ? dir : "build/fixtures") + "/mdm/full_" + typ + ".mact";
-    const char* r = std::getenv("MA_BENCH_REPS");
+    const char* r = std::getenv("MULTIACT_BENCH_REPS");
     const int reps = r ? std::max(1, std::atoi(r)) : 2;
-    ma_error err{};
-    ma_model_params mp = ma_model_default_params();
+    multiact_error err{};
+    multiact_model_params mp = multiact_model_default_params();
     mp.verify_checksum = 0;  // the CRC pass would touch every page of the file: not part of a run
-    ma_model* m = ma_model_load(path.c_str(), mp, &err);
+    multiact_model* m = multiact_model_load(path.c_str(), mp, &err);
     if (!m) {
         std::fprintf(stderr, "bench_generate: %s\n", err.message);
         return 1;
     }
     const char* prompt = "a person walks forward and then turns around";
     for (int threads : {1, 2}) {
-        ma_session_params sp = ma_session_default_params();
+        multiact_session_params sp = multiact_session_default_params();
         sp.n_threads = threads;
-        ma_session* s = ma_session_create(m, sp, &err);
+        multiact_session* s = multiact_session_create(m, sp, &err);
         if (!s) {
             std::fprintf(stderr, "bench_generate: %s\n", err.message);
-            ma_model_free(m);
+            multiact_model_free(m);
             return 1;
         }
         for (int frames : {120, 196}) {
-            ma_generate_params gp = ma_generate_default_params();
+            multiact_generate_params gp = multiact_generate_default_params();
             gp.n_frames = frames;
-            std::vector<float> joints((size_t)frames * MA_N_JOINTS * 3);
+            std::vector<float> joints((size_t)frames * MULTIACT_N_JOINTS * 3);
             std::vector<double> ms;
             for (int k = 0; k < reps; k++) {
                 const uint64_t seed = 10 + (uint64_t)k;
                 const auto t0 = std::chrono::steady_clock::now();
-                if (ma_generate(s, &prompt, &seed, 1, &gp, nullptr, joints.data(), &err) != MA_OK) {
+                if (multiact_generate(s, &prompt, &seed, 1, &gp, nullptr, joints.data(), &err) != MULTIACT_OK) {
                     std::fprintf(stderr, "bench_generate: %s\n", err.message);
-                    ma_session_free(s);
-                    ma_model_free(m);
+                    multiact_session_free(s);
+                    multiact_model_free(m);
                     return 1;
                 }
                 ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
             }
             std::sort(ms.begin(), ms.end());
-            ma_memory_report rep{};
-            ma_session_memory(s, &rep);
+            multiact_memory_report rep{};
+            multiact_session_memory(s, &rep);
             std::printf("{\"bench\":\"generate\",\"impl\":\"multiact\",\"frames\":%d,\"threads\":%d,\"type\":\"%s\","
                         "\"ms\":%.1f,\"ms_max\":%.1f,\"peak_rss_mb\":%.1f,\"note\":\"session %.1f MiB, scratch %.1f MiB\"}\n",
                         frames, threads, typ, ms.front(), ms.back(), peak_rss_mb(), rep.session_bytes / 1048576.0,
                         rep.scratch_bytes / 1048576.0);
             std::fflush(stdout);
         }
-        ma_session_free(s);
+        multiact_session_free(s);
     }
-    ma_model_free(m);
+    multiact_model_free(m);
     return 0;
 }
 

@@ -13,36 +13,36 @@
 #include "multiact.hpp"
 
 int main() {
-    const char* dir = std::getenv("MA_FIXTURES");
-    const char* r = std::getenv("MA_BENCH_REPS");
+    const char* dir = std::getenv("MULTIACT_FIXTURES");
+    const char* r = std::getenv("MULTIACT_BENCH_REPS");
     const int reps = r ? std::max(1, std::atoi(r)) : 2;
     const char* prompt = "a person walks forward and then turns around";
     for (const char* typ : {"f32", "q8_0"}) {
         const std::string path = std::string(dir ? dir : "build/fixtures") + "/mdm/full_" + typ + ".mact";
-        ma_error err{};
-        ma_model_params mp = ma_model_default_params();
+        multiact_error err{};
+        multiact_model_params mp = multiact_model_default_params();
         mp.verify_checksum = 0;
-        ma_model* m = ma_model_load(path.c_str(), mp, &err);
+        multiact_model* m = multiact_model_load(path.c_str(), mp, &err);
         if (!m) {
             std::fprintf(stderr, "bench_guided: %s\n", err.message);
             return 1;
         }
         for (int threads : {1, 2}) {
-            ma_session_params sp = ma_session_default_params();
+            multiact_session_params sp = multiact_session_default_params();
             sp.n_threads = threads;
             sp.max_frames = 120;
-            ma_session* s = ma_session_create(m, sp, &err);
+            multiact_session* s = multiact_session_create(m, sp, &err);
             if (!s) {
                 std::fprintf(stderr, "bench_guided: %s\n", err.message);
                 return 1;
             }
-            ma_generate_params gp = ma_generate_default_params();
+            multiact_generate_params gp = multiact_generate_default_params();
             gp.n_frames = 120;
-            std::vector<float> feats((size_t)120 * MA_N_FEATURES);
+            std::vector<float> feats((size_t)120 * MULTIACT_N_FEATURES);
             for (int guided = 0; guided < 2; guided++) {
-                ma_guidance_params g = ma_guidance_default_params();
+                multiact_guidance_params g = multiact_guidance_default_params();
                 if (guided) {
-                    g.mode = MA_MODE_FIXED;
+                    g.mode = MULTIACT_MODE_FIXED;
                     g.layer = 5;
                     g.tstop = 46;
                     g.tokens[0] = 3;
@@ -51,24 +51,24 @@ int main() {
                 for (int k = 0; k < reps; k++) {
                     const uint64_t seed = 10 + (uint64_t)k;
                     const auto t0 = std::chrono::steady_clock::now();
-                    if (ma_generate_guided(s, &prompt, &seed, 1, &gp, &g, feats.data(), nullptr, &err) != MA_OK) {
+                    if (multiact_generate_guided(s, &prompt, &seed, 1, &gp, &g, feats.data(), nullptr, &err) != MULTIACT_OK) {
                         std::fprintf(stderr, "bench_guided: %s\n", err.message);
                         return 1;
                     }
                     ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
                 }
                 std::sort(ms.begin(), ms.end());
-                ma_memory_report rep{};
-                ma_session_memory(s, &rep);
+                multiact_memory_report rep{};
+                multiact_session_memory(s, &rep);
                 std::printf("{\"bench\":\"guided\",\"impl\":\"multiact\",\"mode\":\"%s\",\"frames\":120,\"threads\":%d,"
                             "\"type\":\"%s\",\"ms\":%.1f,\"ms_max\":%.1f,\"note\":\"guide arena %.1f MiB (peak %.1f)\"}\n",
                             guided ? "guided" : "backbone", threads, typ, ms.front(), ms.back(),
                             rep.guide_bytes / 1048576.0, rep.guide_peak / 1048576.0);
                 std::fflush(stdout);
             }
-            ma_session_free(s);
+            multiact_session_free(s);
         }
-        ma_model_free(m);
+        multiact_model_free(m);
     }
     return 0;
 }

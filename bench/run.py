@@ -57,8 +57,8 @@ def main():
     torch_env.pop("OPENBLAS_CORETYPE", None)
     torch_env.pop("OPENBLAS_L2_SIZE", None)
     env = dict(os.environ)
-    env.setdefault("MA_FIXTURES", os.path.join(args.build, "fixtures"))
-    torch_env.setdefault("MA_FIXTURES", env["MA_FIXTURES"])
+    env.setdefault("MULTIACT_FIXTURES", os.path.join(args.build, "fixtures"))
+    torch_env.setdefault("MULTIACT_FIXTURES", env["MULTIACT_FIXTURES"])
 
     all_rows = []
     for name in names:

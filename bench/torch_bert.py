@@ -18,7 +18,7 @@ IDS = [101, 1037, 2711, 7365, 2830, 1998, 2059, 4332, 2105, 2000, 2187, 102]  # 
 
 
 def main():
-    fixtures = os.environ.get("MA_FIXTURES", os.path.join(ROOT, "build", "fixtures"))
+    fixtures = os.environ.get("MULTIACT_FIXTURES", os.path.join(ROOT, "build", "fixtures"))
     path = os.path.join(fixtures, "bert", "full_f32.mact")
     if not os.path.exists(path):
         print("torch_bert: missing %s (run make fixtures)" % path, file=sys.stderr)

@@ -21,7 +21,7 @@ TOKENS = "a/DET person/NOUN walk/VERB forward/ADV while/SCONJ wave/VERB his/DET 
 
 
 def main():
-    fixtures = os.environ.get("MA_FIXTURES", os.path.join(ROOT, "build", "fixtures"))
+    fixtures = os.environ.get("MULTIACT_FIXTURES", os.path.join(ROOT, "build", "fixtures"))
     path = os.path.join(fixtures, "evaluator", "eval_full.mact")
     if not os.path.exists(path):
         print("torch_eval: missing %s (run make fixtures)" % path, file=sys.stderr)

@@ -46,9 +46,9 @@ def reset_hwm():
 
 
 def main():
-    fix = os.environ.get("MA_FIXTURES", os.path.join(ROOT, "build", "fixtures"))
+    fix = os.environ.get("MULTIACT_FIXTURES", os.path.join(ROOT, "build", "fixtures"))
     path = os.path.join(fix, "mdm", "full_f32.mact")
-    reps = max(1, int(os.environ.get("MA_BENCH_REPS", "2")))
+    reps = max(1, int(os.environ.get("MULTIACT_BENCH_REPS", "2")))
     meta, tensors, _ = read_mact(path)
     D, L, H, FF = (int(meta["mdm." + k]) for k in ("latent_dim", "layers", "heads", "ff_size"))
     model = mdm_ref.MDMRef(D, L, H, FF, 263, int(meta["mdm.text_dim"]), 256).load_mact_tensors(tensors)

@@ -24,8 +24,8 @@ from gen_mdm import load_ref  # noqa: E402
 
 
 def main():
-    fix = os.environ.get("MA_FIXTURES", os.path.join(ROOT, "build", "fixtures"))
-    reps = max(1, int(os.environ.get("MA_BENCH_REPS", "2")))
+    fix = os.environ.get("MULTIACT_FIXTURES", os.path.join(ROOT, "build", "fixtures"))
+    reps = max(1, int(os.environ.get("MULTIACT_BENCH_REPS", "2")))
     meta, _, model = load_ref(os.path.join(fix, "mdm", "full_f32.mact"))
     H = torch.from_numpy(np.random.default_rng(3).normal(size=(1, 10, int(meta["mdm.text_dim"]))).astype(np.float32))
     pad = torch.zeros(1, 10, dtype=torch.bool)

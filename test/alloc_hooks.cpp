@@ -6,18 +6,18 @@
 #include <cstdlib>
 #include <new>
 
-namespace ma_test {
+namespace multiact_test {
 static std::atomic<uint64_t> g_allocs{0};
 uint64_t heap_allocations() { return g_allocs.load(std::memory_order_relaxed); }
-}  // namespace ma_test
+}  // namespace multiact_test
 
 namespace {
 void* counted(std::size_t n) {
-    ma_test::g_allocs.fetch_add(1, std::memory_order_relaxed);
+    multiact_test::g_allocs.fetch_add(1, std::memory_order_relaxed);
     return std::malloc(n ? n : 1);
 }
 void* counted_aligned(std::size_t n, std::size_t a) {
-    ma_test::g_allocs.fetch_add(1, std::memory_order_relaxed);
+    multiact_test::g_allocs.fetch_add(1, std::memory_order_relaxed);
     if (a < sizeof(void*)) a = sizeof(void*);
     const std::size_t r = (n + a - 1) / a * a;
     return std::aligned_alloc(a, r ? r : a);

@@ -1,4 +1,4 @@
-// test_api_guided.cpp — ma_generate_guided through the public API on the
+// test_api_guided.cpp — multiact_generate_guided through the public API on the
 // small twin: determinism across threads, no heap in the loop, token by word,
 // the attention export, the backbone path, and errors.
 #include <doctest/doctest.h>
@@ -8,59 +8,59 @@
 #include <string>
 #include <vector>
 
-#include "../multiact.hpp"
+#include "multiact.hpp"
 #include "test_util.h"
 
-namespace ma_test {
+namespace multiact_test {
 uint64_t heap_allocations();
 }
 
 namespace {
 
 struct guided_env {
-    ma_model* m = nullptr;
-    ma_session* s = nullptr;
+    multiact_model* m = nullptr;
+    multiact_session* s = nullptr;
     guided_env(int threads, int batch, int max_layer) {
-        ma_error err{};
-        m = ma_model_load(ma_test::fixture("mdm/small_f32.mact").c_str(), ma_model_default_params(), &err);
+        multiact_error err{};
+        m = multiact_model_load(multiact_test::fixture("mdm/small_f32.mact").c_str(), multiact_model_default_params(), &err);
         REQUIRE_MESSAGE(m != nullptr, err.message);
-        ma_session_params sp = ma_session_default_params();
+        multiact_session_params sp = multiact_session_default_params();
         sp.n_threads = threads;
         sp.max_batch = batch;
         sp.max_frames = 64;
         sp.max_guided_layer = max_layer;
-        s = ma_session_create(m, sp, &err);
+        s = multiact_session_create(m, sp, &err);
         REQUIRE_MESSAGE(s != nullptr, err.message);
     }
     ~guided_env() {
-        ma_session_free(s);
-        ma_model_free(m);
+        multiact_session_free(s);
+        multiact_model_free(m);
     }
 };
 
 struct run_out {
     std::vector<float> feats;
-    ma_status st;
+    multiact_status st;
     std::string msg;
 };
 
-run_out run(guided_env& e, const ma_guidance_params& g, int n = 2, ma_generate_params* gpp = nullptr) {
+run_out run(guided_env& e, const multiact_guidance_params& g, int n = 2, multiact_generate_params* gpp = nullptr) {
     static const char* prompts[2] = {"a person walks backward while waving his right hand", "someone jumps and claps"};
     static const uint64_t seeds[2] = {10, 11};
-    ma_generate_params gp = ma_generate_default_params();
+    multiact_generate_params gp = multiact_generate_default_params();
     gp.n_frames = 48;
     if (gpp) gp = *gpp;
     run_out r;
-    r.feats.assign((size_t)n * gp.n_frames * MA_N_FEATURES, 0.0f);
-    ma_error err{};
-    r.st = ma_generate_guided(e.s, prompts, seeds, n, &gp, &g, r.feats.data(), nullptr, &err);
-    r.msg = r.st == MA_OK ? "" : err.message;
+    r.feats.assign((size_t)n * gp.n_frames * MULTIACT_N_FEATURES, 0.0f);
+    multiact_error err{};
+    r.st = multiact_generate_guided(e.s, prompts, seeds, n, &gp, &g, r.feats.data(), nullptr, &err);
+    r.msg = r.st == MULTIACT_OK ? "" : err.message;
     return r;
 }
 
-ma_guidance_params fixed_params() {
-    ma_guidance_params g = ma_guidance_default_params();
-    g.mode = MA_MODE_FIXED;
+multiact_guidance_params fixed_params() {
+    multiact_guidance_params g = multiact_guidance_default_params();
+    g.mode = MULTIACT_MODE_FIXED;
     g.layer = 4;
     g.tstop = 46;
     g.tokens[0] = 4;
@@ -82,40 +82,40 @@ void log_attn(void* u, int32_t t, int32_t sample, const float* map, int32_t T, i
 
 }  // namespace
 
-TEST_CASE("guided api: backbone mode equals ma_generate; fixed mode moves the motion") {
+TEST_CASE("guided api: backbone mode equals multiact_generate; fixed mode moves the motion") {
     guided_env e(1, 2, 5);
-    ma_guidance_params g = ma_guidance_default_params();
+    multiact_guidance_params g = multiact_guidance_default_params();
     run_out b = run(e, g);
-    REQUIRE_MESSAGE(b.st == MA_OK, b.msg);
+    REQUIRE_MESSAGE(b.st == MULTIACT_OK, b.msg);
     const char* prompts[2] = {"a person walks backward while waving his right hand", "someone jumps and claps"};
     const uint64_t seeds[2] = {10, 11};
-    ma_generate_params gp = ma_generate_default_params();
+    multiact_generate_params gp = multiact_generate_default_params();
     gp.n_frames = 48;
     std::vector<float> plain(b.feats.size());
-    ma_error err{};
-    REQUIRE(ma_generate(e.s, prompts, seeds, 2, &gp, plain.data(), nullptr, &err) == MA_OK);
+    multiact_error err{};
+    REQUIRE(multiact_generate(e.s, prompts, seeds, 2, &gp, plain.data(), nullptr, &err) == MULTIACT_OK);
     CHECK(plain == b.feats);
     run_out f = run(e, fixed_params());
-    REQUIRE_MESSAGE(f.st == MA_OK, f.msg);
-    CHECK(ma_test::max_abs_diff(f.feats.data(), b.feats.data(), f.feats.size()) > 1e-5);
+    REQUIRE_MESSAGE(f.st == MULTIACT_OK, f.msg);
+    CHECK(multiact_test::max_abs_diff(f.feats.data(), b.feats.data(), f.feats.size()) > 1e-5);
 }
 
 TEST_CASE("guided api: bit-identical for 1 and 2 threads (MultiAct and A&E*)") {
     guided_env e1(1, 2, 7), e2(2, 2, 7);
-    ma_guidance_params g = fixed_params();
+    multiact_guidance_params g = fixed_params();
     run_out a = run(e1, g), b = run(e2, g);
-    REQUIRE_MESSAGE(a.st == MA_OK, a.msg);
-    REQUIRE_MESSAGE(b.st == MA_OK, b.msg);
+    REQUIRE_MESSAGE(a.st == MULTIACT_OK, a.msg);
+    REQUIRE_MESSAGE(b.st == MULTIACT_OK, b.msg);
     CHECK(a.feats == b.feats);
-    g = ma_guidance_default_params();
-    g.mode = MA_MODE_AANDE;
+    g = multiact_guidance_default_params();
+    g.mode = MULTIACT_MODE_AANDE;
     g.tokens[0] = 4;
     g.aande_scale = 2.0f;
     g.aande_steps = 3;
     g.aande_refine = 3;
     a = run(e1, g);
     b = run(e2, g);
-    REQUIRE_MESSAGE(a.st == MA_OK, a.msg);
+    REQUIRE_MESSAGE(a.st == MULTIACT_OK, a.msg);
     CHECK(a.feats == b.feats);
 }
 
@@ -124,42 +124,42 @@ TEST_CASE("guided api: guiding a word equals guiding the index of its first Word
     // "backward" is one piece at index 4 of "[CLS] a person walks backward ..." and
     // "claps" in prompt 2 ("[CLS] someone jumps and clap ##s") starts at index 4 too.
     int32_t ids[64], widx[64], n = 0;
-    ma_error err{};
-    REQUIRE(ma_tokenize(e.m, "someone jumps and claps", ids, widx, 64, &n, &err) == MA_OK);
+    multiact_error err{};
+    REQUIRE(multiact_tokenize(e.m, "someone jumps and claps", ids, widx, 64, &n, &err) == MULTIACT_OK);
     REQUIRE(n >= 6);
-    CHECK(std::string(ma_token_text(e.m, ids[4])) == "clap");
-    CHECK(std::string(ma_token_text(e.m, ids[5])) == "##s");
-    ma_guidance_params g = fixed_params();
+    CHECK(std::string(multiact_token_text(e.m, ids[4])) == "clap");
+    CHECK(std::string(multiact_token_text(e.m, ids[5])) == "##s");
+    multiact_guidance_params g = fixed_params();
     const int32_t per_sample[2] = {4, 4};
     g.sample_tokens = per_sample;
     run_out by_index = run(e, g);
-    REQUIRE_MESSAGE(by_index.st == MA_OK, by_index.msg);
+    REQUIRE_MESSAGE(by_index.st == MULTIACT_OK, by_index.msg);
 
-    ma_guidance_params w = fixed_params();
+    multiact_guidance_params w = fixed_params();
     w.word = "backward";
     run_out one = run(e, w, 1);  // prompt 1 only
-    REQUIRE_MESSAGE(one.st == MA_OK, one.msg);
+    REQUIRE_MESSAGE(one.st == MULTIACT_OK, one.msg);
     CHECK(std::equal(one.feats.begin(), one.feats.end(), by_index.feats.begin()));
 
     w.word = "claps";  // not in prompt 1: an error naming the word
     run_out bad = run(e, w);
-    CHECK(bad.st == MA_ERR_INVALID_ARG);
+    CHECK(bad.st == MULTIACT_ERR_INVALID_ARG);
     CHECK(bad.msg.find("claps") != std::string::npos);
 }
 
 TEST_CASE("guided api: attention export rows are distributions; guidance raises the guided token's share") {
     guided_env e(1, 2, 5);
     attn_log base, guided;
-    ma_guidance_params g = ma_guidance_default_params();
+    multiact_guidance_params g = multiact_guidance_default_params();
     g.attention_layer = 4;
     g.attention = log_attn;
     g.attention_user = &base;
-    REQUIRE(run(e, g).st == MA_OK);
+    REQUIRE(run(e, g).st == MULTIACT_OK);
     REQUIRE(base.maps.size() == 100);  // 50 steps x 2 samples
     int32_t ids[64], n0 = 0, n1 = 0;
-    ma_error err{};
-    REQUIRE(ma_tokenize(e.m, "a person walks backward while waving his right hand", ids, nullptr, 64, &n0, &err) == MA_OK);
-    REQUIRE(ma_tokenize(e.m, "someone jumps and claps", ids, nullptr, 64, &n1, &err) == MA_OK);
+    multiact_error err{};
+    REQUIRE(multiact_tokenize(e.m, "a person walks backward while waving his right hand", ids, nullptr, 64, &n0, &err) == MULTIACT_OK);
+    REQUIRE(multiact_tokenize(e.m, "someone jumps and claps", ids, nullptr, 64, &n1, &err) == MULTIACT_OK);
     CHECK(n0 != n1);  // the batch is padded: the export must drop the padding per sample
     CHECK(base.steps.front() == 49);
     CHECK(base.steps.back() == 0);
@@ -172,11 +172,11 @@ TEST_CASE("guided api: attention export rows are distributions; guidance raises 
             REQUIRE(sum == doctest::Approx(1.0).epsilon(1e-5));
         }
     }
-    ma_guidance_params f = fixed_params();
+    multiact_guidance_params f = fixed_params();
     f.attention_layer = 4;
     f.attention = log_attn;
     f.attention_user = &guided;
-    REQUIRE(run(e, f).st == MA_OK);
+    REQUIRE(run(e, f).st == MULTIACT_OK);
     // At t = 49 both runs start from the same x_T; the guided map is taken after guidance.
     auto share = [](const attn_log& l, int k, int m) {
         const int32_t N = l.tokens[k];
@@ -194,19 +194,19 @@ TEST_CASE("guided api: the guided loop allocates nothing on the heap; guidance m
         std::vector<uint64_t> at;
     } c;
     c.at.reserve(64);
-    ma_generate_params gp = ma_generate_default_params();
+    multiact_generate_params gp = multiact_generate_default_params();
     gp.n_frames = 48;
     gp.progress = [](int32_t, int32_t, void* u) {
-        static_cast<counter*>(u)->at.push_back(ma_test::heap_allocations());
+        static_cast<counter*>(u)->at.push_back(multiact_test::heap_allocations());
         return 0;
     };
     gp.progress_user = &c;
     run_out r = run(e, fixed_params(), 2, &gp);
-    REQUIRE_MESSAGE(r.st == MA_OK, r.msg);
+    REQUIRE_MESSAGE(r.st == MULTIACT_OK, r.msg);
     REQUIRE(c.at.size() == 50);
     CHECK(c.at.front() == c.at.back());  // steps 49..47 are guided, all within this window
-    ma_memory_report rep;
-    REQUIRE(ma_session_memory(e.s, &rep) == MA_OK);
+    multiact_memory_report rep;
+    REQUIRE(multiact_session_memory(e.s, &rep) == MULTIACT_OK);
     CHECK(rep.guide_bytes > 0);
     CHECK(rep.guide_peak > 0);
     CHECK(rep.guide_peak <= rep.guide_bytes);
@@ -215,31 +215,31 @@ TEST_CASE("guided api: the guided loop allocates nothing on the heap; guidance m
 
 TEST_CASE("guided api: invalid guidance is an error that names the value") {
     guided_env e(1, 2, 5);
-    ma_guidance_params g = ma_guidance_default_params();
-    g.mode = MA_MODE_AANDE;  // needs all 8 layers; the session reserved 0..5
+    multiact_guidance_params g = multiact_guidance_default_params();
+    g.mode = MULTIACT_MODE_AANDE;  // needs all 8 layers; the session reserved 0..5
     run_out r = run(e, g);
-    CHECK(r.st == MA_ERR_INVALID_ARG);
+    CHECK(r.st == MULTIACT_ERR_INVALID_ARG);
     CHECK(r.msg.find("max_guided_layer") != std::string::npos);
     g = fixed_params();
     g.layer = 9;
     r = run(e, g);
-    CHECK(r.st == MA_ERR_INVALID_ARG);
+    CHECK(r.st == MULTIACT_ERR_INVALID_ARG);
     CHECK(r.msg.find("layer 9") != std::string::npos);
     g = fixed_params();
     g.tokens[0] = 40;
     r = run(e, g);
-    CHECK(r.st == MA_ERR_INVALID_ARG);
+    CHECK(r.st == MULTIACT_ERR_INVALID_ARG);
     CHECK(r.msg.find("40") != std::string::npos);
     g = fixed_params();
     g.tstop = 50;
-    CHECK(run(e, g).st == MA_ERR_INVALID_ARG);
+    CHECK(run(e, g).st == MULTIACT_ERR_INVALID_ARG);
     g = fixed_params();
     const int32_t junk = 17;  // what a C caller could pass; stored without an enum conversion
     std::memcpy(&g.mode, &junk, sizeof junk);
-    CHECK(run(e, g).st == MA_ERR_INVALID_ARG);
-    ma_session_params sp = ma_session_default_params();
+    CHECK(run(e, g).st == MULTIACT_ERR_INVALID_ARG);
+    multiact_session_params sp = multiact_session_default_params();
     sp.max_guided_layer = 8;
-    ma_error err{};
-    CHECK(ma_session_create(e.m, sp, &err) == nullptr);
+    multiact_error err{};
+    CHECK(multiact_session_create(e.m, sp, &err) == nullptr);
     CHECK(std::string(err.message).find("max_guided_layer 8") != std::string::npos);
 }

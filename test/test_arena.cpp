@@ -1,12 +1,12 @@
 // test_arena.cpp — arenas hand out aligned blocks and report exhaustion.
 #include <doctest/doctest.h>
 
-#include "../src/arena.h"
+#include "core/arena.h"
 
 TEST_CASE("arena: aligned blocks, peak, exhaustion returns null") {
-    ma::arena a;
-    ma_error err{};
-    REQUIRE(ma::arena_init(&a, 1000, &err) == MA_OK);
+    multiact::arena a;
+    multiact_error err{};
+    REQUIRE(multiact::arena_init(&a, 1000, &err) == MULTIACT_OK);
     CHECK(a.cap == 1024);
     void* p = a.alloc(10);
     void* q = a.alloc(10);
@@ -25,12 +25,12 @@ TEST_CASE("arena: aligned blocks, peak, exhaustion returns null") {
     CHECK(a.used == m);
     a.reset();
     CHECK(a.used == 0);
-    ma::arena_free(&a);
+    multiact::arena_free(&a);
     CHECK(a.base == nullptr);
 }
 
 TEST_CASE("arena_size: sums 64-aligned blocks and flags overflow") {
-    ma::arena_size s;
+    multiact::arena_size s;
     s.add(1);
     s.add(64);
     s.add_n<float>(17);
@@ -41,19 +41,19 @@ TEST_CASE("arena_size: sums 64-aligned blocks and flags overflow") {
 }
 
 TEST_CASE("f16/bf16 conversions round to nearest even") {
-    CHECK(ma::f16_to_f32(ma::f32_to_f16(1.0f)) == 1.0f);
-    CHECK(ma::f32_to_f16(65504.0f) == 0x7bff);
-    CHECK(ma::f32_to_f16(1e6f) == 0x7c00);
-    CHECK(ma::f32_to_f16(-0.0f) == 0x8000);
-    CHECK(ma::f16_to_f32(0x0001) == doctest::Approx(5.960464477539063e-08).epsilon(1e-12));
-    CHECK(ma::f32_to_f16(5.960464477539063e-08f) == 0x0001);
-    CHECK(ma::f32_to_f16(1.0f + 1.0f / 2048) == 0x3c00);             // tie -> even
-    CHECK(ma::f32_to_f16(1.0f + 3.0f / 2048) == 0x3c02);             // tie -> even (up)
-    CHECK(ma::bf16_to_f32(ma::f32_to_bf16(3.140625f)) == 3.140625f);
-    CHECK(ma::f32_to_bf16(1.0f + 1.0f / 256) == 0x3f80);            // tie -> even
+    CHECK(multiact::f16_to_f32(multiact::f32_to_f16(1.0f)) == 1.0f);
+    CHECK(multiact::f32_to_f16(65504.0f) == 0x7bff);
+    CHECK(multiact::f32_to_f16(1e6f) == 0x7c00);
+    CHECK(multiact::f32_to_f16(-0.0f) == 0x8000);
+    CHECK(multiact::f16_to_f32(0x0001) == doctest::Approx(5.960464477539063e-08).epsilon(1e-12));
+    CHECK(multiact::f32_to_f16(5.960464477539063e-08f) == 0x0001);
+    CHECK(multiact::f32_to_f16(1.0f + 1.0f / 2048) == 0x3c00);             // tie -> even
+    CHECK(multiact::f32_to_f16(1.0f + 3.0f / 2048) == 0x3c02);             // tie -> even (up)
+    CHECK(multiact::bf16_to_f32(multiact::f32_to_bf16(3.140625f)) == 3.140625f);
+    CHECK(multiact::f32_to_bf16(1.0f + 1.0f / 256) == 0x3f80);            // tie -> even
     // every half value survives the round trip
     for (uint32_t h = 0; h < 0x10000; h++) {
         if ((h & 0x7c00) == 0x7c00 && (h & 0x3ff)) continue;  // NaN payloads
-        REQUIRE(ma::f32_to_f16(ma::f16_to_f32((uint16_t)h)) == h);
+        REQUIRE(multiact::f32_to_f16(multiact::f16_to_f32((uint16_t)h)) == h);
     }
 }

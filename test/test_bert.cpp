@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "../src/bert.h"
+#include "text/bert.h"
 #include "test_util.h"
 
 namespace {
@@ -19,20 +19,20 @@ namespace {
 const char* const kStorages[] = {"f32", "f16", "bf16", "q8_0"};
 
 struct model_file {
-    ma::mact_file f;
-    ma::bert_model m;
+    multiact::mact_file f;
+    multiact::bert_model m;
 };
 
 // Opens bert/<name>.mact and loads it (fails the test when missing).
 bool open_model(const std::string& name, model_file* mf) {
-    ma_error err{};
-    const std::string path = ma_test::fixture("bert/" + name + ".mact");
-    ma_status st = mf->f.open(path.c_str(), true, true, &err);
+    multiact_error err{};
+    const std::string path = multiact_test::fixture("bert/" + name + ".mact");
+    multiact_status st = mf->f.open(path.c_str(), true, true, &err);
     INFO("opening ", path, ": ", err.message);
-    REQUIRE(st == MA_OK);
-    st = ma::bert_load(mf->f, "bert.", &mf->m, &err);
+    REQUIRE(st == MULTIACT_OK);
+    st = multiact::bert_load(mf->f, "bert.", &mf->m, &err);
     INFO("bert_load ", path, ": ", err.message);
-    REQUIRE(st == MA_OK);
+    REQUIRE(st == MULTIACT_OK);
     return true;
 }
 
@@ -45,8 +45,8 @@ struct batch {
 
 batch load_batch() {
     batch b;
-    ma_test::npy ids = ma_test::must_load_npy(ma_test::fixture("bert/ids.npy"));
-    ma_test::npy mask = ma_test::must_load_npy(ma_test::fixture("bert/mask.npy"));
+    multiact_test::npy ids = multiact_test::must_load_npy(multiact_test::fixture("bert/ids.npy"));
+    multiact_test::npy mask = multiact_test::must_load_npy(multiact_test::fixture("bert/mask.npy"));
     REQUIRE(ids.shape.size() == 2);
     REQUIRE(mask.shape == ids.shape);
     b.B = (int32_t)ids.shape[0];
@@ -62,30 +62,30 @@ batch load_batch() {
 }
 
 // last_hidden_state of the C++ encoder for ids/mask [B][n].
-std::vector<float> encode(const ma::bert_model& m, int threads, const int32_t* ids, const uint8_t* mask, int32_t B,
+std::vector<float> encode(const multiact::bert_model& m, int threads, const int32_t* ids, const uint8_t* mask, int32_t B,
                           int32_t n) {
-    ma_error err{};
-    ma::pool* p = threads > 1 ? ma::pool_create(threads, &err) : nullptr;
+    multiact_error err{};
+    multiact::pool* p = threads > 1 ? multiact::pool_create(threads, &err) : nullptr;
     if (threads > 1) REQUIRE(p != nullptr);
-    ma::arena a;
-    REQUIRE(ma::arena_init(&a, ma::bert_scratch_bytes(m.hp, n, B), &err) == MA_OK);
+    multiact::arena a;
+    REQUIRE(multiact::arena_init(&a, multiact::bert_scratch_bytes(m.hp, n, B), &err) == MULTIACT_OK);
     std::vector<float> out((size_t)B * n * m.hp.dim, -1.0f);
-    const ma_status st = ma::bert_forward(m, p, &a, ids, mask, B, n, out.data(), &err);
+    const multiact_status st = multiact::bert_forward(m, p, &a, ids, mask, B, n, out.data(), &err);
     INFO(err.message);
-    CHECK(st == MA_OK);
+    CHECK(st == MULTIACT_OK);
     CHECK(a.used == 0);
-    ma::arena_free(&a);
-    ma::pool_free(p);
+    multiact::arena_free(&a);
+    multiact::pool_free(p);
     return out;
 }
 
-std::vector<float> encode(const ma::bert_model& m, int threads, const batch& b) {
+std::vector<float> encode(const multiact::bert_model& m, int threads, const batch& b) {
     return encode(m, threads, b.ids.data(), b.mask.data(), b.B, b.n);
 }
 
 // ref_<name>.npy, PyTorch's last_hidden_state [B][n][dim] for the batch.
 std::vector<float> ref(const std::string& name, const batch& b, int32_t dim) {
-    ma_test::npy r = ma_test::must_load_npy(ma_test::fixture("bert/ref_" + name + ".npy"));
+    multiact_test::npy r = multiact_test::must_load_npy(multiact_test::fixture("bert/ref_" + name + ".npy"));
     REQUIRE(r.shape == std::vector<int64_t>{b.B, b.n, dim});
     return r.f32();
 }
@@ -93,7 +93,7 @@ std::vector<float> ref(const std::string& name, const batch& b, int32_t dim) {
 // Max abs error over every row (real and pad).
 double max_err(const std::vector<float>& a, const std::vector<float>& b) {
     REQUIRE(a.size() == b.size());
-    return ma_test::max_abs_diff(a.data(), b.data(), a.size());
+    return multiact_test::max_abs_diff(a.data(), b.data(), a.size());
 }
 double mean_err(const std::vector<float>& a, const std::vector<float>& b) {
     REQUIRE(a.size() == b.size());
@@ -116,7 +116,7 @@ void parity(const char* twin) {
         const std::vector<float> stored = ref(name, b, D);
         const double e_same = max_err(got, stored);
         const double e_src = max_err(got, ref(std::string(twin) + "_src", b, D));
-        const double scale = ma_test::max_abs(got.data(), got.size());
+        const double scale = multiact_test::max_abs(got.data(), got.size());
         MESSAGE(name << ": max|err| vs PyTorch on the stored weights " << e_same << ", vs the f32 weights " << e_src
                      << " (max|h| " << scale << ")");
         if (std::strcmp(s, "q8_0") == 0) {
@@ -161,8 +161,8 @@ TEST_CASE("bert: head_dim 24 (scale not a power of two) matches PyTorch") {
 
 TEST_CASE("bert: the HF integration-test input (key 0 masked) matches PyTorch on the full twin") {
     // Same ids/mask as HF's test; the expected numbers there need the real weights (not here).
-    ma_test::npy ids = ma_test::must_load_npy(ma_test::fixture("bert/hf_ids.npy"));
-    ma_test::npy mask = ma_test::must_load_npy(ma_test::fixture("bert/hf_mask.npy"));
+    multiact_test::npy ids = multiact_test::must_load_npy(multiact_test::fixture("bert/hf_ids.npy"));
+    multiact_test::npy mask = multiact_test::must_load_npy(multiact_test::fixture("bert/hf_mask.npy"));
     REQUIRE(ids.shape == std::vector<int64_t>{1, 11});
     std::vector<int32_t> iv;
     std::vector<uint8_t> mv;
@@ -172,7 +172,7 @@ TEST_CASE("bert: the HF integration-test input (key 0 masked) matches PyTorch on
     model_file mf;
     open_model("full_f32", &mf);
     const std::vector<float> got = encode(mf.m, 2, iv.data(), mv.data(), 1, 11);
-    ma_test::npy r = ma_test::must_load_npy(ma_test::fixture("bert/ref_full_f32_hf.npy"));
+    multiact_test::npy r = multiact_test::must_load_npy(multiact_test::fixture("bert/ref_full_f32_hf.npy"));
     REQUIRE(r.shape == std::vector<int64_t>{1, 11, mf.m.hp.dim});
     const double e = max_err(got, r.f32());
     MESSAGE("full_f32, HF input: max|err| " << e);
@@ -197,7 +197,7 @@ TEST_CASE("bert: padded batch equals unpadded per-prompt runs on the real tokens
             for (int32_t t = 0; t < len; t++) REQUIRE(b.mask[(size_t)r * b.n + t] == 1);
             std::vector<uint8_t> ones((size_t)len, 1);
             const std::vector<float> alone = encode(mf.m, 2, b.ids.data() + (size_t)r * b.n, ones.data(), 1, len);
-            worst = std::max(worst, ma_test::max_abs_diff(alone.data(), padded.data() + (size_t)r * b.n * D,
+            worst = std::max(worst, multiact_test::max_abs_diff(alone.data(), padded.data() + (size_t)r * b.n * D,
                                                           (size_t)len * D));
         }
         MESSAGE("small_" << std::string(s) << ": padded vs unpadded max|diff| " << worst);
@@ -222,61 +222,61 @@ TEST_CASE("bert: 1 and 2 threads give identical bits") {
 TEST_CASE("bert: bad input is rejected with a status and a message") {
     model_file mf;
     open_model("small_f32", &mf);
-    const ma::bert_model& m = mf.m;
-    ma_error err{};
+    const multiact::bert_model& m = mf.m;
+    multiact_error err{};
     const int32_t n = 4;
     int32_t ids[2 * n] = {101, 2000, 2001, 102, 101, 2000, 102, 0};
     uint8_t mask[2 * n] = {1, 1, 1, 1, 1, 1, 1, 0};
     std::vector<float> out((size_t)2 * m.hp.max_positions * m.hp.dim);
-    ma::arena a;
-    REQUIRE(ma::arena_init(&a, ma::bert_scratch_bytes(m.hp, m.hp.max_positions + 1, 2), &err) == MA_OK);
+    multiact::arena a;
+    REQUIRE(multiact::arena_init(&a, multiact::bert_scratch_bytes(m.hp, m.hp.max_positions + 1, 2), &err) == MULTIACT_OK);
 
-    SUBCASE("well-formed input passes") { CHECK(ma::bert_forward(m, nullptr, &a, ids, mask, 2, n, out.data(), &err) == MA_OK); }
+    SUBCASE("well-formed input passes") { CHECK(multiact::bert_forward(m, nullptr, &a, ids, mask, 2, n, out.data(), &err) == MULTIACT_OK); }
     SUBCASE("more tokens than positions") {
         std::vector<int32_t> many((size_t)m.hp.max_positions + 1, 2000);
         std::vector<uint8_t> ones(many.size(), 1);
-        CHECK(ma::bert_forward(m, nullptr, &a, many.data(), ones.data(), 1, (int32_t)many.size(), out.data(), &err) ==
-              MA_ERR_INVALID_ARG);
+        CHECK(multiact::bert_forward(m, nullptr, &a, many.data(), ones.data(), 1, (int32_t)many.size(), out.data(), &err) ==
+              MULTIACT_ERR_INVALID_ARG);
         CHECK(std::string(err.message).find("positions") != std::string::npos);
     }
     SUBCASE("token id outside the vocabulary") {
         ids[5] = m.hp.vocab_size;
-        CHECK(ma::bert_forward(m, nullptr, &a, ids, mask, 2, n, out.data(), &err) == MA_ERR_INVALID_ARG);
+        CHECK(multiact::bert_forward(m, nullptr, &a, ids, mask, 2, n, out.data(), &err) == MULTIACT_ERR_INVALID_ARG);
         CHECK(std::string(err.message).find("vocabulary") != std::string::npos);
         ids[5] = -1;
-        CHECK(ma::bert_forward(m, nullptr, &a, ids, mask, 2, n, out.data(), &err) == MA_ERR_INVALID_ARG);
+        CHECK(multiact::bert_forward(m, nullptr, &a, ids, mask, 2, n, out.data(), &err) == MULTIACT_ERR_INVALID_ARG);
     }
     SUBCASE("a sequence with every token masked") {
         for (int t = 0; t < n; t++) mask[n + t] = 0;
-        CHECK(ma::bert_forward(m, nullptr, &a, ids, mask, 2, n, out.data(), &err) == MA_ERR_INVALID_ARG);
+        CHECK(multiact::bert_forward(m, nullptr, &a, ids, mask, 2, n, out.data(), &err) == MULTIACT_ERR_INVALID_ARG);
     }
     SUBCASE("mask value other than 0/1, empty batch, null pointers") {
         mask[2] = 7;
-        CHECK(ma::bert_forward(m, nullptr, &a, ids, mask, 2, n, out.data(), &err) == MA_ERR_INVALID_ARG);
+        CHECK(multiact::bert_forward(m, nullptr, &a, ids, mask, 2, n, out.data(), &err) == MULTIACT_ERR_INVALID_ARG);
         mask[2] = 1;
-        CHECK(ma::bert_forward(m, nullptr, &a, ids, mask, 0, n, out.data(), &err) == MA_ERR_INVALID_ARG);
-        CHECK(ma::bert_forward(m, nullptr, &a, ids, mask, 2, 0, out.data(), &err) == MA_ERR_INVALID_ARG);
-        CHECK(ma::bert_forward(m, nullptr, &a, nullptr, mask, 2, n, out.data(), &err) == MA_ERR_INVALID_ARG);
-        CHECK(ma::bert_forward(m, nullptr, nullptr, ids, mask, 2, n, out.data(), &err) == MA_ERR_INVALID_ARG);
-        CHECK(ma::bert_forward(m, nullptr, &a, ids, mask, 2, n, nullptr, &err) == MA_ERR_INVALID_ARG);
+        CHECK(multiact::bert_forward(m, nullptr, &a, ids, mask, 0, n, out.data(), &err) == MULTIACT_ERR_INVALID_ARG);
+        CHECK(multiact::bert_forward(m, nullptr, &a, ids, mask, 2, 0, out.data(), &err) == MULTIACT_ERR_INVALID_ARG);
+        CHECK(multiact::bert_forward(m, nullptr, &a, nullptr, mask, 2, n, out.data(), &err) == MULTIACT_ERR_INVALID_ARG);
+        CHECK(multiact::bert_forward(m, nullptr, nullptr, ids, mask, 2, n, out.data(), &err) == MULTIACT_ERR_INVALID_ARG);
+        CHECK(multiact::bert_forward(m, nullptr, &a, ids, mask, 2, n, nullptr, &err) == MULTIACT_ERR_INVALID_ARG);
     }
     SUBCASE("scratch arena too small, exactly large enough") {
-        const size_t need = ma::bert_scratch_bytes(m.hp, n, 2);
-        ma::arena small;
-        REQUIRE(ma::arena_init(&small, need - 4096, &err) == MA_OK);
+        const size_t need = multiact::bert_scratch_bytes(m.hp, n, 2);
+        multiact::arena small;
+        REQUIRE(multiact::arena_init(&small, need - 4096, &err) == MULTIACT_OK);
         small.used = small.cap - (need - 4096);  // exactly need - 4096 usable bytes
         const size_t before = small.used;
-        CHECK(ma::bert_forward(m, nullptr, &small, ids, mask, 2, n, out.data(), &err) == MA_ERR_OUT_OF_MEMORY);
+        CHECK(multiact::bert_forward(m, nullptr, &small, ids, mask, 2, n, out.data(), &err) == MULTIACT_ERR_OUT_OF_MEMORY);
         CHECK(small.used == before);
-        ma::arena_free(&small);
+        multiact::arena_free(&small);
         std::vector<uint8_t> mem(need);
-        ma::arena exact;
-        ma::arena_init_external(&exact, mem.data(), mem.size());
-        CHECK(ma::bert_forward(m, nullptr, &exact, ids, mask, 2, n, out.data(), &err) == MA_OK);
+        multiact::arena exact;
+        multiact::arena_init_external(&exact, mem.data(), mem.size());
+        CHECK(multiact::bert_forward(m, nullptr, &exact, ids, mask, 2, n, out.data(), &err) == MULTIACT_OK);
         CHECK(exact.used == 0);
     }
     CHECK(a.used == 0);
-    ma::arena_free(&a);
+    multiact::arena_free(&a);
 }
 
 TEST_CASE("bert: bert_load names what is wrong in a container") {
@@ -292,19 +292,19 @@ TEST_CASE("bert: bert_load names what is wrong in a container") {
     };
     for (const bad& c : cases) {
         CAPTURE(c.file);
-        ma::mact_file f;
-        ma_error err{};
-        const std::string path = ma_test::fixture(std::string("bert/") + c.file + ".mact");
-        REQUIRE(f.open(path.c_str(), false, true, &err) == MA_OK);
-        ma::bert_model m;
-        CHECK(ma::bert_load(f, "bert.", &m, &err) == MA_ERR_MODEL);
+        multiact::mact_file f;
+        multiact_error err{};
+        const std::string path = multiact_test::fixture(std::string("bert/") + c.file + ".mact");
+        REQUIRE(f.open(path.c_str(), false, true, &err) == MULTIACT_OK);
+        multiact::bert_model m;
+        CHECK(multiact::bert_load(f, "bert.", &m, &err) == MULTIACT_ERR_MODEL);
         INFO(err.message);
         CHECK(std::string(err.message).find(c.needle) != std::string::npos);
     }
     // A good container read with the wrong prefix fails the same way.
     model_file good;
     open_model("odd_f32", &good);
-    ma::bert_model m;
-    ma_error err{};
-    CHECK(ma::bert_load(good.f, "mdm.", &m, &err) == MA_ERR_MODEL);
+    multiact::bert_model m;
+    multiact_error err{};
+    CHECK(multiact::bert_load(good.f, "mdm.", &m, &err) == MULTIACT_ERR_MODEL);
 }

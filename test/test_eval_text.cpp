@@ -7,11 +7,11 @@
 #include <string>
 #include <vector>
 
-#include "../src/eval_text.h"
+#include "eval/eval_text.h"
 
 namespace {
 std::string data_path() {
-    const char* d = std::getenv("MA_TEST_DATA");
+    const char* d = std::getenv("MULTIACT_TEST_DATA");
     return std::string(d ? d : "test/data") + "/pos_captions.txt";
 }
 std::vector<std::string> split_ws(const std::string& s) {
@@ -24,43 +24,43 @@ std::vector<std::string> split_ws(const std::string& s) {
 }  // namespace
 
 TEST_CASE("eval_text: tokenizer follows process_text (hyphens, punctuation, contractions, isalpha)") {
-    const auto w = ma::caption_words("A T-pose, counter-clockwise; he can't/won't: person's 90 degrees cannot x2");
+    const auto w = multiact::caption_words("A T-pose, counter-clockwise; he can't/won't: person's 90 degrees cannot x2");
     const std::vector<std::string> expect = {"a", "tpose", "counterclockwise", "he", "ca", "wo", "person",
                                              "degrees", "can", "not"};
     CHECK(w == expect);
-    CHECK(ma::caption_words("  ").empty());
+    CHECK(multiact::caption_words("  ").empty());
 }
 
 TEST_CASE("eval_text: spaCy-v2 rule lemmatizer with WordNet exceptions") {
-    ma::lexicon lx;
-    const struct { const char* w; ma::upos p; const char* lemma; } cases[] = {
-        {"walks", ma::UPOS_VERB, "walk"}, {"waving", ma::UPOS_VERB, "wave"}, {"running", ma::UPOS_VERB, "run"},
-        {"jumped", ma::UPOS_VERB, "jump"}, {"used", ma::UPOS_VERB, "use"}, {"ran", ma::UPOS_VERB, "run"},
-        {"sat", ma::UPOS_VERB, "sit"}, {"stood", ma::UPOS_VERB, "stand"}, {"tries", ma::UPOS_VERB, "try"},
-        {"feet", ma::UPOS_NOUN, "foot"}, {"knees", ma::UPOS_NOUN, "knee"}, {"stairs", ma::UPOS_NOUN, "stair"},
-        {"boxes", ma::UPOS_NOUN, "box"}, {"men", ma::UPOS_NOUN, "man"}, {"walk", ma::UPOS_VERB, "walk"},
-        {"glass", ma::UPOS_NOUN, "glass"}, {"quickly", ma::UPOS_ADV, "quickly"},
+    multiact::lexicon lx;
+    const struct { const char* w; multiact::upos p; const char* lemma; } cases[] = {
+        {"walks", multiact::UPOS_VERB, "walk"}, {"waving", multiact::UPOS_VERB, "wave"}, {"running", multiact::UPOS_VERB, "run"},
+        {"jumped", multiact::UPOS_VERB, "jump"}, {"used", multiact::UPOS_VERB, "use"}, {"ran", multiact::UPOS_VERB, "run"},
+        {"sat", multiact::UPOS_VERB, "sit"}, {"stood", multiact::UPOS_VERB, "stand"}, {"tries", multiact::UPOS_VERB, "try"},
+        {"feet", multiact::UPOS_NOUN, "foot"}, {"knees", multiact::UPOS_NOUN, "knee"}, {"stairs", multiact::UPOS_NOUN, "stair"},
+        {"boxes", multiact::UPOS_NOUN, "box"}, {"men", multiact::UPOS_NOUN, "man"}, {"walk", multiact::UPOS_VERB, "walk"},
+        {"glass", multiact::UPOS_NOUN, "glass"}, {"quickly", multiact::UPOS_ADV, "quickly"},
     };
-    for (const auto& c : cases) CHECK_MESSAGE(ma::lemmatize(lx, c.w, c.p) == c.lemma, c.w);
+    for (const auto& c : cases) CHECK_MESSAGE(multiact::lemmatize(lx, c.w, c.p) == c.lemma, c.w);
 }
 
 TEST_CASE("eval_text: VIP lists and POS slots of word_vectorizer.py") {
-    CHECK(ma::vip_slot("left") == ma::SLOT_LOC_VIP);
-    CHECK(ma::vip_slot("feet") == ma::SLOT_BODY_VIP);
-    CHECK(ma::vip_slot("basketball") == ma::SLOT_OBJ_VIP);
-    CHECK(ma::vip_slot("climb") == ma::SLOT_ACT_VIP);
-    CHECK(ma::vip_slot("sadly") == ma::SLOT_DESC_VIP);
-    CHECK(ma::vip_slot("person") == -1);
-    CHECK(ma::pos_slot(ma::UPOS_ADV) == 8);
-    CHECK(ma::pos_slot(ma::UPOS_SCONJ) == ma::SLOT_OTHER);
-    CHECK(ma::pos_slot(ma::UPOS_CCONJ) == ma::SLOT_OTHER);
-    ma::lexicon lx;
-    ma::vocabulary v;
+    CHECK(multiact::vip_slot("left") == multiact::SLOT_LOC_VIP);
+    CHECK(multiact::vip_slot("feet") == multiact::SLOT_BODY_VIP);
+    CHECK(multiact::vip_slot("basketball") == multiact::SLOT_OBJ_VIP);
+    CHECK(multiact::vip_slot("climb") == multiact::SLOT_ACT_VIP);
+    CHECK(multiact::vip_slot("sadly") == multiact::SLOT_DESC_VIP);
+    CHECK(multiact::vip_slot("person") == -1);
+    CHECK(multiact::pos_slot(multiact::UPOS_ADV) == 8);
+    CHECK(multiact::pos_slot(multiact::UPOS_SCONJ) == multiact::SLOT_OTHER);
+    CHECK(multiact::pos_slot(multiact::UPOS_CCONJ) == multiact::SLOT_OTHER);
+    multiact::lexicon lx;
+    multiact::vocabulary v;
     const char* words[] = {"sos", "eos", "unk", "a", "person", "walk", "forward", "while", "wave", "his", "hand"};
     for (int i = 0; i < 11; i++) v.index[words[i]] = i;
     v.sos = 0; v.eos = 1; v.unk = 2;
-    ma::text_input in;
-    REQUIRE(ma::caption_input(lx, v, "A person walks forward while waving his right hand.", &in, nullptr) == MA_OK);
+    multiact::text_input in;
+    REQUIRE(multiact::caption_input(lx, v, "A person walks forward while waving his right hand.", &in, nullptr) == MULTIACT_OK);
     CHECK(in.n_tokens == 11);
     const int idx[] = {0, 3, 4, 5, 6, 7, 8, 9, 2, 10, 1};
     const int slot[] = {14, 2, 1, 12, 9, 14, 0, 2, 14, 10, 14};  // 'right' is not in this vocabulary -> unk/OTHER
@@ -69,13 +69,13 @@ TEST_CASE("eval_text: VIP lists and POS slots of word_vectorizer.py") {
     // more than 20 words: cropped to 20, sent_len 22
     std::string long_cap;
     for (int i = 0; i < 30; i++) long_cap += "a person ";
-    REQUIRE(ma::caption_input(lx, v, long_cap.c_str(), &in, nullptr) == MA_OK);
+    REQUIRE(multiact::caption_input(lx, v, long_cap.c_str(), &in, nullptr) == MULTIACT_OK);
     CHECK(in.n_tokens == 22);
     CHECK(in.word_idx[21] == 1);
 }
 
 TEST_CASE("eval_text: tagger agreement with the hand-tagged HumanML3D-style captions") {
-    ma::lexicon lx;
+    multiact::lexicon lx;
     std::ifstream f(data_path());
     REQUIRE_MESSAGE(f.good(), "missing " << data_path());
     std::string line;
@@ -86,7 +86,7 @@ TEST_CASE("eval_text: tagger agreement with the hand-tagged HumanML3D-style capt
         REQUIRE(h != std::string::npos);
         const auto expect = split_ws(line.substr(h + 1));
         std::vector<std::string> got;
-        for (const auto& t : ma::process_caption(lx, line.substr(0, h).c_str())) got.push_back(t.word + "/" + ma::upos_name(t.pos));
+        for (const auto& t : multiact::process_caption(lx, line.substr(0, h).c_str())) got.push_back(t.word + "/" + multiact::upos_name(t.pos));
         for (size_t i = 0; i < expect.size(); i++, total++) ok += i < got.size() && got[i] == expect[i];
         sents++;
         sent_ok += got == expect;

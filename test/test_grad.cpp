@@ -7,19 +7,19 @@
 #include <random>
 #include <vector>
 
-#include "../src/arena.h"
-#include "../src/grad.h"
+#include "core/arena.h"
+#include "guide/grad.h"
 
 namespace {
 
 struct fixture {
-    ma::arena a;
+    multiact::arena a;
     std::mt19937 rng{1234};
     fixture() {
-        ma_error err{};
-        REQUIRE(ma::arena_init(&a, 64u << 20, &err) == MA_OK);
+        multiact_error err{};
+        REQUIRE(multiact::arena_init(&a, 64u << 20, &err) == MULTIACT_OK);
     }
-    ~fixture() { ma::arena_free(&a); }
+    ~fixture() { multiact::arena_free(&a); }
     std::vector<float> randv(size_t n, float s = 1.0f) {
         std::normal_distribution<float> d(0.0f, s);
         std::vector<float> v(n);
@@ -31,12 +31,12 @@ struct fixture {
 // Builds a graph from x with `build`, reduces it with weights w (L = Σ w ⊙ y),
 // and compares dL/dx from the tape with central differences.
 double check_grad(fixture& F, std::vector<float> x, int64_t rows, int64_t cols,
-                  const std::function<ma::gvar*(ma::tape&, ma::gvar*)>& build) {
-    ma::tape T;
+                  const std::function<multiact::gvar*(multiact::tape&, multiact::gvar*)>& build) {
+    multiact::tape T;
     F.a.reset();
     T.reset(&F.a, nullptr);
-    ma::gvar* xv = T.input(x.data(), rows, cols, cols, true);
-    ma::gvar* y = build(T, xv);
+    multiact::gvar* xv = T.input(x.data(), rows, cols, cols, true);
+    multiact::gvar* y = build(T, xv);
     REQUIRE(T.ok());
     REQUIRE(y != nullptr);
     std::vector<float> w = F.randv((size_t)(y->rows * y->cols));
@@ -45,10 +45,10 @@ double check_grad(fixture& F, std::vector<float> x, int64_t rows, int64_t cols,
     std::vector<float> g(xv->grad, xv->grad + rows * cols);
 
     auto loss = [&](std::vector<float>& xs) {
-        ma::tape T2;
+        multiact::tape T2;
         F.a.reset();
         T2.reset(&F.a, nullptr);
-        ma::gvar* y2 = build(T2, T2.input(xs.data(), rows, cols, cols, false));
+        multiact::gvar* y2 = build(T2, T2.input(xs.data(), rows, cols, cols, false));
         double L = 0;
         for (int64_t r = 0; r < y2->rows; r++)
             for (int64_t c = 0; c < y2->cols; c++) L += (double)w[r * y2->cols + c] * y2->val[r * y2->ld + c];
@@ -76,10 +76,10 @@ TEST_CASE("grad: linear (f32 and q8_0 weights), add, add_const") {
     fixture F;
     const int64_t N = 5, K = 37, O = 64;  // K odd: SIMD tails; O multiple of 32 for q8_0 rows of K? (q8 needs K%32)
     std::vector<float> W = F.randv((size_t)(O * K), 0.3f), b = F.randv((size_t)O);
-    ma::weight w{ma::TYPE_F32, O, K, W.data()};
+    multiact::weight w{multiact::TYPE_F32, O, K, W.data()};
     std::vector<float> C = F.randv((size_t)(N * O));
-    double e = check_grad(F, F.randv((size_t)(N * K)), N, K, [&](ma::tape& T, ma::gvar* x) {
-        ma::gvar* y = T.linear(x, w, b.data());
+    double e = check_grad(F, F.randv((size_t)(N * K)), N, K, [&](multiact::tape& T, multiact::gvar* x) {
+        multiact::gvar* y = T.linear(x, w, b.data());
         y = T.add_const(y, C.data(), O);
         return T.add(y, y);
     });
@@ -87,19 +87,19 @@ TEST_CASE("grad: linear (f32 and q8_0 weights), add, add_const") {
 
     const int64_t K8 = 64;
     std::vector<float> W8 = F.randv((size_t)(O * K8), 0.3f);
-    std::vector<ma::block_q8_0> q((size_t)(O * K8 / 32));
-    for (int64_t r = 0; r < O; r++) ma::quantize_row_q8_0_ref(W8.data() + r * K8, q.data() + r * K8 / 32, K8);
-    ma::weight wq{ma::TYPE_Q8_0, O, K8, q.data()};
+    std::vector<multiact::block_q8_0> q((size_t)(O * K8 / 32));
+    for (int64_t r = 0; r < O; r++) multiact::quantize_row_q8_0_ref(W8.data() + r * K8, q.data() + r * K8 / 32, K8);
+    multiact::weight wq{multiact::TYPE_Q8_0, O, K8, q.data()};
     // q8_0 forward quantizes activations: compare the backward (which uses the
     // dequantized weights) with differences of the same weights in f32.
     std::vector<float> deq((size_t)(O * K8));
-    for (int64_t r = 0; r < O; r++) ma::dequantize_row_q8_0(q.data() + r * K8 / 32, deq.data() + r * K8, K8);
-    ma::weight wd{ma::TYPE_F32, O, K8, deq.data()};
+    for (int64_t r = 0; r < O; r++) multiact::dequantize_row_q8_0(q.data() + r * K8 / 32, deq.data() + r * K8, K8);
+    multiact::weight wd{multiact::TYPE_F32, O, K8, deq.data()};
     std::vector<float> x = F.randv((size_t)(N * K8));
     std::vector<float> dy = F.randv((size_t)(N * O)), dx1((size_t)(N * K8), 0.0f), dx2((size_t)(N * K8), 0.0f);
-    std::vector<float> scratch((size_t)(ma::LINBW_TILE * K8));
-    ma::linear_backward_input(nullptr, wq, dy.data(), O, N, dx1.data(), K8, false, scratch.data());
-    ma::linear_backward_input(nullptr, wd, dy.data(), O, N, dx2.data(), K8, false, nullptr);
+    std::vector<float> scratch((size_t)(multiact::LINBW_TILE * K8));
+    multiact::linear_backward_input(nullptr, wq, dy.data(), O, N, dx1.data(), K8, false, scratch.data());
+    multiact::linear_backward_input(nullptr, wd, dy.data(), O, N, dx2.data(), K8, false, nullptr);
     for (size_t i = 0; i < dx1.size(); i++) REQUIRE(dx1[i] == doctest::Approx(dx2[i]).epsilon(1e-5));
     // Hand check of one element: dx[m,k] = Σ_r dy[m,r] W[r,k].
     double ref = 0;
@@ -113,8 +113,8 @@ TEST_CASE("grad: layer norm and gelu") {
     std::vector<float> g = F.randv((size_t)C), b = F.randv((size_t)C);
     for (auto& v : g) v += 1.0f;
     CHECK(check_grad(F, F.randv((size_t)(N * C)), N, C,
-                     [&](ma::tape& T, ma::gvar* x) { return T.layer_norm(x, g.data(), b.data(), 1e-5f); }) < 3e-3);
-    CHECK(check_grad(F, F.randv((size_t)(N * C), 2.0f), N, C, [&](ma::tape& T, ma::gvar* x) { return T.gelu(x); }) <
+                     [&](multiact::tape& T, multiact::gvar* x) { return T.layer_norm(x, g.data(), b.data(), 1e-5f); }) < 3e-3);
+    CHECK(check_grad(F, F.randv((size_t)(N * C), 2.0f), N, C, [&](multiact::tape& T, multiact::gvar* x) { return T.gelu(x); }) <
           2e-3);
 }
 
@@ -122,11 +122,11 @@ TEST_CASE("grad: self-attention (Q, K, V from one packed projection) and cross-a
     fixture F;
     const int64_t N = 7, H = 2, d = 3, D = H * d;
     std::vector<float> Wqkv = F.randv((size_t)(3 * D * D), 0.5f);
-    ma::weight w{ma::TYPE_F32, 3 * D, D, Wqkv.data()};
+    multiact::weight w{multiact::TYPE_F32, 3 * D, D, Wqkv.data()};
     std::vector<uint8_t> no_mask((size_t)N, 0);
-    double e = check_grad(F, F.randv((size_t)(N * D)), N, D, [&](ma::tape& T, ma::gvar* x) {
-        ma::gvar* qkv = T.linear(x, w, nullptr);
-        ma::attn_args a;
+    double e = check_grad(F, F.randv((size_t)(N * D)), N, D, [&](multiact::tape& T, multiact::gvar* x) {
+        multiact::gvar* qkv = T.linear(x, w, nullptr);
+        multiact::attn_args a;
         a.n_heads = (int)H;
         a.head_dim = (int)d;
         a.scale = 1.0f / std::sqrt((float)d);
@@ -145,8 +145,8 @@ TEST_CASE("grad: self-attention (Q, K, V from one packed projection) and cross-a
     std::vector<float> Km = F.randv((size_t)(S * D)), Vm = F.randv((size_t)(S * D));
     std::vector<uint8_t> mask = {0, 0, 0, 0, 1};
     auto cross = [&](bool probs) {
-        return [&, probs](ma::tape& T, ma::gvar* x) {
-            ma::attn_args a;
+        return [&, probs](multiact::tape& T, multiact::gvar* x) {
+            multiact::attn_args a;
             a.n_heads = (int)H;
             a.head_dim = (int)d;
             a.scale = 1.0f / std::sqrt((float)d);
@@ -161,8 +161,8 @@ TEST_CASE("grad: self-attention (Q, K, V from one packed projection) and cross-a
     CHECK(check_grad(F, F.randv((size_t)(N * D)), N, D, cross(true)) < 3e-3);
     CHECK(check_grad(F, F.randv((size_t)(N * D)), N, D, cross(false)) < 3e-3);
     // Probabilities exposed by attention(): a gradient on them alone flows back.
-    CHECK(check_grad(F, F.randv((size_t)(N * D)), N, D, [&](ma::tape& T, ma::gvar* x) {
-              ma::attn_args a;
+    CHECK(check_grad(F, F.randv((size_t)(N * D)), N, D, [&](multiact::tape& T, multiact::gvar* x) {
+              multiact::attn_args a;
               a.n_heads = (int)H;
               a.head_dim = (int)d;
               a.scale = 0.7f;
@@ -171,21 +171,21 @@ TEST_CASE("grad: self-attention (Q, K, V from one packed projection) and cross-a
               a.ld_const = D;
               a.n_keys = S;
               a.key_mask = mask.data();
-              ma::gvar* pv = nullptr;
+              multiact::gvar* pv = nullptr;
               T.attention(T.linear(x, w, nullptr), a, &pv);  // q = first D columns of x·Wᵀ
               return pv;
           }) < 3e-3);
 }
 
 TEST_CASE("grad: a decoder-layer chain reports arena exhaustion instead of failing silently") {
-    ma::arena small;
-    ma_error err{};
-    REQUIRE(ma::arena_init(&small, 4096, &err) == MA_OK);
-    ma::tape T;
+    multiact::arena small;
+    multiact_error err{};
+    REQUIRE(multiact::arena_init(&small, 4096, &err) == MULTIACT_OK);
+    multiact::tape T;
     T.reset(&small, nullptr);
     std::vector<float> x(64 * 64, 0.5f);
-    ma::gvar* v = T.input(x.data(), 64, 64, 64, true);
+    multiact::gvar* v = T.input(x.data(), 64, 64, 64, true);
     for (int i = 0; i < 4 && v; i++) v = T.gelu(v);
     CHECK_FALSE(T.ok());
-    ma::arena_free(&small);
+    multiact::arena_free(&small);
 }

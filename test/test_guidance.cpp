@@ -7,60 +7,60 @@
 #include <string>
 #include <vector>
 
-#include "../src/guidance.h"
-#include "../src/mdm.h"
-#include "../src/sampler.h"
-#include "../src/schedule.h"
+#include "guide/guidance.h"
+#include "model/mdm.h"
+#include "model/sampler.h"
+#include "model/schedule.h"
 #include "test_util.h"
 
-using ma_test::fixture;
-using ma_test::must_load_npy;
+using multiact_test::fixture;
+using multiact_test::must_load_npy;
 
 namespace {
 
 struct guided_model {
-    ma::mact_file f;
-    ma::mdm_model m;
-    ma::arena keep, scratch, work;
-    ma::mdm_text text;
+    multiact::mact_file f;
+    multiact::mdm_model m;
+    multiact::arena keep, scratch, work;
+    multiact::mdm_text text;
     std::vector<uint8_t> pad;
     std::vector<float> H;
-    ma::guide_step_consts c;
+    multiact::guide_step_consts c;
 
     explicit guided_model(const std::string& name) {
-        ma_error err{};
-        REQUIRE_MESSAGE(f.open(fixture("mdm/" + name + ".mact").c_str(), true, false, &err) == MA_OK, err.message);
-        REQUIRE_MESSAGE(ma::mdm_load(f, "mdm.", &m, &err) == MA_OK, err.message);
+        multiact_error err{};
+        REQUIRE_MESSAGE(f.open(fixture("mdm/" + name + ".mact").c_str(), true, false, &err) == MULTIACT_OK, err.message);
+        REQUIRE_MESSAGE(multiact::mdm_load(f, "mdm.", &m, &err) == MULTIACT_OK, err.message);
         const int32_t B = 2, N = 9, T = 96;
-        REQUIRE(ma::arena_init(&keep, ma::mdm_text_bytes(m.hp, B, N) + ma::guide_consts_bytes(m.hp), &err) == MA_OK);
-        REQUIRE(ma::arena_init(&scratch, ma::mdm_scratch_bytes(m.hp, B, T, N, 1) + ma::mdm_text_scratch_bytes(m.hp, B, N),
-                               &err) == MA_OK);
-        REQUIRE(ma::arena_init(&work, ma::guide_arena_bytes(m.hp, T, N, m.hp.n_layers - 1), &err) == MA_OK);
+        REQUIRE(multiact::arena_init(&keep, multiact::mdm_text_bytes(m.hp, B, N) + multiact::guide_consts_bytes(m.hp), &err) == MULTIACT_OK);
+        REQUIRE(multiact::arena_init(&scratch, multiact::mdm_scratch_bytes(m.hp, B, T, N, 1) + multiact::mdm_text_scratch_bytes(m.hp, B, N),
+                               &err) == MULTIACT_OK);
+        REQUIRE(multiact::arena_init(&work, multiact::guide_arena_bytes(m.hp, T, N, m.hp.n_layers - 1), &err) == MULTIACT_OK);
         H = must_load_npy(fixture("guidance/g_H_" + std::to_string(m.hp.text_dim) + ".npy")).f32();
         auto p = must_load_npy(fixture("guidance/g_pad.npy"));
         pad.assign(p.bytes.begin(), p.bytes.end());
-        REQUIRE_MESSAGE(ma::mdm_encode_text(m, nullptr, &keep, &scratch, H.data(), pad.data(), B, N, &text, &err) == MA_OK,
+        REQUIRE_MESSAGE(multiact::mdm_encode_text(m, nullptr, &keep, &scratch, H.data(), pad.data(), B, N, &text, &err) == MULTIACT_OK,
                         err.message);
         c.wv_te = keep.alloc_n<float>((size_t)m.hp.n_layers * m.hp.latent_dim);
         REQUIRE(c.wv_te != nullptr);
     }
     ~guided_model() {
-        ma::arena_free(&keep);
-        ma::arena_free(&scratch);
-        ma::arena_free(&work);
+        multiact::arena_free(&keep);
+        multiact::arena_free(&scratch);
+        multiact::arena_free(&work);
     }
 };
 
 double rel_err(const std::vector<float>& a, const std::vector<float>& ref) {
     REQUIRE(a.size() == ref.size());
-    const double scale = ma_test::max_abs(ref.data(), ref.size());
-    return ma_test::max_abs_diff(a.data(), ref.data(), a.size()) / (scale > 0 ? scale : 1.0);
+    const double scale = multiact_test::max_abs(ref.data(), ref.size());
+    return multiact_test::max_abs_diff(a.data(), ref.data(), a.size()) / (scale > 0 ? scale : 1.0);
 }
 
 // gen_guidance.py's θ = (m = 3, ℓ = 5) and φ = (η = 50, r = 18): the random
 // twins' attention gradients are tiny, so η is large enough to move x_t.
-ma::guide_params paper_params() {
-    ma::guide_params gp;
+multiact::guide_params paper_params() {
+    multiact::guide_params gp;
     gp.layer = 5;
     gp.tokens[0] = 3;
     gp.eta = 50.0f;
@@ -68,13 +68,13 @@ ma::guide_params paper_params() {
     return gp;
 }
 
-void check_model(const std::string& name, double tol_grad, double tol_x18, double tol_attn) {
+void check_model(const std::string& name, double tol_grad, double tol_x18, double tol_attn, double tol_loss) {
     guided_model G(name);
-    ma_error err{};
+    multiact_error err{};
     const int32_t T = 96, F = 263;
     std::vector<float> x = must_load_npy(fixture("guidance/g_x.npy")).f32();
     std::vector<float> x1(x.begin() + T * F, x.end());  // sample 1: the padded text
-    REQUIRE(ma::guide_prepare_step(G.m, nullptr, &G.scratch, 49, &G.c, &err) == MA_OK);
+    REQUIRE(multiact::guide_prepare_step(G.m, nullptr, &G.scratch, 49, &G.c, &err) == MULTIACT_OK);
 
     // Attention maps of every layer from the denoiser's capture (conditional pass).
     const auto ref_attn = must_load_npy(fixture("guidance/" + name + "_attn.npy"));
@@ -84,18 +84,18 @@ void check_model(const std::string& name, double tol_grad, double tol_x18, doubl
     double worst_attn = 0;
     for (int32_t l = 0; l < L; l++) {
         std::vector<float> x0((size_t)2 * T * F), attn((size_t)2 * T * N);
-        ma::mdm_step s;
+        multiact::mdm_step s;
         s.B = 2;
         s.T = T;
         s.t = 49;
-        s.branches = ma::MDM_COND_ONLY;
+        s.branches = multiact::MDM_COND_ONLY;
         s.x_t = x.data();
         s.x0 = x0.data();
         s.text = &G.text;
         s.attn = attn.data();
         s.attn_layer = l;
-        REQUIRE_MESSAGE(ma::mdm_denoise(G.m, nullptr, &G.scratch, s, &err) == MA_OK, err.message);
-        worst_attn = std::fmax(worst_attn, ma_test::max_abs_diff(attn.data(), ra.data() + (size_t)l * 2 * T * N, attn.size()));
+        REQUIRE_MESSAGE(multiact::mdm_denoise(G.m, nullptr, &G.scratch, s, &err) == MULTIACT_OK, err.message);
+        worst_attn = std::fmax(worst_attn, multiact_test::max_abs_diff(attn.data(), ra.data() + (size_t)l * 2 * T * N, attn.size()));
     }
     MESSAGE(name, ": attention maps max abs error ", worst_attn);
     CHECK(worst_attn <= tol_attn);
@@ -103,22 +103,22 @@ void check_model(const std::string& name, double tol_grad, double tol_x18, doubl
     // ∇_{x_t} L_atn at one guided step.
     float loss = 0;
     std::vector<float> grad((size_t)T * F);
-    const ma::guide_params gp = paper_params();
-    REQUIRE_MESSAGE(ma::guide_multiact_grad(G.m, nullptr, &G.work, G.text, 1, G.c, x1.data(), T, gp, &loss, grad.data(),
-                                            &err) == MA_OK,
+    const multiact::guide_params gp = paper_params();
+    REQUIRE_MESSAGE(multiact::guide_multiact_grad(G.m, nullptr, &G.work, G.text, 1, G.c, x1.data(), T, gp, &loss, grad.data(),
+                                            &err) == MULTIACT_OK,
                     err.message);
     const float ref_loss = must_load_npy(fixture("guidance/" + name + "_loss.npy")).f32()[0];
     const double eg = rel_err(grad, must_load_npy(fixture("guidance/" + name + "_grad.npy")).f32());
     MESSAGE(name, ": loss ", loss, " (PyTorch ", ref_loss, "), gradient relative error ", eg);
-    CHECK(loss == doctest::Approx(ref_loss).epsilon(1e-5));
+    CHECK(loss == doctest::Approx(ref_loss).epsilon(tol_loss));
     CHECK(eg <= tol_grad);
 
     // x_t after the 18 iterations.
     std::vector<float> losses((size_t)gp.iters);
     const std::vector<float> x_before = x1;
-    REQUIRE(ma::guide_multiact(G.m, nullptr, &G.work, G.text, 1, G.c, x1.data(), T, gp, losses.data(), &err) == MA_OK);
+    REQUIRE(multiact::guide_multiact(G.m, nullptr, &G.work, G.text, 1, G.c, x1.data(), T, gp, losses.data(), &err) == MULTIACT_OK);
     const auto ref18 = must_load_npy(fixture("guidance/" + name + "_x18.npy")).f32();
-    const double e18 = ma_test::max_abs_diff(x1.data(), ref18.data(), ref18.size());
+    const double e18 = multiact_test::max_abs_diff(x1.data(), ref18.data(), ref18.size());
     MESSAGE(name, ": x_t after 18 iterations max abs error ", e18, "; loss ", losses[0], " -> ", losses[gp.iters - 1]);
     CHECK(e18 <= tol_x18);
     // The displacement itself (x18 − x) agrees, not only x18 (it can be small).
@@ -128,7 +128,7 @@ void check_model(const std::string& name, double tol_grad, double tol_x18, doubl
         moved_ref[i] = ref18[i] - x_before[i];
     }
     const double ed = rel_err(moved, moved_ref);
-    MESSAGE(name, ": displacement max ", ma_test::max_abs(moved_ref.data(), moved_ref.size()), ", relative error ", ed);
+    MESSAGE(name, ": displacement max ", multiact_test::max_abs(moved_ref.data(), moved_ref.size()), ", relative error ", ed);
     CHECK(ed <= tol_grad * 10);
     CHECK(losses[gp.iters - 1] < losses[0]);  // guidance lowers its own loss
 }
@@ -136,15 +136,17 @@ void check_model(const std::string& name, double tol_grad, double tol_x18, doubl
 }  // namespace
 
 TEST_CASE("guidance: MultiAct gradient, iterations and attention maps match PyTorch autograd (small twin, f32)") {
-    check_model("small_f32", 1e-4, 1e-4, 1e-5);
+    check_model("small_f32", 1e-4, 1e-4, 1e-5, 1e-5);
 }
 
 TEST_CASE("guidance: MultiAct gradient, iterations and attention maps match PyTorch autograd (full twin, f32)") {
-    check_model("full_f32", 1e-4, 1e-4, 1e-5);
+    check_model("full_f32", 1e-4, 1e-4, 1e-5, 1e-5);
 }
 
 TEST_CASE("guidance: q8_0 storage against PyTorch on the stored weights (activations quantized: looser)") {
-    check_model("full_q8_0", 2e-2, 2e-3, 2e-3);
+    // The reference runs f32 activations; the C++ rounds every linear input to
+    // Q8_0, which moved the loss by 4.7e-5 relative on a 2-core AVX2 machine.
+    check_model("full_q8_0", 2e-2, 2e-3, 2e-3, 2e-4);
 }
 
 namespace {
@@ -153,38 +155,38 @@ struct gen_ctx {
     guided_model* G;
     const float* noise;  // [B][1+steps][T][F]
     int32_t B, T;
-    ma::arena* scratch;
+    multiact::arena* scratch;
     bool guide;
 };
 
-ma_status denoise_cb(void* u, int32_t t, const float* x_t, float* x0, ma_error* err) {
+multiact_status denoise_cb(void* u, int32_t t, const float* x_t, float* x0, multiact_error* err) {
     gen_ctx* c = static_cast<gen_ctx*>(u);
-    ma::mdm_step s;
+    multiact::mdm_step s;
     s.B = c->B;
     s.T = c->T;
     s.t = t;
-    s.branches = ma::MDM_CFG;
+    s.branches = multiact::MDM_CFG;
     s.guidance = 2.5f;
     s.x_t = x_t;
     s.x0 = x0;
     s.text = &c->G->text;
-    return ma::mdm_denoise(c->G->m, nullptr, c->scratch, s, err);
+    return multiact::mdm_denoise(c->G->m, nullptr, c->scratch, s, err);
 }
 
-ma_status noise_cb(void* u, int32_t draw, float* out, ma_error*) {
+multiact_status noise_cb(void* u, int32_t draw, float* out, multiact_error*) {
     gen_ctx* c = static_cast<gen_ctx*>(u);
     const size_t n = (size_t)c->T * 263;
     for (int32_t b = 0; b < c->B; b++)
         std::memcpy(out + b * n, c->noise + ((size_t)b * 51 + (size_t)draw) * n, n * sizeof(float));
-    return MA_OK;
+    return MULTIACT_OK;
 }
 
-ma_status pre_step_cb(void* u, int32_t t, float* x_t, ma_error* err) {
+multiact_status pre_step_cb(void* u, int32_t t, float* x_t, multiact_error* err) {
     gen_ctx* c = static_cast<gen_ctx*>(u);
-    if (!c->guide || t <= 46) return MA_OK;
-    ma_status st = ma::guide_prepare_step(c->G->m, nullptr, c->scratch, t, &c->G->c, err);
-    for (int32_t b = 0; b < c->B && st == MA_OK; b++)
-        st = ma::guide_multiact(c->G->m, nullptr, &c->G->work, c->G->text, b, c->G->c, x_t + (size_t)b * c->T * 263, c->T,
+    if (!c->guide || t <= 46) return MULTIACT_OK;
+    multiact_status st = multiact::guide_prepare_step(c->G->m, nullptr, c->scratch, t, &c->G->c, err);
+    for (int32_t b = 0; b < c->B && st == MULTIACT_OK; b++)
+        st = multiact::guide_multiact(c->G->m, nullptr, &c->G->work, c->G->text, b, c->G->c, x_t + (size_t)b * c->T * 263, c->T,
                                 paper_params(), nullptr, err);
     return st;
 }
@@ -194,23 +196,23 @@ ma_status pre_step_cb(void* u, int32_t t, float* x_t, ma_error* err) {
 TEST_CASE("guidance: a full guided 50-step CFG generation matches PyTorch (t̂ = 46, ℓ = 5, m = 3)") {
     for (const char* name : {"small_f32", "full_f32"}) {
         guided_model G(name);
-        ma_error err{};
+        multiact_error err{};
         const int32_t B = 2, T = 96, F = 263;
         const std::vector<float> noise = must_load_npy(fixture("guidance/g_noise.npy")).f32();
-        ma::schedule sch;
-        REQUIRE(ma::schedule_cosine(50, &sch, &err) == MA_OK);
+        multiact::schedule sch;
+        REQUIRE(multiact::schedule_cosine(50, &sch, &err) == MULTIACT_OK);
         gen_ctx ctx{&G, noise.data(), B, T, &G.scratch, true};
-        ma::sampler_fns fns;
+        multiact::sampler_fns fns;
         fns.denoise = denoise_cb;
         fns.noise = noise_cb;
         fns.pre_step = pre_step_cb;
         fns.user = &ctx;
         const size_t n = (size_t)B * T * F;
         std::vector<float> x(n), x0(n), nz(n);
-        REQUIRE_MESSAGE(ma::sample_ddpm(sch, fns, (int64_t)n, x.data(), x0.data(), nz.data(), &err) == MA_OK, err.message);
+        REQUIRE_MESSAGE(multiact::sample_ddpm(sch, fns, (int64_t)n, x.data(), x0.data(), nz.data(), &err) == MULTIACT_OK, err.message);
         const auto ref = must_load_npy(fixture(std::string("guidance/") + name + "_guided_x0.npy")).f32();
-        const double e = ma_test::max_abs_diff(x.data(), ref.data(), n);
-        MESSAGE(std::string(name), ": guided final x0 max abs error ", e, " (max |x0| ", ma_test::max_abs(ref.data(), n), ")");
+        const double e = multiact_test::max_abs_diff(x.data(), ref.data(), n);
+        MESSAGE(std::string(name), ": guided final x0 max abs error ", e, " (max |x0| ", multiact_test::max_abs(ref.data(), n), ")");
         CHECK(e <= 1e-3);
 
         // The same noise unguided: the guided path is reproduced far more closely
@@ -219,8 +221,8 @@ TEST_CASE("guidance: a full guided 50-step CFG generation matches PyTorch (t̂ =
         gen_ctx ctx2{&G2, noise.data(), B, T, &G2.scratch, false};
         fns.user = &ctx2;
         std::vector<float> xu(n);
-        REQUIRE(ma::sample_ddpm(sch, fns, (int64_t)n, xu.data(), x0.data(), nz.data(), &err) == MA_OK);
-        const double moved = ma_test::max_abs_diff(x.data(), xu.data(), n);
+        REQUIRE(multiact::sample_ddpm(sch, fns, (int64_t)n, xu.data(), x0.data(), nz.data(), &err) == MULTIACT_OK);
+        const double moved = multiact_test::max_abs_diff(x.data(), xu.data(), n);
         MESSAGE(std::string(name), ": guided vs unguided final x0 differ by ", moved);
         CHECK(moved > 10 * e);
     }
@@ -228,50 +230,50 @@ TEST_CASE("guidance: a full guided 50-step CFG generation matches PyTorch (t̂ =
 
 TEST_CASE("guidance: A&E* raises the worst token's smoothed attention score") {
     guided_model G("small_f32");
-    ma_error err{};
+    multiact_error err{};
     const int32_t T = 96, F = 263;
     std::vector<float> x = must_load_npy(fixture("guidance/g_x.npy")).f32();
     x.resize((size_t)T * F);  // sample 0
-    REQUIRE(ma::guide_prepare_step(G.m, nullptr, &G.scratch, 49, &G.c, &err) == MA_OK);
-    ma::aande_params ap;
+    REQUIRE(multiact::guide_prepare_step(G.m, nullptr, &G.scratch, 49, &G.c, &err) == MULTIACT_OK);
+    multiact::aande_params ap;
     ap.tokens[0] = 3;
     ap.scale_factor = 2.0f;
     ap.max_refine = 5;
     float s0 = 0, s1 = 0;
     std::vector<float> xs = x;
-    REQUIRE(ma::guide_aande(G.m, nullptr, &G.work, G.text, 0, G.c, xs.data(), T, 1, 50, ap, &s0, &err) == MA_OK);
+    REQUIRE(multiact::guide_aande(G.m, nullptr, &G.work, G.text, 0, G.c, xs.data(), T, 1, 50, ap, &s0, &err) == MULTIACT_OK);
     for (int k = 2; k < 6; k++)
-        REQUIRE(ma::guide_aande(G.m, nullptr, &G.work, G.text, 0, G.c, xs.data(), T, k, 50, ap, &s1, &err) == MA_OK);
+        REQUIRE(multiact::guide_aande(G.m, nullptr, &G.work, G.text, 0, G.c, xs.data(), T, k, 50, ap, &s1, &err) == MULTIACT_OK);
     MESSAGE("A&E* score ", s0, " -> ", s1);
     CHECK(s1 > s0);
-    CHECK(ma_test::max_abs_diff(xs.data(), x.data(), x.size()) > 0);
+    CHECK(multiact_test::max_abs_diff(xs.data(), x.data(), x.size()) > 0);
     // Steps past max_step leave x_t alone.
     std::vector<float> xk = x;
-    REQUIRE(ma::guide_aande(G.m, nullptr, &G.work, G.text, 0, G.c, xk.data(), T, 30, 50, ap, nullptr, &err) == MA_OK);
+    REQUIRE(multiact::guide_aande(G.m, nullptr, &G.work, G.text, 0, G.c, xk.data(), T, 30, 50, ap, nullptr, &err) == MULTIACT_OK);
     CHECK(xk == x);
 }
 
 TEST_CASE("guidance: bad parameters are errors that name the value") {
     guided_model G("small_f32");
-    ma_error err{};
+    multiact_error err{};
     std::vector<float> x((size_t)96 * 263, 0.1f), g(x.size());
-    REQUIRE(ma::guide_prepare_step(G.m, nullptr, &G.scratch, 49, &G.c, &err) == MA_OK);
-    ma::guide_params gp = paper_params();
+    REQUIRE(multiact::guide_prepare_step(G.m, nullptr, &G.scratch, 49, &G.c, &err) == MULTIACT_OK);
+    multiact::guide_params gp = paper_params();
     gp.layer = 8;
-    CHECK(ma::guide_multiact_grad(G.m, nullptr, &G.work, G.text, 0, G.c, x.data(), 96, gp, nullptr, g.data(), &err) ==
-          MA_ERR_INVALID_ARG);
+    CHECK(multiact::guide_multiact_grad(G.m, nullptr, &G.work, G.text, 0, G.c, x.data(), 96, gp, nullptr, g.data(), &err) ==
+          MULTIACT_ERR_INVALID_ARG);
     CHECK(std::string(err.message).find("layer 8") != std::string::npos);
     gp = paper_params();
     gp.tokens[0] = 8;  // sample 1 has 7 real tokens: index 8 is padding
-    CHECK(ma::guide_multiact_grad(G.m, nullptr, &G.work, G.text, 1, G.c, x.data(), 96, gp, nullptr, g.data(), &err) ==
-          MA_ERR_INVALID_ARG);
+    CHECK(multiact::guide_multiact_grad(G.m, nullptr, &G.work, G.text, 1, G.c, x.data(), 96, gp, nullptr, g.data(), &err) ==
+          MULTIACT_ERR_INVALID_ARG);
     CHECK(std::string(err.message).find("token index 8") != std::string::npos);
     gp = paper_params();
     gp.eta = NAN;
-    CHECK(ma::guide_multiact(G.m, nullptr, &G.work, G.text, 0, G.c, x.data(), 96, gp, nullptr, &err) == MA_ERR_INVALID_ARG);
-    ma::arena tiny;
-    REQUIRE(ma::arena_init(&tiny, 1 << 16, &err) == MA_OK);
-    CHECK(ma::guide_multiact_grad(G.m, nullptr, &tiny, G.text, 0, G.c, x.data(), 96, paper_params(), nullptr, g.data(),
-                                  &err) == MA_ERR_OUT_OF_MEMORY);
-    ma::arena_free(&tiny);
+    CHECK(multiact::guide_multiact(G.m, nullptr, &G.work, G.text, 0, G.c, x.data(), 96, gp, nullptr, &err) == MULTIACT_ERR_INVALID_ARG);
+    multiact::arena tiny;
+    REQUIRE(multiact::arena_init(&tiny, 1 << 16, &err) == MULTIACT_OK);
+    CHECK(multiact::guide_multiact_grad(G.m, nullptr, &tiny, G.text, 0, G.c, x.data(), 96, paper_params(), nullptr, g.data(),
+                                  &err) == MULTIACT_ERR_OUT_OF_MEMORY);
+    multiact::arena_free(&tiny);
 }

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "../src/kernels_impl.h"
+#include "cpu/kernels_impl.h"
 #include "test_util.h"
 
 namespace {
@@ -37,29 +37,29 @@ std::vector<float> rand_vec(size_t n, uint64_t seed, float scale = 1.0f) {
 struct test_weight {
     std::vector<uint8_t> bytes;
     std::vector<float> deq;
-    ma::weight w;
+    multiact::weight w;
 };
-test_weight make_weight(ma::type t, int64_t rows, int64_t cols, const std::vector<float>& master) {
+test_weight make_weight(multiact::type t, int64_t rows, int64_t cols, const std::vector<float>& master) {
     test_weight tw;
-    tw.bytes.resize((size_t)(rows * ma::row_bytes(t, cols)));
+    tw.bytes.resize((size_t)(rows * multiact::row_bytes(t, cols)));
     tw.deq.resize((size_t)(rows * cols));
     for (int64_t r = 0; r < rows && cols > 0; r++) {
         const float* src = master.data() + r * cols;
         float* dq = tw.deq.data() + r * cols;
-        uint8_t* dst = tw.bytes.data() + r * ma::row_bytes(t, cols);
-        if (t == ma::TYPE_F32) {
+        uint8_t* dst = tw.bytes.data() + r * multiact::row_bytes(t, cols);
+        if (t == multiact::TYPE_F32) {
             std::memcpy(dst, src, (size_t)cols * 4);
             std::memcpy(dq, src, (size_t)cols * 4);
-        } else if (t == ma::TYPE_F16 || t == ma::TYPE_BF16) {
+        } else if (t == multiact::TYPE_F16 || t == multiact::TYPE_BF16) {
             uint16_t* h = reinterpret_cast<uint16_t*>(dst);
             for (int64_t k = 0; k < cols; k++) {
-                h[k] = t == ma::TYPE_F16 ? ma::f32_to_f16(src[k]) : ma::f32_to_bf16(src[k]);
-                dq[k] = t == ma::TYPE_F16 ? ma::f16_to_f32(h[k]) : ma::bf16_to_f32(h[k]);
+                h[k] = t == multiact::TYPE_F16 ? multiact::f32_to_f16(src[k]) : multiact::f32_to_bf16(src[k]);
+                dq[k] = t == multiact::TYPE_F16 ? multiact::f16_to_f32(h[k]) : multiact::bf16_to_f32(h[k]);
             }
         } else {
-            ma::block_q8_0* b = reinterpret_cast<ma::block_q8_0*>(dst);
-            ma::quantize_row_q8_0_ref(src, b, cols);
-            ma::dequantize_row_q8_0(b, dq, cols);
+            multiact::block_q8_0* b = reinterpret_cast<multiact::block_q8_0*>(dst);
+            multiact::quantize_row_q8_0_ref(src, b, cols);
+            multiact::dequantize_row_q8_0(b, dq, cols);
         }
     }
     tw.w.typ = t;
@@ -71,24 +71,24 @@ test_weight make_weight(ma::type t, int64_t rows, int64_t cols, const std::vecto
 
 bool same_bits(const float* a, const float* b, size_t n) { return std::memcmp(a, b, n * sizeof(float)) == 0; }
 
-const ma::type kAllTypes[] = {ma::TYPE_F32, ma::TYPE_F16, ma::TYPE_BF16, ma::TYPE_Q8_0};
+const multiact::type kAllTypes[] = {multiact::TYPE_F32, multiact::TYPE_F16, multiact::TYPE_BF16, multiact::TYPE_Q8_0};
 
 // Runs linear (SIMD, through pool p) and linear_scalar on the same input; returns both outputs.
-void run_both(ma::pool* p, const ma::weight& w, const float* bias, const std::vector<float>& x, int64_t ldx,
+void run_both(multiact::pool* p, const multiact::weight& w, const float* bias, const std::vector<float>& x, int64_t ldx,
               int64_t M, int64_t ldy, std::vector<float>* fast, std::vector<float>* slow) {
-    std::vector<uint8_t> scratch(ma::linear_scratch_bytes(w, M) + 1);
+    std::vector<uint8_t> scratch(multiact::linear_scratch_bytes(w, M) + 1);
     fast->assign((size_t)(M * ldy), -7.0f);
     slow->assign((size_t)(M * ldy), -7.0f);
-    ma::linear(p, w, bias, x.data(), ldx, M, fast->data(), ldy, scratch.data());
-    ma::linear_scalar(w, bias, x.data(), ldx, M, slow->data(), ldy, scratch.data());
+    multiact::linear(p, w, bias, x.data(), ldx, M, fast->data(), ldy, scratch.data());
+    multiact::linear_scalar(w, bias, x.data(), ldx, M, slow->data(), ldy, scratch.data());
 }
 
 // One kernel table's linear over columns [0, s) and [s, N) (two ranges, as two threads would).
-void table_linear(const ma::kimpl::ktable& kt, const ma::weight& w, const float* bias, const std::vector<float>& x,
+void table_linear(const multiact::kimpl::ktable& kt, const multiact::weight& w, const float* bias, const std::vector<float>& x,
                   int64_t ldx, int64_t M, int64_t ldy, std::vector<float>* y) {
     y->assign((size_t)(M * ldy), -7.0f);
     const int64_t s = w.rows / 3;
-    if (w.typ == ma::TYPE_Q8_0) {
+    if (w.typ == multiact::TYPE_Q8_0) {
         std::vector<uint8_t> xq(kt.q8_x_bytes(M, w.cols) + 64);
         void* a = xq.data() + (64 - reinterpret_cast<uintptr_t>(xq.data()) % 64) % 64;
         kt.q8_prepare(x.data(), ldx, w.cols, 0, M / 2, M, a);
@@ -101,18 +101,18 @@ void table_linear(const ma::kimpl::ktable& kt, const ma::weight& w, const float*
     }
 }
 
-std::vector<const ma::kimpl::ktable*> tables() {
-    const ma::kimpl::ktable* t[8];
-    const int n = ma::kimpl::usable_tables(t);
-    return std::vector<const ma::kimpl::ktable*>(t, t + n);
+std::vector<const multiact::kimpl::ktable*> tables() {
+    const multiact::kimpl::ktable* t[8];
+    const int n = multiact::kimpl::usable_tables(t);
+    return std::vector<const multiact::kimpl::ktable*>(t, t + n);
 }
 
 }  // namespace
 
 TEST_CASE("kernels: kernel name matches the compiled ISA") {
-    const std::string name = ma_kernel_name();
+    const std::string name = multiact_kernel_name();
     CHECK(!name.empty());
-#if !MA_DISPATCH
+#if !MULTIACT_DISPATCH
 #if defined(__AVX512F__) && defined(__AVX512BW__) && defined(__AVX512VL__) && defined(__AVX512DQ__)
     CHECK(name.rfind("avx512", 0) == 0);
 #elif defined(__AVX2__) && defined(__FMA__)
@@ -128,7 +128,7 @@ TEST_CASE("kernels: kernel name matches the compiled ISA") {
     REQUIRE(!ts.empty());
     CHECK(std::string(ts[0]->name) == "scalar");
     bool active_listed = false;
-    for (auto* t : ts) active_listed = active_listed || t == &ma::kimpl::active();
+    for (auto* t : ts) active_listed = active_listed || t == &multiact::kimpl::active();
     CHECK(active_listed);
     for (auto* t : ts) MESSAGE("usable kernel table: ", std::string(t->name));
 }
@@ -138,7 +138,7 @@ TEST_CASE("linear: hand-derived small cases, every weight type") {
     const std::vector<float> x = {1, 2, 3};
     const std::vector<float> W = {1, 0, -1, 2, 2, 2};
     const float b[2] = {0.5f, -1.0f};
-    for (ma::type t : {ma::TYPE_F32, ma::TYPE_F16, ma::TYPE_BF16}) {
+    for (multiact::type t : {multiact::TYPE_F32, multiact::TYPE_F16, multiact::TYPE_BF16}) {
         test_weight tw = make_weight(t, 2, 3, W);
         std::vector<float> fast, slow;
         run_both(nullptr, tw.w, b, x, 3, 1, 2, &fast, &slow);
@@ -157,7 +157,7 @@ TEST_CASE("linear: hand-derived small cases, every weight type") {
         expect0 += (double)xq[k] * Wq[k];
         expect1 += (double)xq[k] * Wq[64 + k];
     }
-    test_weight tw = make_weight(ma::TYPE_Q8_0, 2, 64, Wq);
+    test_weight tw = make_weight(multiact::TYPE_Q8_0, 2, 64, Wq);
     std::vector<float> fast, slow;
     run_both(nullptr, tw.w, nullptr, xq, 64, 1, 2, &fast, &slow);
     CHECK(fast[0] == (float)expect0);
@@ -169,7 +169,7 @@ TEST_CASE("linear: hand-derived small cases, every weight type") {
 TEST_CASE("linear: K = 0 gives the bias (or 0), M = 0 or N = 0 writes nothing") {
     const float bias[3] = {1.5f, -2.0f, 0.25f};
     const std::vector<float> x(4, 9.0f);
-    for (ma::type t : kAllTypes) {
+    for (multiact::type t : kAllTypes) {
         test_weight tw = make_weight(t, 3, 0, {});
         for (const float* b : {(const float*)bias, (const float*)nullptr}) {
             std::vector<float> fast, slow;
@@ -180,9 +180,9 @@ TEST_CASE("linear: K = 0 gives the bias (or 0), M = 0 or N = 0 writes nothing") 
             }
         }
         std::vector<float> y(4, -7.0f), scratch(64);
-        ma::linear(nullptr, tw.w, bias, x.data(), 0, 0, y.data(), 3, scratch.data());
+        multiact::linear(nullptr, tw.w, bias, x.data(), 0, 0, y.data(), 3, scratch.data());
         tw.w.rows = 0;
-        ma::linear(nullptr, tw.w, bias, x.data(), 0, 1, y.data(), 3, scratch.data());
+        multiact::linear(nullptr, tw.w, bias, x.data(), 0, 1, y.data(), 3, scratch.data());
         for (float v : y) CHECK(v == -7.0f);
     }
 }
@@ -192,9 +192,9 @@ TEST_CASE("linear_scalar f32 vs a double-precision reference") {
     auto x = rand_vec((size_t)(M * K), 1);
     auto Wm = rand_vec((size_t)(N * K), 2);
     auto bias = rand_vec((size_t)N, 3);
-    test_weight tw = make_weight(ma::TYPE_F32, N, K, Wm);
+    test_weight tw = make_weight(multiact::TYPE_F32, N, K, Wm);
     std::vector<float> y((size_t)(M * N));
-    ma::linear_scalar(tw.w, bias.data(), x.data(), K, M, y.data(), N, nullptr);
+    multiact::linear_scalar(tw.w, bias.data(), x.data(), K, M, y.data(), N, nullptr);
     for (int64_t m = 0; m < M; m++)
         for (int64_t n = 0; n < N; n++) {
             double ref = bias[(size_t)n], mag = 0;
@@ -214,11 +214,11 @@ TEST_CASE("linear: every kernel table equals the scalar oracle bit for bit on od
     const int64_t ks_q8[] = {32, 64, 96, 160, 288};
     const auto ts = tables();
     int cases = 0;
-    for (ma::type t : kAllTypes) {
+    for (multiact::type t : kAllTypes) {
         for (size_t i = 0; i < sizeof(sizes) / sizeof(sizes[0]); i++) {
             for (size_t j = 0; j < sizeof(sizes) / sizeof(sizes[0]); j++) {
                 const int64_t M = sizes[i], N = sizes[j] + (i % 3 == 0 ? 64 : 0);
-                const int64_t K = t == ma::TYPE_Q8_0 ? ks_q8[(i + 2 * j) % 5] : ks_fp[(i + 2 * j) % 9];
+                const int64_t K = t == multiact::TYPE_Q8_0 ? ks_q8[(i + 2 * j) % 5] : ks_fp[(i + 2 * j) % 9];
                 const int64_t ldx = K + (int64_t)(j % 2) * 3, ldy = N + (int64_t)(i % 2) * 5;
                 auto x = rand_vec((size_t)(M * ldx), 10 + i * 31 + j);
                 auto Wm = rand_vec((size_t)(N * K), 20 + i * 37 + j, 0.5f);
@@ -227,7 +227,7 @@ TEST_CASE("linear: every kernel table equals the scalar oracle bit for bit on od
                 const float* b = (i + j) % 2 ? bias.data() : nullptr;
                 std::vector<float> ref, got;
                 run_both(nullptr, tw.w, b, x, ldx, M, ldy, &got, &ref);
-                INFO("type ", ma::type_name(t), " M ", M, " K ", K, " N ", N);
+                INFO("type ", multiact::type_name(t), " M ", M, " K ", K, " N ", N);
                 REQUIRE(same_bits(got.data(), ref.data(), ref.size()));  // the public entry (active table)
                 for (auto* kt : ts) {
                     INFO("table ", std::string(kt->name));
@@ -244,13 +244,13 @@ TEST_CASE("linear: every kernel table equals the scalar oracle bit for bit on od
 TEST_CASE("linear: real layer shapes match the scalar oracle and are thread-count independent") {
     struct shape { int64_t M, K, N; };
     const shape shapes[] = {{120, 512, 512}, {37, 768, 263}, {61, 1024, 96}};
-    std::vector<ma::pool*> pools;
+    std::vector<multiact::pool*> pools;
     for (int n = 1; n <= 4; n++) {
-        ma_error err{};
-        pools.push_back(ma::pool_create(n, &err));
+        multiact_error err{};
+        pools.push_back(multiact::pool_create(n, &err));
         REQUIRE(pools.back() != nullptr);
     }
-    for (ma::type t : kAllTypes) {
+    for (multiact::type t : kAllTypes) {
         for (const shape& s : shapes) {
             auto x = rand_vec((size_t)(s.M * s.K), (uint64_t)(s.K + s.N));
             auto Wm = rand_vec((size_t)(s.N * s.K), (uint64_t)(s.K * 3 + s.N), 0.05f);
@@ -258,7 +258,7 @@ TEST_CASE("linear: real layer shapes match the scalar oracle and are thread-coun
             test_weight tw = make_weight(t, s.N, s.K, Wm);
             std::vector<float> ref, slow, fast;
             run_both(pools[0], tw.w, bias.data(), x, s.K, s.M, s.N, &ref, &slow);
-            INFO("type ", ma::type_name(t), " M ", s.M, " K ", s.K, " N ", s.N);
+            INFO("type ", multiact::type_name(t), " M ", s.M, " K ", s.K, " N ", s.N);
             CHECK(same_bits(ref.data(), slow.data(), ref.size()));
             for (int n = 2; n <= 4; n++) {
                 run_both(pools[(size_t)n - 1], tw.w, bias.data(), x, s.K, s.M, s.N, &fast, &slow);
@@ -271,13 +271,13 @@ TEST_CASE("linear: real layer shapes match the scalar oracle and are thread-coun
             CHECK(same_bits(one.data(), &ref[(size_t)(m * s.N)], (size_t)s.N));
             // Storage types agree with f32 on the dequantized weights within their precision.
             std::vector<float> yd((size_t)(s.M * s.N));
-            test_weight tf = make_weight(ma::TYPE_F32, s.N, s.K, tw.deq);
-            ma::linear(pools[1], tf.w, bias.data(), x.data(), s.K, s.M, yd.data(), s.N, nullptr);
-            const double tol = t == ma::TYPE_Q8_0 ? 0.02 * ma_test::max_abs(yd.data(), yd.size()) : 1e-4;
-            CHECK(ma_test::max_abs_diff(yd.data(), ref.data(), ref.size()) <= tol);
+            test_weight tf = make_weight(multiact::TYPE_F32, s.N, s.K, tw.deq);
+            multiact::linear(pools[1], tf.w, bias.data(), x.data(), s.K, s.M, yd.data(), s.N, nullptr);
+            const double tol = t == multiact::TYPE_Q8_0 ? 0.02 * multiact_test::max_abs(yd.data(), yd.size()) : 1e-4;
+            CHECK(multiact_test::max_abs_diff(yd.data(), ref.data(), ref.size()) <= tol);
         }
     }
-    for (auto* p : pools) ma::pool_free(p);
+    for (auto* p : pools) multiact::pool_free(p);
 }
 
 TEST_CASE("gemm_nt / gemm_nn: scalar vs double reference, SIMD vs scalar bit for bit, any thread count") {
@@ -285,10 +285,10 @@ TEST_CASE("gemm_nt / gemm_nn: scalar vs double reference, SIMD vs scalar bit for
     // the last two are big enough to be split across threads (by columns, then by rows)
     const shape shapes[] = {{1, 1, 1},     {3, 5, 7},     {17, 33, 64},   {65, 31, 15},
                             {120, 120, 64}, {7, 200, 128}, {150, 9, 3},    {392, 392, 64}, {200, 70, 300}};
-    std::vector<ma::pool*> pools;
+    std::vector<multiact::pool*> pools;
     for (int n = 1; n <= 3; n++) {
-        ma_error err{};
-        pools.push_back(ma::pool_create(n, &err));
+        multiact_error err{};
+        pools.push_back(multiact::pool_create(n, &err));
     }
     for (const shape& s : shapes) {
         INFO("M ", s.M, " N ", s.N, " K ", s.K);
@@ -299,9 +299,9 @@ TEST_CASE("gemm_nt / gemm_nn: scalar vs double reference, SIMD vs scalar bit for
         auto C0 = rand_vec((size_t)(s.M * ldc), 7);
         const float alpha = 0.125f;
         std::vector<float> nt_slow(C0), nn_slow(C0), nna_slow(C0);
-        ma::gemm_nt_f32_scalar(s.M, s.N, s.K, alpha, A.data(), lda, Bt.data(), ldb_nt, nt_slow.data(), ldc);
-        ma::gemm_nn_f32_scalar(s.M, s.N, s.K, A.data(), lda, Bn.data(), ldb_nn, nn_slow.data(), ldc, false);
-        ma::gemm_nn_f32_scalar(s.M, s.N, s.K, A.data(), lda, Bn.data(), ldb_nn, nna_slow.data(), ldc, true);
+        multiact::gemm_nt_f32_scalar(s.M, s.N, s.K, alpha, A.data(), lda, Bt.data(), ldb_nt, nt_slow.data(), ldc);
+        multiact::gemm_nn_f32_scalar(s.M, s.N, s.K, A.data(), lda, Bn.data(), ldb_nn, nn_slow.data(), ldc, false);
+        multiact::gemm_nn_f32_scalar(s.M, s.N, s.K, A.data(), lda, Bn.data(), ldb_nn, nna_slow.data(), ldc, true);
         double worst = 0;
         for (int64_t i = 0; i < s.M; i++)
             for (int64_t j = 0; j < s.N; j++) {
@@ -320,12 +320,12 @@ TEST_CASE("gemm_nt / gemm_nn: scalar vs double reference, SIMD vs scalar bit for
                                              ((s.K + 2) * u * (mag_n + std::fabs(C0[at])) + 1e-30));
             }
         CHECK(worst <= 1.0);
-        for (ma::pool* p : pools) {
+        for (multiact::pool* p : pools) {
             std::vector<float> nt(C0), nn(C0), nna(C0);
-            ma::gemm_nt_f32(p, s.M, s.N, s.K, alpha, A.data(), lda, Bt.data(), ldb_nt, nt.data(), ldc);
-            ma::gemm_nn_f32(p, s.M, s.N, s.K, A.data(), lda, Bn.data(), ldb_nn, nn.data(), ldc, false);
-            ma::gemm_nn_f32(p, s.M, s.N, s.K, A.data(), lda, Bn.data(), ldb_nn, nna.data(), ldc, true);
-            INFO("threads ", ma::pool_threads(p));
+            multiact::gemm_nt_f32(p, s.M, s.N, s.K, alpha, A.data(), lda, Bt.data(), ldb_nt, nt.data(), ldc);
+            multiact::gemm_nn_f32(p, s.M, s.N, s.K, A.data(), lda, Bn.data(), ldb_nn, nn.data(), ldc, false);
+            multiact::gemm_nn_f32(p, s.M, s.N, s.K, A.data(), lda, Bn.data(), ldb_nn, nna.data(), ldc, true);
+            INFO("threads ", multiact::pool_threads(p));
             CHECK(same_bits(nt.data(), nt_slow.data(), nt.size()));  // padding columns untouched too
             CHECK(same_bits(nn.data(), nn_slow.data(), nn.size()));
             CHECK(same_bits(nna.data(), nna_slow.data(), nna.size()));
@@ -350,7 +350,7 @@ TEST_CASE("gemm_nt / gemm_nn: scalar vs double reference, SIMD vs scalar bit for
             CHECK(same_bits(nna.data(), nna_slow.data(), nna.size()));
         }
     }
-    for (auto* p : pools) ma::pool_free(p);
+    for (auto* p : pools) multiact::pool_free(p);
 }
 
 TEST_CASE("dot_f32 and dot_q8_0 vs scalar twins on tails") {
@@ -363,16 +363,16 @@ TEST_CASE("dot_f32 and dot_q8_0 vs scalar twins on tails") {
         }
         const double bound = (n + 1) * std::ldexp(1.0, -24) * mag + 1e-30;
         INFO("n ", n);
-        CHECK(std::fabs(ma::dot_f32(n, x.data(), y.data()) - ref) <= bound);
+        CHECK(std::fabs(multiact::dot_f32(n, x.data(), y.data()) - ref) <= bound);
         for (auto* kt : tables()) CHECK(std::fabs(kt->dot_f32(n, x.data(), y.data()) - ref) <= bound);
-        CHECK(std::fabs(ma::dot_f32_scalar(n, x.data(), y.data()) - ref) <= bound);
+        CHECK(std::fabs(multiact::dot_f32_scalar(n, x.data(), y.data()) - ref) <= bound);
     }
     for (int64_t n : {32, 64, 96, 256, 1024, 3072}) {
         auto x = rand_vec((size_t)n, (uint64_t)n + 3, 3.0f), y = rand_vec((size_t)n, (uint64_t)n + 4, 0.1f);
-        std::vector<ma::block_q8_0> qx((size_t)(n / 32)), qy((size_t)(n / 32));
-        ma::quantize_row_q8_0_ref(x.data(), qx.data(), n);
-        ma::quantize_row_q8_0_ref(y.data(), qy.data(), n);
-        const float fast = ma::dot_q8_0(n, qx.data(), qy.data()), slow = ma::dot_q8_0_scalar(n, qx.data(), qy.data());
+        std::vector<multiact::block_q8_0> qx((size_t)(n / 32)), qy((size_t)(n / 32));
+        multiact::quantize_row_q8_0_ref(x.data(), qx.data(), n);
+        multiact::quantize_row_q8_0_ref(y.data(), qy.data(), n);
+        const float fast = multiact::dot_q8_0(n, qx.data(), qy.data()), slow = multiact::dot_q8_0_scalar(n, qx.data(), qy.data());
         INFO("n ", n);
         CHECK(std::memcmp(&fast, &slow, 4) == 0);
         for (auto* kt : tables()) {
@@ -384,7 +384,7 @@ TEST_CASE("dot_f32 and dot_q8_0 vs scalar twins on tails") {
         for (int64_t b = 0; b < n / 32; b++) {
             int32_t s = 0;
             for (int i = 0; i < 32; i++) s += qx[(size_t)b].qs[i] * qy[(size_t)b].qs[i];
-            ref += (double)s * ma::f16_to_f32(qx[(size_t)b].d) * ma::f16_to_f32(qy[(size_t)b].d);
+            ref += (double)s * multiact::f16_to_f32(qx[(size_t)b].d) * multiact::f16_to_f32(qy[(size_t)b].d);
         }
         CHECK(std::fabs(slow - ref) <= 1e-5 * std::fabs(ref) + 1e-6);
     }
@@ -409,30 +409,30 @@ TEST_CASE("quantize_row_q8_0 equals the reference, ties round away from zero, ro
     rows.push_back(denorm);
     for (const auto& r : rows) {
         const int64_t n = (int64_t)r.size();
-        std::vector<ma::block_q8_0> a((size_t)(n / 32)), b((size_t)(n / 32));
-        ma::quantize_row_q8_0(r.data(), a.data(), n);
-        ma::quantize_row_q8_0_ref(r.data(), b.data(), n);
+        std::vector<multiact::block_q8_0> a((size_t)(n / 32)), b((size_t)(n / 32));
+        multiact::quantize_row_q8_0(r.data(), a.data(), n);
+        multiact::quantize_row_q8_0_ref(r.data(), b.data(), n);
         INFO("row of ", n, " first ", r[0]);
-        REQUIRE(std::memcmp(a.data(), b.data(), a.size() * sizeof(ma::block_q8_0)) == 0);
+        REQUIRE(std::memcmp(a.data(), b.data(), a.size() * sizeof(multiact::block_q8_0)) == 0);
         for (auto* kt : tables()) {
             INFO("table ", std::string(kt->name));
-            std::vector<ma::block_q8_0> c((size_t)(n / 32));
+            std::vector<multiact::block_q8_0> c((size_t)(n / 32));
             kt->quantize_row_q8_0(r.data(), c.data(), n);
-            REQUIRE(std::memcmp(c.data(), b.data(), c.size() * sizeof(ma::block_q8_0)) == 0);
+            REQUIRE(std::memcmp(c.data(), b.data(), c.size() * sizeof(multiact::block_q8_0)) == 0);
         }
         std::vector<float> back((size_t)n);
-        ma::dequantize_row_q8_0(a.data(), back.data(), n);
+        multiact::dequantize_row_q8_0(a.data(), back.data(), n);
         for (int64_t blk = 0; blk < n / 32; blk++) {
             float amax = 0;
             for (int i = 0; i < 32; i++) amax = std::fmax(amax, std::fabs(r[(size_t)(blk * 32 + i)]));
-            const double d = amax / 127.0, d16 = ma::f16_to_f32(a[(size_t)blk].d);
+            const double d = amax / 127.0, d16 = multiact::f16_to_f32(a[(size_t)blk].d);
             const double bound = 0.5 * d + 127 * std::fabs(d - d16) + 1e-6 * d + 1e-45;
             for (int i = 0; i < 32; i++)
                 CHECK(std::fabs(back[(size_t)(blk * 32 + i)] - r[(size_t)(blk * 32 + i)]) <= bound);
         }
     }
-    std::vector<ma::block_q8_0> q(2);
-    ma::quantize_row_q8_0(ties.data(), q.data(), 64);
+    std::vector<multiact::block_q8_0> q(2);
+    multiact::quantize_row_q8_0(ties.data(), q.data(), 64);
     CHECK(q[0].d == 0x3c00);  // 1.0
     CHECK(q[0].qs[1] == 3);
     CHECK(q[0].qs[2] == -3);

@@ -6,15 +6,15 @@
 #include <cstdio>
 #include <vector>
 
-#include "../src/arena.h"
-#include "../src/mact.h"
-#include "../src/mdm.h"
-#include "../src/pool.h"
+#include "core/arena.h"
+#include "io/mact.h"
+#include "model/mdm.h"
+#include "core/pool.h"
 #include "test_util.h"
 
-using ma_test::fixture;
-using ma_test::max_abs_diff;
-using ma_test::must_load_npy;
+using multiact_test::fixture;
+using multiact_test::max_abs_diff;
+using multiact_test::must_load_npy;
 
 namespace {
 
@@ -25,33 +25,33 @@ struct fwd_result {
 
 // Runs the fixture forward of `model` (t = 37) with both branches in one pass.
 bool run_forward(const std::string& model, int n_threads, fwd_result* r, int attn_layer = -1) {
-    ma::mact_file f;
-    ma_error err{};
-    REQUIRE_MESSAGE(f.open(fixture("mdm/" + model + ".mact").c_str(), true, true, &err) == MA_OK, err.message);
-    ma::mdm_model m;
-    REQUIRE_MESSAGE(ma::mdm_load(f, "mdm.", &m, &err) == MA_OK, err.message);
-    const ma::mdm_hparams& hp = m.hp;
-    ma_test::npy x = must_load_npy(fixture("mdm/fwd_x.npy"));
-    ma_test::npy H = must_load_npy(fixture("mdm/fwd_H_" + std::to_string(hp.text_dim) + ".npy"));
-    ma_test::npy pad = must_load_npy(fixture("mdm/fwd_pad.npy"));
+    multiact::mact_file f;
+    multiact_error err{};
+    REQUIRE_MESSAGE(f.open(fixture("mdm/" + model + ".mact").c_str(), true, true, &err) == MULTIACT_OK, err.message);
+    multiact::mdm_model m;
+    REQUIRE_MESSAGE(multiact::mdm_load(f, "mdm.", &m, &err) == MULTIACT_OK, err.message);
+    const multiact::mdm_hparams& hp = m.hp;
+    multiact_test::npy x = must_load_npy(fixture("mdm/fwd_x.npy"));
+    multiact_test::npy H = must_load_npy(fixture("mdm/fwd_H_" + std::to_string(hp.text_dim) + ".npy"));
+    multiact_test::npy pad = must_load_npy(fixture("mdm/fwd_pad.npy"));
     const int B = (int)x.shape[0], T = (int)x.shape[1], N = (int)H.shape[1];
     std::vector<float> xv = x.f32(), Hv = H.f32();
     std::vector<uint8_t> padv(pad.bytes.begin(), pad.bytes.end());
 
-    ma::pool* p = n_threads > 1 ? ma::pool_create(n_threads, &err) : nullptr;
-    ma::arena keep, scratch;
-    REQUIRE(ma::arena_init(&keep, ma::mdm_text_bytes(hp, B, N) + 64, &err) == MA_OK);
-    const size_t sb = ma::mdm_scratch_bytes(hp, B, T, N, n_threads);
-    const size_t tb = ma::mdm_text_scratch_bytes(hp, B, N);
-    REQUIRE(ma::arena_init(&scratch, sb > tb ? sb : tb, &err) == MA_OK);
-    ma::mdm_text text;
-    REQUIRE_MESSAGE(ma::mdm_encode_text(m, p, &keep, &scratch, Hv.data(), padv.data(), B, N, &text, &err) == MA_OK,
+    multiact::pool* p = n_threads > 1 ? multiact::pool_create(n_threads, &err) : nullptr;
+    multiact::arena keep, scratch;
+    REQUIRE(multiact::arena_init(&keep, multiact::mdm_text_bytes(hp, B, N) + 64, &err) == MULTIACT_OK);
+    const size_t sb = multiact::mdm_scratch_bytes(hp, B, T, N, n_threads);
+    const size_t tb = multiact::mdm_text_scratch_bytes(hp, B, N);
+    REQUIRE(multiact::arena_init(&scratch, sb > tb ? sb : tb, &err) == MULTIACT_OK);
+    multiact::mdm_text text;
+    REQUIRE_MESSAGE(multiact::mdm_encode_text(m, p, &keep, &scratch, Hv.data(), padv.data(), B, N, &text, &err) == MULTIACT_OK,
                     err.message);
     CHECK(scratch.used == 0);
     const size_t n = (size_t)B * T * hp.n_features;
     std::vector<float> raw(2 * n), x0(n);
     r->attn.assign((size_t)B * T * N, -1.0f);
-    ma::mdm_step s;
+    multiact::mdm_step s;
     s.B = B;
     s.T = T;
     s.t = 37;
@@ -64,8 +64,8 @@ bool run_forward(const std::string& model, int n_threads, fwd_result* r, int att
         s.attn = r->attn.data();
         s.attn_layer = attn_layer;
     }
-    const ma_status st = ma::mdm_denoise(m, p, &scratch, s, &err);
-    CHECK_MESSAGE(st == MA_OK, err.message);
+    const multiact_status st = multiact::mdm_denoise(m, p, &scratch, s, &err);
+    CHECK_MESSAGE(st == MULTIACT_OK, err.message);
     CHECK(scratch.used == 0);
     CHECK(scratch.peak <= sb);
     r->cond.assign(raw.begin(), raw.begin() + (long)n);
@@ -74,24 +74,24 @@ bool run_forward(const std::string& model, int n_threads, fwd_result* r, int att
     r->B = B;
     r->T = T;
     r->N = N;
-    ma::pool_free(p);
-    ma::arena_free(&keep);
-    ma::arena_free(&scratch);
-    return st == MA_OK;
+    multiact::pool_free(p);
+    multiact::arena_free(&keep);
+    multiact::arena_free(&scratch);
+    return st == MULTIACT_OK;
 }
 
 void check_against(const std::string& model, const std::string& ref, double tol, int n_threads = 1) {
     fwd_result r;
     REQUIRE(run_forward(model, n_threads, &r));
-    ma_test::npy c = must_load_npy(fixture("mdm/" + ref + "_fwd_cond.npy"));
-    ma_test::npy u = must_load_npy(fixture("mdm/" + ref + "_fwd_uncond.npy"));
+    multiact_test::npy c = must_load_npy(fixture("mdm/" + ref + "_fwd_cond.npy"));
+    multiact_test::npy u = must_load_npy(fixture("mdm/" + ref + "_fwd_uncond.npy"));
     std::vector<float> cv = c.f32(), uv = u.f32();
     REQUIRE(cv.size() == r.cond.size());
     REQUIRE(uv.size() == r.uncond.size());
     const double ec = max_abs_diff(r.cond.data(), cv.data(), cv.size());
     const double eu = max_abs_diff(r.uncond.data(), uv.data(), uv.size());
     std::printf("[mdm] forward %-10s vs torch(%-9s): cond max abs %.3g, uncond %.3g (|out| max %.3g)\n",
-                model.c_str(), ref.c_str(), ec, eu, ma_test::max_abs(cv.data(), cv.size()));
+                model.c_str(), ref.c_str(), ec, eu, multiact_test::max_abs(cv.data(), cv.size()));
     CHECK(ec <= tol);
     CHECK(eu <= tol);
     // CFG combination u + s (c - u) of the same pass.
@@ -144,7 +144,7 @@ TEST_CASE("mdm: thread count does not change a single bit") {
 TEST_CASE("mdm: recorded cross-attention maps are distributions over the unpadded tokens") {
     fwd_result r;
     REQUIRE(run_forward("small_f32", 1, &r, 3));
-    ma_test::npy pad = must_load_npy(fixture("mdm/fwd_pad.npy"));
+    multiact_test::npy pad = must_load_npy(fixture("mdm/fwd_pad.npy"));
     for (int b = 0; b < r.B; b++)
         for (int i = 0; i < r.T; i++) {
             double sum = 0;
@@ -159,11 +159,11 @@ TEST_CASE("mdm: recorded cross-attention maps are distributions over the unpadde
 }
 
 TEST_CASE("mdm: load rejects a container whose metadata and tensors disagree") {
-    ma::mact_file f;
-    ma_error err{};
-    REQUIRE(f.open(fixture("mdm/small_f32.mact").c_str(), true, true, &err) == MA_OK);
-    ma::mdm_model m;
+    multiact::mact_file f;
+    multiact_error err{};
+    REQUIRE(f.open(fixture("mdm/small_f32.mact").c_str(), true, true, &err) == MULTIACT_OK);
+    multiact::mdm_model m;
     // The small twin read with the wrong prefix has no MDM metadata at all.
-    CHECK(ma::mdm_load(f, "bert.", &m, &err) == MA_ERR_MODEL);
+    CHECK(multiact::mdm_load(f, "bert.", &m, &err) == MULTIACT_ERR_MODEL);
     CHECK(std::string(err.message).find("bert.latent_dim") != std::string::npos);
 }

@@ -6,23 +6,23 @@
 #include <string>
 #include <vector>
 
-#include "../src/motion.h"
+#include "model/motion.h"
 #include "test_util.h"
 
 TEST_CASE("motion: recover_from_ric matches MDM's torch code (f32, T = 1, 2, 120, 196)") {
     for (int T : {1, 2, 120, 196}) {
         CAPTURE(T);
-        const auto feat = ma_test::must_load_npy(ma_test::fixture("motion/features_T" + std::to_string(T) + ".npy"));
-        const auto ref = ma_test::must_load_npy(ma_test::fixture("motion/joints_T" + std::to_string(T) + ".npy"));
+        const auto feat = multiact_test::must_load_npy(multiact_test::fixture("motion/features_T" + std::to_string(T) + ".npy"));
+        const auto ref = multiact_test::must_load_npy(multiact_test::fixture("motion/joints_T" + std::to_string(T) + ".npy"));
         REQUIRE(feat.shape == std::vector<int64_t>{T, 263});
         REQUIRE(ref.shape == std::vector<int64_t>{T, 22, 3});
         const auto f = feat.f32();
         const auto r = ref.f32();
         std::vector<float> j((size_t)T * 66, -999.0f);
-        ma_error err{};
-        REQUIRE(ma_features_to_joints(f.data(), T, j.data(), &err) == MA_OK);
-        const double e = ma_test::max_abs_diff(j.data(), r.data(), j.size());
-        MESSAGE("T=", T, " max abs error vs torch: ", e, " (max |joint| ", ma_test::max_abs(r.data(), r.size()), ")");
+        multiact_error err{};
+        REQUIRE(multiact_features_to_joints(f.data(), T, j.data(), &err) == MULTIACT_OK);
+        const double e = multiact_test::max_abs_diff(j.data(), r.data(), j.size());
+        MESSAGE("T=", T, " max abs error vs torch: ", e, " (max |joint| ", multiact_test::max_abs(r.data(), r.size()), ")");
         CHECK(e <= 1e-5);
     }
 }
@@ -46,7 +46,7 @@ TEST_CASE("motion: recover_from_ric hand-derived yaw and root integration") {
         f[t * 263 + 4 + 60 + 2] = 2.0f;
     }
     std::vector<float> j(2 * 66);
-    REQUIRE(ma_features_to_joints(f.data(), 2, j.data(), nullptr) == MA_OK);
+    REQUIRE(multiact_features_to_joints(f.data(), 2, j.data(), nullptr) == MULTIACT_OK);
     // frame 0
     CHECK(j[0] == 0.0f);
     CHECK(j[1] == doctest::Approx(0.90f));
@@ -70,35 +70,35 @@ TEST_CASE("motion: recover_from_ric hand-derived yaw and root integration") {
     CHECK(r[65] == doctest::Approx(0.10f).epsilon(1e-5));
 }
 
-TEST_CASE("motion: ma_features_to_joints rejects bad arguments with a message") {
+TEST_CASE("motion: multiact_features_to_joints rejects bad arguments with a message") {
     std::vector<float> f(3 * 263, 0.0f), j(3 * 66);
-    ma_error err{};
-    CHECK(ma_features_to_joints(nullptr, 3, j.data(), &err) == MA_ERR_INVALID_ARG);
+    multiact_error err{};
+    CHECK(multiact_features_to_joints(nullptr, 3, j.data(), &err) == MULTIACT_ERR_INVALID_ARG);
     CHECK(std::string(err.message).find("features") != std::string::npos);
-    CHECK(ma_features_to_joints(f.data(), 3, nullptr, &err) == MA_ERR_INVALID_ARG);
+    CHECK(multiact_features_to_joints(f.data(), 3, nullptr, &err) == MULTIACT_ERR_INVALID_ARG);
     CHECK(std::string(err.message).find("joints") != std::string::npos);
-    CHECK(ma_features_to_joints(f.data(), 0, j.data(), &err) == MA_ERR_INVALID_ARG);
+    CHECK(multiact_features_to_joints(f.data(), 0, j.data(), &err) == MULTIACT_ERR_INVALID_ARG);
     CHECK(std::string(err.message).find("n_frames") != std::string::npos);
-    CHECK(ma_features_to_joints(f.data(), -5, j.data(), &err) == MA_ERR_INVALID_ARG);
-    CHECK(ma_features_to_joints(f.data(), 2, f.data() + 10, &err) == MA_ERR_INVALID_ARG);
+    CHECK(multiact_features_to_joints(f.data(), -5, j.data(), &err) == MULTIACT_ERR_INVALID_ARG);
+    CHECK(multiact_features_to_joints(f.data(), 2, f.data() + 10, &err) == MULTIACT_ERR_INVALID_ARG);
     CHECK(std::string(err.message).find("overlap") != std::string::npos);
 }
 
 TEST_CASE("motion: skeleton tables follow t2m_kinematic_chain") {
     // Every consecutive pair in a chain is (parent, child); every joint but the
     // pelvis appears as a child exactly once.
-    int seen[ma::N_JOINTS] = {};
-    for (const auto& c : ma::kinematic_chain) {
+    int seen[multiact::N_JOINTS] = {};
+    for (const auto& c : multiact::kinematic_chain) {
         for (int i = 1; i < c.n; i++) {
-            CHECK(ma::joint_parent[c.joints[i]] == c.joints[i - 1]);
+            CHECK(multiact::joint_parent[c.joints[i]] == c.joints[i - 1]);
             seen[c.joints[i]]++;
         }
     }
-    CHECK(ma::joint_parent[0] == -1);
-    for (int j = 1; j < ma::N_JOINTS; j++) CHECK(seen[j] == 1);
-    CHECK(std::string(ma::joint_names[15]) == "head");
-    CHECK(std::string(ma::joint_names[21]) == "right_wrist");
-    CHECK(ma::joint_side(20) == -1);
-    CHECK(ma::joint_side(21) == 1);
-    CHECK(ma::joint_side(12) == 0);
+    CHECK(multiact::joint_parent[0] == -1);
+    for (int j = 1; j < multiact::N_JOINTS; j++) CHECK(seen[j] == 1);
+    CHECK(std::string(multiact::joint_names[15]) == "head");
+    CHECK(std::string(multiact::joint_names[21]) == "right_wrist");
+    CHECK(multiact::joint_side(20) == -1);
+    CHECK(multiact::joint_side(21) == 1);
+    CHECK(multiact::joint_side(12) == 0);
 }

@@ -10,14 +10,14 @@
 #include <string>
 #include <vector>
 
-#include "../src/json_out.h"
-#include "../src/npy.h"
+#include "io/json_out.h"
+#include "io/npy.h"
 #include "test_util.h"
 
 namespace {
 
 std::string make_tmpdir() {
-    char tmpl[] = "/tmp/ma_test_npy_XXXXXX";
+    char tmpl[] = "/tmp/multiact_test_npy_XXXXXX";
     const char* d = mkdtemp(tmpl);
     REQUIRE(d != nullptr);
     return d;
@@ -65,9 +65,9 @@ std::string slurp(const std::string& path) {
 
 TEST_CASE("npy: preamble text and 64-byte alignment as numpy writes it") {
     const int64_t s2[2] = {2, 3}, s1[1] = {5};
-    const std::string a = ma::npy_preamble("<f4", s2, 2);
-    const std::string b = ma::npy_preamble("<i8", s1, 1);
-    const std::string c = ma::npy_preamble("|O", nullptr, 0);
+    const std::string a = multiact::npy_preamble("<f4", s2, 2);
+    const std::string b = multiact::npy_preamble("<i8", s1, 1);
+    const std::string c = multiact::npy_preamble("|O", nullptr, 0);
     CHECK(a.size() % 64 == 0);
     CHECK(b.size() % 64 == 0);
     CHECK(a.compare(0, 8, std::string("\x93NUMPY\x01\x00", 8)) == 0);
@@ -86,16 +86,16 @@ TEST_CASE("npy: f32 and i64 arrays read back through the fixture reader") {
     const int64_t shape[3] = {2, 3, 4};
     std::vector<float> v(24);
     for (int i = 0; i < 24; i++) v[i] = 0.25f * i - 3.0f;
-    ma_error err{};
-    REQUIRE(ma::npy_write_f32((dir + "/a.npy").c_str(), v.data(), shape, 3, &err) == MA_OK);
-    const auto a = ma_test::must_load_npy(dir + "/a.npy");
+    multiact_error err{};
+    REQUIRE(multiact::npy_write_f32((dir + "/a.npy").c_str(), v.data(), shape, 3, &err) == MULTIACT_OK);
+    const auto a = multiact_test::must_load_npy(dir + "/a.npy");
     CHECK(a.descr == "<f4");
     CHECK(a.shape == std::vector<int64_t>{2, 3, 4});
     CHECK(a.f32() == v);
     const int64_t n[1] = {3};
     const int64_t iv[3] = {-1, 196, int64_t(1) << 40};
-    REQUIRE(ma::npy_write_i64((dir + "/b.npy").c_str(), iv, n, 1, &err) == MA_OK);
-    const auto b = ma_test::must_load_npy(dir + "/b.npy");
+    REQUIRE(multiact::npy_write_i64((dir + "/b.npy").c_str(), iv, n, 1, &err) == MULTIACT_OK);
+    const auto b = multiact_test::must_load_npy(dir + "/b.npy");
     CHECK(b.descr == "<i8");
     CHECK(b.i64() == std::vector<int64_t>{-1, 196, int64_t(1) << 40});
     CHECK_FALSE(has_temp(dir));
@@ -107,15 +107,15 @@ TEST_CASE("npy: results.npy pickle stream holds the transposed motion and the te
     std::vector<float> j((size_t)N * T * 66);
     for (size_t i = 0; i < j.size(); i++) j[i] = (float)i;
     const char* texts[2] = {"a person waves", "ein Mensch läuft rückwärts"};
-    ma::results_data r;
+    multiact::results_data r;
     r.joints = j.data();
     r.n_rows = N;
     r.n_frames = T;
     r.texts = texts;
     r.num_samples = 2;
     std::string bytes;
-    ma_error err{};
-    REQUIRE(ma::results_npy_bytes(r, &bytes, &err) == MA_OK);
+    multiact_error err{};
+    REQUIRE(multiact::results_npy_bytes(r, &bytes, &err) == MULTIACT_OK);
     REQUIRE(bytes.size() > 130);
     CHECK((unsigned char)bytes[128] == 0x80);  // PROTO
     CHECK(bytes[129] == 3);
@@ -146,59 +146,59 @@ TEST_CASE("npy: results arguments are checked") {
     std::vector<float> j(66);
     const char* bad[1] = {"caf\xc3"};
     const char* good[1] = {"ok"};
-    ma::results_data r;
+    multiact::results_data r;
     r.joints = j.data();
     r.n_rows = 1;
     r.n_frames = 1;
     r.texts = bad;
     r.num_samples = 1;
     std::string out;
-    ma_error err{};
-    CHECK(ma::results_npy_bytes(r, &out, &err) == MA_ERR_TEXT);
+    multiact_error err{};
+    CHECK(multiact::results_npy_bytes(r, &out, &err) == MULTIACT_ERR_TEXT);
     CHECK(std::string(err.message).find("UTF-8") != std::string::npos);
     r.texts = good;
     r.num_samples = 2;
-    CHECK(ma::results_npy_bytes(r, &out, &err) == MA_ERR_INVALID_ARG);
+    CHECK(multiact::results_npy_bytes(r, &out, &err) == MULTIACT_ERR_INVALID_ARG);
     r.num_samples = 1;
     const int64_t len[1] = {5};
     r.lengths = len;
-    CHECK(ma::results_npy_bytes(r, &out, &err) == MA_ERR_INVALID_ARG);
+    CHECK(multiact::results_npy_bytes(r, &out, &err) == MULTIACT_ERR_INVALID_ARG);
     r.lengths = nullptr;
     r.joints = nullptr;
-    CHECK(ma::results_npy_bytes(r, &out, &err) == MA_ERR_INVALID_ARG);
+    CHECK(multiact::results_npy_bytes(r, &out, &err) == MULTIACT_ERR_INVALID_ARG);
 }
 
 TEST_CASE("npy: failed writes name the path and leave no partial file") {
     const std::string dir = make_tmpdir();
     std::vector<float> j(66, 1.0f);
     const char* texts[1] = {"x"};
-    ma::results_data r;
+    multiact::results_data r;
     r.joints = j.data();
     r.n_rows = 1;
     r.n_frames = 1;
     r.texts = texts;
     r.num_samples = 1;
-    ma_error err{};
+    multiact_error err{};
     // missing folder
-    CHECK(ma::results_write((dir + "/nope").c_str(), r, &err) == MA_ERR_IO);
+    CHECK(multiact::results_write((dir + "/nope").c_str(), r, &err) == MULTIACT_ERR_IO);
     CHECK(std::string(err.message).find(dir + "/nope/results.npy") != std::string::npos);
     // rename onto a directory fails after the bytes were written: temp removed
     REQUIRE(mkdir((dir + "/results.npy").c_str(), 0755) == 0);
-    CHECK(ma::results_write(dir.c_str(), r, &err) == MA_ERR_IO);
+    CHECK(multiact::results_write(dir.c_str(), r, &err) == MULTIACT_ERR_IO);
     CHECK(std::string(err.message).find("results.npy") != std::string::npos);
     CHECK_FALSE(has_temp(dir));
     CHECK(list_dir(dir).size() == 1);
     // an existing file is replaced whole; an abandoned atomic_file leaves the old one
     const std::string p = dir + "/keep.txt";
-    REQUIRE(ma::write_file_atomic(p.c_str(), "old", 3, &err) == MA_OK);
+    REQUIRE(multiact::write_file_atomic(p.c_str(), "old", 3, &err) == MULTIACT_OK);
     {
-        ma::atomic_file f;
-        REQUIRE(f.open(p.c_str(), &err) == MA_OK);
-        REQUIRE(f.write("new contents", 12, &err) == MA_OK);
+        multiact::atomic_file f;
+        REQUIRE(f.open(p.c_str(), &err) == MULTIACT_OK);
+        REQUIRE(f.write("new contents", 12, &err) == MULTIACT_OK);
     }
     CHECK(slurp(p) == "old");
     CHECK_FALSE(has_temp(dir));
-    REQUIRE(ma::write_file_atomic(p.c_str(), "new", 3, &err) == MA_OK);
+    REQUIRE(multiact::write_file_atomic(p.c_str(), "new", 3, &err) == MULTIACT_OK);
     CHECK(slurp(p) == "new");
     remove_tree(dir);
 }
@@ -213,13 +213,13 @@ TEST_CASE("json: joints document text, escaping and exact floats") {
     const char* prompts[1] = {"say \"hi\"\nthen wave \xc3\xa9"};
     const uint64_t seeds[1] = {18446744073709551615ull};
     std::string doc;
-    ma_error err{};
-    REQUIRE(ma::joints_json(j.data(), 1, 1, prompts, seeds, &doc, &err) == MA_OK);
+    multiact_error err{};
+    REQUIRE(multiact::joints_json(j.data(), 1, 1, prompts, seeds, &doc, &err) == MULTIACT_OK);
     CHECK(doc.rfind("{\"fps\":20,\"n_frames\":1,\"joint_names\":[\"pelvis\",\"left_hip\",", 0) == 0);
     CHECK(doc.find("\"right_wrist\"],\"samples\":[{\"prompt\":\"say \\\"hi\\\"\\nthen wave \xc3\xa9\","
                    "\"seed\":18446744073709551615,\"joints\":[[[0.5,-1,2.25],[0.1,0,0],") != std::string::npos);
     CHECK(doc.find(",[0,0,1e-07]]]}]}") != std::string::npos);
     j[7] = NAN;
-    CHECK(ma::joints_json(j.data(), 1, 1, prompts, seeds, &doc, &err) == MA_ERR_INVALID_ARG);
+    CHECK(multiact::joints_json(j.data(), 1, 1, prompts, seeds, &doc, &err) == MULTIACT_ERR_INVALID_ARG);
     CHECK(std::string(err.message).find("joint 2") != std::string::npos);
 }

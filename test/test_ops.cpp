@@ -7,13 +7,13 @@
 #include <random>
 #include <vector>
 
-#include "../src/ops.h"
-#include "../src/ops_isa.h"
+#include "cpu/ops.h"
+#include "cpu/ops_isa.h"
 #include "test_util.h"
 
-using ma_test::fixture;
-using ma_test::max_abs_diff;
-using ma_test::must_load_npy;
+using multiact_test::fixture;
+using multiact_test::max_abs_diff;
+using multiact_test::must_load_npy;
 
 namespace {
 
@@ -22,9 +22,9 @@ std::vector<int64_t> load_i(const char* name) {
     return must_load_npy(fixture(std::string("ops/") + name + ".npy")).i64();
 }
 
-std::vector<const ma::ops_isa*> simd_isas() {
-    std::vector<const ma::ops_isa*> v;
-    for (const ma::ops_isa* i : {ma::ops_isa_avx2(), ma::ops_isa_avx512(), ma::ops_isa_neon()})
+std::vector<const multiact::ops_isa*> simd_isas() {
+    std::vector<const multiact::ops_isa*> v;
+    for (const multiact::ops_isa* i : {multiact::ops_isa_avx2(), multiact::ops_isa_avx512(), multiact::ops_isa_neon()})
         if (i) v.push_back(i);
     return v;
 }
@@ -59,11 +59,11 @@ TEST_CASE("ops: layer_norm matches torch F.layer_norm (eps 1e-5 and 1e-12)") {
         auto ref = load((n + "_y").c_str());
         const int64_t width = (int64_t)g.size(), rows = (int64_t)x.size() / width;
         std::vector<float> ys(x.size()), yd(x.size());
-        ma::layer_norm_scalar(x.data(), rows, width, g.data(), b.data(), c.eps, ys.data());
-        ma::layer_norm(nullptr, x.data(), rows, width, g.data(), b.data(), c.eps, yd.data());
+        multiact::layer_norm_scalar(x.data(), rows, width, g.data(), b.data(), c.eps, ys.data());
+        multiact::layer_norm(nullptr, x.data(), rows, width, g.data(), b.data(), c.eps, yd.data());
         const double es = max_abs_diff(ys.data(), ref.data(), ref.size());
         const double ed = max_abs_diff(yd.data(), ref.data(), ref.size());
-        MESSAGE(n << ": scalar " << es << ", " << std::string(ma::ops_isa_active()->name) << " " << ed);
+        MESSAGE(n << ": scalar " << es << ", " << std::string(multiact::ops_isa_active()->name) << " " << ed);
         CHECK(es <= 1e-5);
         CHECK(ed <= 1e-5);
     }
@@ -78,11 +78,11 @@ TEST_CASE("ops: masked softmax matches torch softmax(masked_fill(-inf))") {
         const int64_t width = (int64_t)mi.size(), rows = (int64_t)x.size() / width;
         std::vector<uint8_t> mask(mi.begin(), mi.end());
         std::vector<float> ys = x, yd = x;
-        ma::softmax_rows_scalar(ys.data(), rows, width, scale, mask.data());
-        ma::softmax_rows(nullptr, yd.data(), rows, width, scale, mask.data());
+        multiact::softmax_rows_scalar(ys.data(), rows, width, scale, mask.data());
+        multiact::softmax_rows(nullptr, yd.data(), rows, width, scale, mask.data());
         const double es = max_abs_diff(ys.data(), ref.data(), ref.size());
         const double ed = max_abs_diff(yd.data(), ref.data(), ref.size());
-        MESSAGE(n << ": scalar " << es << ", " << std::string(ma::ops_isa_active()->name) << " " << ed);
+        MESSAGE(n << ": scalar " << es << ", " << std::string(multiact::ops_isa_active()->name) << " " << ed);
         CHECK(es <= 1e-6);
         CHECK(ed <= 1e-6);
         for (int64_t r = 0; r < rows; r++)
@@ -95,7 +95,7 @@ TEST_CASE("ops: masked softmax matches torch softmax(masked_fill(-inf))") {
 }
 
 TEST_CASE("ops: softmax edge cases (all masked, -inf scores, one key)") {
-    for (const ma::ops_isa* isa : [] { auto v = simd_isas(); v.push_back(ma::ops_isa_scalar()); return v; }()) {
+    for (const multiact::ops_isa* isa : [] { auto v = simd_isas(); v.push_back(multiact::ops_isa_scalar()); return v; }()) {
         CAPTURE(isa->name);
         std::vector<float> x = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19};
         std::vector<uint8_t> all(x.size(), 1);
@@ -122,11 +122,11 @@ TEST_CASE("ops: gelu (erf), silu, leaky_relu match torch") {
     const auto n = (int64_t)x.size();
     auto gref = load("gelu_y"), sref = load("silu_y"), lref = load("lrelu_y");
     std::vector<float> gs = x, gd = x, sd = x, ld = x;
-    ma::gelu_scalar(gs.data(), n);
-    ma::gelu(gd.data(), n);
-    ma::silu(sd.data(), n);
-    ma::leaky_relu(ld.data(), n, 0.2f);
-    MESSAGE("gelu: scalar abs " << max_abs_diff(gs.data(), gref.data(), n) << ", " << std::string(ma::ops_isa_active()->name)
+    multiact::gelu_scalar(gs.data(), n);
+    multiact::gelu(gd.data(), n);
+    multiact::silu(sd.data(), n);
+    multiact::leaky_relu(ld.data(), n, 0.2f);
+    MESSAGE("gelu: scalar abs " << max_abs_diff(gs.data(), gref.data(), n) << ", " << std::string(multiact::ops_isa_active()->name)
                                 << " abs " << max_abs_diff(gd.data(), gref.data(), n) << " rel1 "
                                 << max_rel1(gd.data(), gref.data(), n));
     MESSAGE("silu: abs " << max_abs_diff(sd.data(), sref.data(), n) << " rel1 " << max_rel1(sd.data(), sref.data(), n));
@@ -134,7 +134,7 @@ TEST_CASE("ops: gelu (erf), silu, leaky_relu match torch") {
     CHECK(max_rel1(gd.data(), gref.data(), n) <= 1e-6);
     CHECK(max_rel1(sd.data(), sref.data(), n) <= 1e-6);
     CHECK(max_abs_diff(ld.data(), lref.data(), n) == 0.0);
-    for (const ma::ops_isa* isa : simd_isas()) {
+    for (const multiact::ops_isa* isa : simd_isas()) {
         std::vector<float> g2 = x, s2 = x;
         isa->gelu(g2.data(), n);
         isa->silu(s2.data(), n);
@@ -152,29 +152,29 @@ TEST_CASE("ops: conv1d channels-last matches torch nn.Conv1d (stride, padding)")
         auto cfg = load_i((n + "_cfg").c_str());
         REQUIRE(cfg.size() == 6);
         const int64_t L = cfg[0], ci = cfg[1], co = cfg[2], K = cfg[3], s = cfg[4], p = cfg[5];
-        const int64_t Lo = ma::conv1d_out_len(L, K, s, p);
+        const int64_t Lo = multiact::conv1d_out_len(L, K, s, p);
         REQUIRE(Lo * co == (int64_t)ref.size());
         std::vector<float> y(ref.size(), NAN);
-        ma::conv1d(nullptr, x.data(), L, ci, w.data(), b.data(), co, K, s, p, y.data());
+        multiact::conv1d(nullptr, x.data(), L, ci, w.data(), b.data(), co, K, s, p, y.data());
         const double e = max_abs_diff(y.data(), ref.data(), ref.size());
         std::vector<float> ys(ref.size(), NAN);
-        ma::conv1d_with(ma::ops_isa_scalar(), nullptr, x.data(), L, ci, w.data(), b.data(), co, K, s, p, ys.data());
+        multiact::conv1d_with(multiact::ops_isa_scalar(), nullptr, x.data(), L, ci, w.data(), b.data(), co, K, s, p, ys.data());
         const double es = max_abs_diff(ys.data(), ref.data(), ref.size());
         MESSAGE(n << " [" << L << "x" << ci << "] -> [" << Lo << "x" << co << "]: scalar " << es << ", "
-                  << std::string(ma::ops_isa_active()->name) << " " << e);
+                  << std::string(multiact::ops_isa_active()->name) << " " << e);
         CHECK(e <= 1e-5);
         CHECK(es <= 1e-5);
-        for (const ma::ops_isa* isa : simd_isas()) {
+        for (const multiact::ops_isa* isa : simd_isas()) {
             std::vector<float> yi(ref.size(), NAN);
-            ma::conv1d_with(isa, nullptr, x.data(), L, ci, w.data(), b.data(), co, K, s, p, yi.data());
+            multiact::conv1d_with(isa, nullptr, x.data(), L, ci, w.data(), b.data(), co, K, s, p, yi.data());
             CAPTURE(isa->name);
             CHECK(max_abs_diff(yi.data(), ref.data(), ref.size()) <= 1e-5);
         }
     }
-    CHECK(ma::conv1d_out_len(196, 4, 2, 1) == 98);
-    CHECK(ma::conv1d_out_len(98, 4, 2, 1) == 49);
-    CHECK(ma::conv1d_out_len(2, 5, 1, 1) == 0);
-    CHECK(ma::conv1d_out_len(10, 3, 0, 0) == 0);
+    CHECK(multiact::conv1d_out_len(196, 4, 2, 1) == 98);
+    CHECK(multiact::conv1d_out_len(98, 4, 2, 1) == 49);
+    CHECK(multiact::conv1d_out_len(2, 5, 1, 1) == 0);
+    CHECK(multiact::conv1d_out_len(10, 3, 0, 0) == 0);
 }
 
 // Bidirectional nn.GRU: gi = W_ih x + b_ih, gh = W_hh h + b_hh by a naive
@@ -201,7 +201,7 @@ TEST_CASE("ops: gru_combine runs a bidirectional nn.GRU sequence") {
                 gi[r] = (float)a;
                 gh[r] = (float)c;
             }
-            ma::gru_combine(gi.data(), gh.data(), h.data(), H, hnew.data());
+            multiact::gru_combine(gi.data(), gh.data(), h.data(), H, hnew.data());
             h = hnew;
             for (int64_t j = 0; j < H; j++) y[t * 2 * H + dir * H + j] = h[j];
         }
@@ -214,8 +214,8 @@ TEST_CASE("ops: gru_combine runs a bidirectional nn.GRU sequence") {
     CHECK(eh <= 1e-5);
     // In place (h_out == h) gives the same values.
     std::vector<float> gi(3 * H, 0.3f), gh(3 * H, -0.2f), h(H, 0.5f), h2(H);
-    ma::gru_combine(gi.data(), gh.data(), h.data(), H, h2.data());
-    ma::gru_combine(gi.data(), gh.data(), h.data(), H, h.data());
+    multiact::gru_combine(gi.data(), gh.data(), h.data(), H, h2.data());
+    multiact::gru_combine(gi.data(), gh.data(), h.data(), H, h.data());
     CHECK(same_bits(h, h2));
 }
 
@@ -225,34 +225,34 @@ TEST_CASE("ops: embedding_gather matches F.embedding and rejects bad ids") {
     std::vector<int32_t> ids(ids64.begin(), ids64.end());
     const int64_t n = 16, vocab = (int64_t)table.size() / n;
     std::vector<float> out(ids.size() * n);
-    REQUIRE(ma::embedding_gather(table.data(), vocab, n, ids.data(), (int64_t)ids.size(), out.data()));
+    REQUIRE(multiact::embedding_gather(table.data(), vocab, n, ids.data(), (int64_t)ids.size(), out.data()));
     CHECK(max_abs_diff(out.data(), ref.data(), ref.size()) == 0.0);
     const int32_t bad[] = {3, (int32_t)vocab};
     const int32_t neg[] = {-1};
-    CHECK_FALSE(ma::embedding_gather(table.data(), vocab, n, bad, 2, out.data()));
-    CHECK_FALSE(ma::embedding_gather(table.data(), vocab, n, neg, 1, out.data()));
+    CHECK_FALSE(multiact::embedding_gather(table.data(), vocab, n, bad, 2, out.data()));
+    CHECK_FALSE(multiact::embedding_gather(table.data(), vocab, n, neg, 1, out.data()));
 }
 
 TEST_CASE("ops: elementwise helpers (hand-derived)") {
     std::vector<float> y = {1, 2, 3, 4, 5, 6}, x = {0.5f, -1, 2, 0, 1, -2};
-    ma::add_inplace(y.data(), x.data(), 6);
+    multiact::add_inplace(y.data(), x.data(), 6);
     CHECK(y == std::vector<float>{1.5f, 1, 5, 4, 6, 4});
-    ma::mul_inplace(y.data(), x.data(), 6);
+    multiact::mul_inplace(y.data(), x.data(), 6);
     CHECK(y == std::vector<float>{0.75f, -1, 10, 0, 6, -8});
-    ma::scale_inplace(y.data(), -2.0f, 6);
+    multiact::scale_inplace(y.data(), -2.0f, 6);
     CHECK(y == std::vector<float>{-1.5f, 2, -20, 0, -12, 16});
     const float row[3] = {1, 10, 100};
-    ma::add_row_broadcast(y.data(), 2, 3, row);
+    multiact::add_row_broadcast(y.data(), 2, 3, row);
     CHECK(y == std::vector<float>{-0.5f, 12, 80, 1, -2, 116});
 }
 
 TEST_CASE("ops: every SIMD twin matches the scalar oracle on odd sizes and tails") {
     std::mt19937 g(7);
     auto isas = simd_isas();
-    MESSAGE("SIMD sets tested: " << isas.size() << " (active " << std::string(ma::ops_isa_active()->name) << ")");
-    const ma::ops_isa* sc = ma::ops_isa_scalar();
+    MESSAGE("SIMD sets tested: " << isas.size() << " (active " << std::string(multiact::ops_isa_active()->name) << ")");
+    const multiact::ops_isa* sc = multiact::ops_isa_scalar();
     double worst_sm = 0, worst_ln = 0, worst_ge = 0, worst_si = 0;
-    for (const ma::ops_isa* isa : isas) {
+    for (const multiact::ops_isa* isa : isas) {
         CAPTURE(isa->name);
         for (int64_t n : kSizes) {
             CAPTURE(n);
@@ -299,12 +299,12 @@ TEST_CASE("ops: every SIMD twin matches the scalar oracle on odd sizes and tails
         // conv tiles on odd channel counts (tails of the 16-channel block)
         for (int64_t ci : {1, 3, 17, 33}) {
             const int64_t co = 1 + g() % 40, K = 1 + g() % 5, L = 5 + g() % 30, s = 1 + g() % 3, p = g() % 3;
-            if (ma::conv1d_out_len(L, K, s, p) <= 0) continue;
-            const int64_t Lo = ma::conv1d_out_len(L, K, s, p);
+            if (multiact::conv1d_out_len(L, K, s, p) <= 0) continue;
+            const int64_t Lo = multiact::conv1d_out_len(L, K, s, p);
             auto x = randv(g, L * ci, -1, 1), w = randv(g, co * ci * K, -1, 1), bias = randv(g, co, -1, 1);
             std::vector<float> a(Lo * co), b(Lo * co);
-            ma::conv1d_with(sc, nullptr, x.data(), L, ci, w.data(), bias.data(), co, K, s, p, a.data());
-            ma::conv1d_with(isa, nullptr, x.data(), L, ci, w.data(), bias.data(), co, K, s, p, b.data());
+            multiact::conv1d_with(sc, nullptr, x.data(), L, ci, w.data(), bias.data(), co, K, s, p, a.data());
+            multiact::conv1d_with(isa, nullptr, x.data(), L, ci, w.data(), bias.data(), co, K, s, p, b.data());
             CHECK(max_abs_diff(a.data(), b.data(), a.size()) <= 1e-5);
         }
     }
@@ -320,17 +320,17 @@ TEST_CASE("ops: row-parallel ops give identical bits for 1, 2 and 3 threads") {
     for (auto& m : mask) m = (g() % 5) == 0;
     const int64_t L = 50, ci = 37, co = 45, K = 4;
     auto cx = randv(g, L * ci, -1, 1), cw = randv(g, co * ci * K, -1, 1), cb = randv(g, co, -1, 1);
-    const int64_t Lo = ma::conv1d_out_len(L, K, 2, 1);
+    const int64_t Lo = multiact::conv1d_out_len(L, K, 2, 1);
     std::vector<float> ln_ref, sm_ref, cv_ref;
     for (int nt : {1, 2, 3}) {
-        ma_error err{};
-        ma::pool* p = ma::pool_create(nt, &err);
+        multiact_error err{};
+        multiact::pool* p = multiact::pool_create(nt, &err);
         REQUIRE(p != nullptr);
         std::vector<float> ln(rows * n), sm = x, cv(Lo * co);
-        ma::layer_norm(p, x.data(), rows, n, gam.data(), bet.data(), 1e-5f, ln.data());
-        ma::softmax_rows(p, sm.data(), rows, n, 0.125f, mask.data());
-        ma::conv1d(p, cx.data(), L, ci, cw.data(), cb.data(), co, K, 2, 1, cv.data());
-        ma::pool_free(p);
+        multiact::layer_norm(p, x.data(), rows, n, gam.data(), bet.data(), 1e-5f, ln.data());
+        multiact::softmax_rows(p, sm.data(), rows, n, 0.125f, mask.data());
+        multiact::conv1d(p, cx.data(), L, ci, cw.data(), cb.data(), co, K, 2, 1, cv.data());
+        multiact::pool_free(p);
         if (nt == 1) {
             ln_ref = ln, sm_ref = sm, cv_ref = cv;
             continue;
@@ -342,6 +342,6 @@ TEST_CASE("ops: row-parallel ops give identical bits for 1, 2 and 3 threads") {
     }
     // layer_norm in place equals out of place
     std::vector<float> inplace = x;
-    ma::layer_norm(nullptr, inplace.data(), rows, n, gam.data(), bet.data(), 1e-5f, inplace.data());
+    multiact::layer_norm(nullptr, inplace.data(), rows, n, gam.data(), bet.data(), 1e-5f, inplace.data());
     CHECK(same_bits(inplace, ln_ref));
 }

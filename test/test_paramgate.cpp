@@ -10,14 +10,14 @@
 #include <string>
 #include <vector>
 
-#include "../src/action_detail.h"
-#include "../src/common.h"
-#include "../src/mact.h"
-#include "../src/paramgate.h"
-#include "../src/paramgate_fit.h"
+#include "paramgate/action_detail.h"
+#include "core/common.h"
+#include "io/mact.h"
+#include "paramgate/paramgate.h"
+#include "../examples/cli/calib/paramgate_fit.h"
 #include "test_util.h"
 
-using namespace ma;
+using namespace multiact;
 
 namespace {
 
@@ -42,7 +42,7 @@ paramgate_rules sample_rules(int32_t dim = 16) {
 
 std::vector<uint8_t> blob_of(const paramgate_rules& g) {
     std::vector<uint8_t> b;
-    REQUIRE(paramgate_serialize(g, &b, nullptr) == MA_OK);
+    REQUIRE(paramgate_serialize(g, &b, nullptr) == MULTIACT_OK);
     return b;
 }
 
@@ -52,7 +52,7 @@ void reseal(std::vector<uint8_t>* b) {
     for (int i = 0; i < 4; i++) (*b)[24 + (size_t)i] = (uint8_t)(crc >> (8 * i));
 }
 
-bool has(const ma_error& e, const char* s) { return std::string(e.message).find(s) != std::string::npos; }
+bool has(const multiact_error& e, const char* s) { return std::string(e.message).find(s) != std::string::npos; }
 
 // Fewest misclassified by any ordered 3-class cut pair, by exhaustive search.
 int32_t brute_force_3(const std::vector<float>& x, const std::vector<int32_t>& lab) {
@@ -78,8 +78,8 @@ TEST_CASE("paramgate blob: round trip keeps every field") {
     const paramgate_rules g = sample_rules();
     const std::vector<uint8_t> b = blob_of(g);
     paramgate_rules r;
-    ma_error err{};
-    REQUIRE(paramgate_parse(b.data(), b.size(), &r, &err) == MA_OK);
+    multiact_error err{};
+    REQUIRE(paramgate_parse(b.data(), b.size(), &r, &err) == MULTIACT_OK);
     CHECK(r.model_hash == g.model_hash);
     CHECK(r.token_mode == 1);
     CHECK(r.keep_backbone);
@@ -106,36 +106,36 @@ TEST_CASE("paramgate blob: round trip keeps every field") {
 TEST_CASE("paramgate blob: corrupt, truncated, wrong version and malformed blobs get clear errors") {
     const std::vector<uint8_t> good = blob_of(sample_rules());
     paramgate_rules r;
-    ma_error err{};
+    multiact_error err{};
     SUBCASE("a flipped payload byte fails the checksum") {
         std::vector<uint8_t> b = good;
         b[b.size() - 5] ^= 0x40;
-        CHECK(paramgate_parse(b.data(), b.size(), &r, &err) == MA_ERR_CHECKSUM);
+        CHECK(paramgate_parse(b.data(), b.size(), &r, &err) == MULTIACT_ERR_CHECKSUM);
         CHECK(has(err, "checksum"));
     }
     SUBCASE("truncated anywhere") {
         for (size_t n : {(size_t)0, (size_t)10, (size_t)31, (size_t)32, good.size() / 2, good.size() - 1}) {
-            err = ma_error{};
-            CHECK(paramgate_parse(good.data(), n, &r, &err) == MA_ERR_FORMAT);
+            err = multiact_error{};
+            CHECK(paramgate_parse(good.data(), n, &r, &err) == MULTIACT_ERR_FORMAT);
             CHECK(has(err, "truncated"));
         }
     }
     SUBCASE("trailing bytes") {
         std::vector<uint8_t> b = good;
         b.push_back(0);
-        CHECK(paramgate_parse(b.data(), b.size(), &r, &err) == MA_ERR_FORMAT);
+        CHECK(paramgate_parse(b.data(), b.size(), &r, &err) == MULTIACT_ERR_FORMAT);
         CHECK(has(err, "trailing"));
     }
     SUBCASE("wrong version") {
         std::vector<uint8_t> b = good;
         b[4] = 2;
-        CHECK(paramgate_parse(b.data(), b.size(), &r, &err) == MA_ERR_VERSION);
+        CHECK(paramgate_parse(b.data(), b.size(), &r, &err) == MULTIACT_ERR_VERSION);
         CHECK(has(err, "version 2"));
     }
     SUBCASE("bad magic") {
         std::vector<uint8_t> b = good;
         b[0] = 'X';
-        CHECK(paramgate_parse(b.data(), b.size(), &r, &err) == MA_ERR_FORMAT);
+        CHECK(paramgate_parse(b.data(), b.size(), &r, &err) == MULTIACT_ERR_FORMAT);
         CHECK(has(err, "magic"));
     }
     SUBCASE("a count that exceeds the data, with a valid checksum") {
@@ -145,7 +145,7 @@ TEST_CASE("paramgate blob: corrupt, truncated, wrong version and malformed blobs
         CHECK(b[at] == 3);
         b[at] = 200;
         reseal(&b);
-        CHECK(paramgate_parse(b.data(), b.size(), &r, &err) == MA_ERR_FORMAT);
+        CHECK(paramgate_parse(b.data(), b.size(), &r, &err) == MULTIACT_ERR_FORMAT);
         CHECK_MESSAGE((has(err, "truncated") || has(err, "exceeds the data")), err.message);
     }
     SUBCASE("decreasing thresholds, with a valid checksum") {
@@ -154,57 +154,57 @@ TEST_CASE("paramgate blob: corrupt, truncated, wrong version and malformed blobs
         const float k = 1.0f;  // κ1 = 1 < κ0 = 2.5
         std::memcpy(&b[PARAMGATE_HEADER + 16 + 16 + 16 + 4], &k, 4);
         reseal(&b);
-        CHECK(paramgate_parse(b.data(), b.size(), &r, &err) == MA_ERR_FORMAT);
+        CHECK(paramgate_parse(b.data(), b.size(), &r, &err) == MULTIACT_ERR_FORMAT);
         CHECK(has(err, "thresholds decrease"));
     }
     SUBCASE("the writer refuses invalid rules") {
         paramgate_rules g = sample_rules();
         g.ref_layer[0] = 7;  // not in S
         std::vector<uint8_t> b;
-        CHECK(paramgate_serialize(g, &b, &err) == MA_ERR_FORMAT);
+        CHECK(paramgate_serialize(g, &b, &err) == MULTIACT_ERR_FORMAT);
         CHECK(has(err, "candidate layers"));
         g = sample_rules();
         g.steps = {46, 47, 48};
-        CHECK(paramgate_serialize(g, &b, &err) == MA_ERR_FORMAT);
+        CHECK(paramgate_serialize(g, &b, &err) == MULTIACT_ERR_FORMAT);
         CHECK(has(err, "decrease"));
     }
 }
 
 TEST_CASE("paramgate blob: the loader checks the model it was calibrated for") {
-    ma_error err{};
-    ma_model* m = ma_model_load(ma_test::fixture("mdm/small_f32.mact").c_str(), ma_model_default_params(), &err);
+    multiact_error err{};
+    multiact_model* m = multiact_model_load(multiact_test::fixture("mdm/small_f32.mact").c_str(), multiact_model_default_params(), &err);
     REQUIRE_MESSAGE(m, err.message);
-    ma_model_info info{};
-    REQUIRE(ma_model_get_info(m, &info) == MA_OK);
+    multiact_model_info info{};
+    REQUIRE(multiact_model_get_info(m, &info) == MULTIACT_OK);
     const std::string path = "/tmp/test_paramgate_" + std::to_string((long long)std::rand()) + ".bin";
     paramgate_rules g = sample_rules(info.text_dim);
     g.model_hash = info.file_hash;
-    REQUIRE(paramgate_write_file(path.c_str(), g, &err) == MA_OK);
-    ma_paramgate* pg = ma_paramgate_load(path.c_str(), m, &err);
+    REQUIRE(paramgate_write_file(path.c_str(), g, &err) == MULTIACT_OK);
+    multiact_paramgate* pg = multiact_paramgate_load(path.c_str(), m, &err);
     REQUIRE_MESSAGE(pg, err.message);
-    ma_paramgate_info pi{};
-    REQUIRE(ma_paramgate_get_info(pg, &pi) == MA_OK);
+    multiact_paramgate_info pi{};
+    REQUIRE(multiact_paramgate_get_info(pg, &pi) == MULTIACT_OK);
     CHECK(pi.n_refs == 3);
     CHECK(pi.n_steps == 3);
     CHECK(pi.kappa[1] == 4.5f);
-    ma_paramgate_free(pg);
+    multiact_paramgate_free(pg);
 
     g.model_hash = info.file_hash ^ 1;
-    REQUIRE(paramgate_write_file(path.c_str(), g, &err) == MA_OK);
-    CHECK(ma_paramgate_load(path.c_str(), m, &err) == nullptr);
-    CHECK(err.status == MA_ERR_MODEL);
+    REQUIRE(paramgate_write_file(path.c_str(), g, &err) == MULTIACT_OK);
+    CHECK(multiact_paramgate_load(path.c_str(), m, &err) == nullptr);
+    CHECK(err.status == MULTIACT_ERR_MODEL);
     CHECK(has(err, "calibrated for"));
 
     g = sample_rules(info.text_dim + 1);
     g.model_hash = info.file_hash;
-    REQUIRE(paramgate_write_file(path.c_str(), g, &err) == MA_OK);
-    CHECK(ma_paramgate_load(path.c_str(), m, &err) == nullptr);
+    REQUIRE(paramgate_write_file(path.c_str(), g, &err) == MULTIACT_OK);
+    CHECK(multiact_paramgate_load(path.c_str(), m, &err) == nullptr);
     CHECK(has(err, "width"));
 
-    CHECK(ma_paramgate_load("/nonexistent/pg.bin", m, &err) == nullptr);
-    CHECK(err.status == MA_ERR_IO);
+    CHECK(multiact_paramgate_load("/nonexistent/pg.bin", m, &err) == nullptr);
+    CHECK(err.status == MULTIACT_ERR_IO);
     std::remove(path.c_str());
-    ma_model_free(m);
+    multiact_model_free(m);
 }
 
 TEST_CASE("ERM thresholds: hand-made cases with known optimal cuts") {
@@ -213,14 +213,14 @@ TEST_CASE("ERM thresholds: hand-made cases with known optimal cuts") {
     SUBCASE("separable") {
         const float x[] = {1, 2, 3, 4, 5, 6};
         const int32_t y[] = {0, 0, 1, 1, 2, 2};
-        REQUIRE(fit_thresholds(x, y, 6, 3, &k, &wrong, nullptr) == MA_OK);
+        REQUIRE(fit_thresholds(x, y, 6, 3, &k, &wrong, nullptr) == MULTIACT_OK);
         CHECK(wrong == 0);
         CHECK(k == std::vector<float>{2.5f, 4.5f});
     }
     SUBCASE("unsorted input, same answer") {
         const float x[] = {5, 1, 4, 2, 6, 3};
         const int32_t y[] = {2, 0, 1, 0, 2, 1};
-        REQUIRE(fit_thresholds(x, y, 6, 3, &k, &wrong, nullptr) == MA_OK);
+        REQUIRE(fit_thresholds(x, y, 6, 3, &k, &wrong, nullptr) == MULTIACT_OK);
         CHECK(wrong == 0);
         CHECK(k == std::vector<float>{2.5f, 4.5f});
     }
@@ -228,7 +228,7 @@ TEST_CASE("ERM thresholds: hand-made cases with known optimal cuts") {
         // (κ0 after x=1 or after x=3, κ1 after x=5) both misclassify one sample.
         const float x[] = {1, 2, 3, 4, 5, 6, 7};
         const int32_t y[] = {0, 1, 0, 1, 1, 2, 2};
-        REQUIRE(fit_thresholds(x, y, 7, 3, &k, &wrong, nullptr) == MA_OK);
+        REQUIRE(fit_thresholds(x, y, 7, 3, &k, &wrong, nullptr) == MULTIACT_OK);
         CHECK(wrong == 1);
         CHECK(k == std::vector<float>{1.5f, 5.5f});
     }
@@ -236,7 +236,7 @@ TEST_CASE("ERM thresholds: hand-made cases with known optimal cuts") {
         // Splitting the two x = 1 would be perfect but is not a 1-D classifier.
         const float x[] = {1, 1, 2, 2, 3, 3};
         const int32_t y[] = {0, 1, 1, 1, 2, 2};
-        REQUIRE(fit_thresholds(x, y, 6, 3, &k, &wrong, nullptr) == MA_OK);
+        REQUIRE(fit_thresholds(x, y, 6, 3, &k, &wrong, nullptr) == MULTIACT_OK);
         CHECK(wrong == 1);
         CHECK(k[0] < 1.0f);
         CHECK(k[0] == std::nextafter(1.0f, -INFINITY));
@@ -245,27 +245,27 @@ TEST_CASE("ERM thresholds: hand-made cases with known optimal cuts") {
     SUBCASE("one class only: every other class is empty") {
         const float x[] = {3, 1, 2};
         const int32_t y[] = {2, 2, 2};
-        REQUIRE(fit_thresholds(x, y, 3, 3, &k, &wrong, nullptr) == MA_OK);
+        REQUIRE(fit_thresholds(x, y, 3, 3, &k, &wrong, nullptr) == MULTIACT_OK);
         CHECK(wrong == 0);
         CHECK(k[0] == k[1]);
         CHECK(k[1] < 1.0f);
         const int32_t z[] = {0, 0, 0};
-        REQUIRE(fit_thresholds(x, z, 3, 3, &k, &wrong, nullptr) == MA_OK);
+        REQUIRE(fit_thresholds(x, z, 3, 3, &k, &wrong, nullptr) == MULTIACT_OK);
         CHECK(wrong == 0);
         CHECK(k == std::vector<float>{3.0f, 3.0f});
     }
     SUBCASE("reversed order: one sample right at best") {
         const float x[] = {1, 2, 3};
         const int32_t y[] = {2, 1, 0};
-        REQUIRE(fit_thresholds(x, y, 3, 3, &k, &wrong, nullptr) == MA_OK);
+        REQUIRE(fit_thresholds(x, y, 3, 3, &k, &wrong, nullptr) == MULTIACT_OK);
         CHECK(wrong == 2);
     }
     SUBCASE("bad input") {
         const float x[] = {1, NAN};
         const int32_t y[] = {0, 3};
-        ma_error err{};
-        CHECK(fit_thresholds(x, y, 2, 3, &k, &wrong, &err) == MA_ERR_INVALID_ARG);
-        CHECK(fit_thresholds(x, y, 0, 3, &k, &wrong, &err) == MA_ERR_INVALID_ARG);
+        multiact_error err{};
+        CHECK(fit_thresholds(x, y, 2, 3, &k, &wrong, &err) == MULTIACT_ERR_INVALID_ARG);
+        CHECK(fit_thresholds(x, y, 0, 3, &k, &wrong, &err) == MULTIACT_ERR_INVALID_ARG);
     }
 }
 
@@ -281,7 +281,7 @@ TEST_CASE("ERM thresholds: as good as exhaustive search on random data, with tie
         }
         std::vector<float> k;
         int32_t wrong = -1;
-        REQUIRE(fit_thresholds(x.data(), y.data(), n, 3, &k, &wrong, nullptr) == MA_OK);
+        REQUIRE(fit_thresholds(x.data(), y.data(), n, 3, &k, &wrong, nullptr) == MULTIACT_OK);
         int32_t w2 = 0;  // the returned thresholds really achieve the count
         for (int i = 0; i < n; i++) w2 += (x[(size_t)i] <= k[0] ? 0 : x[(size_t)i] <= k[1] ? 1 : 2) != y[(size_t)i];
         CHECK(w2 == wrong);
@@ -342,7 +342,7 @@ TEST_CASE("paramgate fit + cross-validation on a dataset with a known answer") {
         Y.push_back(y);
     }
     paramgate_rules g;
-    REQUIRE(fit_paramgate(Y, {}, S, T, &g, nullptr) == MA_OK);
+    REQUIRE(fit_paramgate(Y, {}, S, T, &g, nullptr) == MULTIACT_OK);
     CHECK(g.n_refs() == 8);
     CHECK(g.ref_layer == std::vector<int32_t>{3, 5, 3, 5, 3, 5, 3, 5});
     REQUIRE(g.kappa.size() == 2);
@@ -350,7 +350,7 @@ TEST_CASE("paramgate fit + cross-validation on a dataset with a known answer") {
     CHECK(g.kappa[0] > 1.7f);
     CHECK(g.kappa[0] < 11.2f);
     ablation a;
-    REQUIRE(cross_validate(Y, S, T, 4, &a, nullptr) == MA_OK);
+    REQUIRE(cross_validate(Y, S, T, 4, &a, nullptr) == MULTIACT_OK);
     CHECK(a.acc_layer == 1.0);
     CHECK(a.acc_step == 1.0);
     CHECK(a.oracle == doctest::Approx(11.0));
@@ -360,8 +360,8 @@ TEST_CASE("paramgate fit + cross-validation on a dataset with a known answer") {
     CHECK(a.fixed > 11.0 + 1.0);                    // no single (ℓ, t̂) suits every prompt
     CHECK(a.gate_layer <= a.fixed);
     CHECK(a.backbone == doctest::Approx((1.0 + 1.1 + 1.4 + 1.5 + 11.2 + 11.3 + 11.6 + 11.7) / 8).epsilon(1e-5));
-    ma_error err{};
-    CHECK(cross_validate(Y, S, T, 9, &a, &err) == MA_ERR_INVALID_ARG);
+    multiact_error err{};
+    CHECK(cross_validate(Y, S, T, 9, &a, &err) == MULTIACT_ERR_INVALID_ARG);
 }
 
 TEST_CASE("kmeans2 on distances to the origin") {
@@ -405,19 +405,19 @@ TEST_CASE("action-detail tokens: classes by rule and lexicon") {
 }
 
 TEST_CASE("action-detail tokens of example prompts (real WordPiece vocabulary)") {
-    ma_error err{};
-    ma_model* m = ma_model_load(ma_test::fixture("mdm/small_f32.mact").c_str(), ma_model_default_params(), &err);
+    multiact_error err{};
+    multiact_model* m = multiact_model_load(multiact_test::fixture("mdm/small_f32.mact").c_str(), multiact_model_default_params(), &err);
     REQUIRE_MESSAGE(m, err.message);
     auto words = [&](const char* p) {
-        ma_action_token t[16];
+        multiact_action_token t[16];
         int32_t n = 0;
-        REQUIRE(ma_action_tokens(m, p, t, 16, &n, &err) == MA_OK);
+        REQUIRE(multiact_action_tokens(m, p, t, 16, &n, &err) == MULTIACT_OK);
         std::vector<std::string> w;
         for (int32_t i = 0; i < n && i < 16; i++) {
-            w.push_back(std::string(t[i].word) + "/" + ma_token_class_name(t[i].cls));
+            w.push_back(std::string(t[i].word) + "/" + multiact_token_class_name(t[i].cls));
             // The index names the word's first WordPiece.
             int32_t ids[64], wi[64], nn = 0;
-            REQUIRE(ma_tokenize(m, p, ids, wi, 64, &nn, &err) == MA_OK);
+            REQUIRE(multiact_tokenize(m, p, ids, wi, 64, &nn, &err) == MULTIACT_OK);
             CHECK(wi[t[i].index] == t[i].word_index);
             CHECK((t[i].index == 0 || wi[t[i].index - 1] != t[i].word_index));
         }
@@ -435,29 +435,29 @@ TEST_CASE("action-detail tokens of example prompts (real WordPiece vocabulary)")
     CHECK(words("a person cartwheels, cartwheels again") == std::vector<std::string>{"cartwheels/verb"});
     CHECK(words("the person and his") == std::vector<std::string>{});
     int32_t n = -1;
-    CHECK(ma_action_tokens(m, "", nullptr, 0, &n, &err) == MA_ERR_TEXT);
-    CHECK(ma_action_tokens(m, "a person walks", nullptr, 0, &n, &err) == MA_OK);
+    CHECK(multiact_action_tokens(m, "", nullptr, 0, &n, &err) == MULTIACT_ERR_TEXT);
+    CHECK(multiact_action_tokens(m, "a person walks", nullptr, 0, &n, &err) == MULTIACT_OK);
     CHECK(n == 1);
-    ma_model_free(m);
+    multiact_model_free(m);
 }
 
 namespace {
 
 struct tts_fixture {
-    ma_model* m = nullptr;
-    ma_session* s = nullptr;
-    ma_paramgate gate;
-    ma_error err{};
+    multiact_model* m = nullptr;
+    multiact_session* s = nullptr;
+    multiact_paramgate gate;
+    multiact_error err{};
     explicit tts_fixture(int32_t max_batch) {
-        m = ma_model_load(ma_test::fixture("mdm/small_f32.mact").c_str(), ma_model_default_params(), &err);
+        m = multiact_model_load(multiact_test::fixture("mdm/small_f32.mact").c_str(), multiact_model_default_params(), &err);
         REQUIRE_MESSAGE(m, err.message);
-        ma_model_info info{};
-        REQUIRE(ma_model_get_info(m, &info) == MA_OK);
-        ma_session_params sp = ma_session_default_params();
+        multiact_model_info info{};
+        REQUIRE(multiact_model_get_info(m, &info) == MULTIACT_OK);
+        multiact_session_params sp = multiact_session_default_params();
         sp.max_batch = max_batch;
         sp.max_frames = 40;
         sp.max_guided_layer = 5;
-        s = ma_session_create(m, sp, &err);
+        s = multiact_session_create(m, sp, &err);
         REQUIRE_MESSAGE(s, err.message);
         paramgate_rules& g = gate.rules;
         g.model_hash = info.file_hash;
@@ -470,8 +470,8 @@ struct tts_fixture {
         g.add_reference("a person runs", 4, e.data());
     }
     ~tts_fixture() {
-        ma_session_free(s);
-        ma_model_free(m);
+        multiact_session_free(s);
+        multiact_model_free(m);
     }
 };
 
@@ -479,14 +479,14 @@ struct tts_fixture {
 struct fake_scores {
     float first = 1, base = 5, step = 1;
     int calls = 0;
-    static ma_status fn(void* u, const char* const*, const float*, int32_t n, int32_t, ma_deviation* out, ma_error*) {
+    static multiact_status fn(void* u, const char* const*, const float*, int32_t n, int32_t, multiact_deviation* out, multiact_error*) {
         fake_scores& f = *static_cast<fake_scores*>(u);
         for (int32_t i = 0; i < n; i++) {
-            out[i] = ma_deviation{};
+            out[i] = multiact_deviation{};
             out[i].dual = f.calls == 0 ? f.first : f.base + f.step * (float)i;
         }
         f.calls++;
-        return MA_OK;
+        return MULTIACT_OK;
     }
 };
 
@@ -496,14 +496,14 @@ const char* const TTS_PROMPT = "a person walks backward while waving his right h
 
 TEST_CASE("multiact generation: keep-backbone option, ties, action-detail mode, batch limits") {
     tts_fixture fx(4);
-    ma_generate_params gp = ma_generate_default_params();
+    multiact_generate_params gp = multiact_generate_default_params();
     gp.n_frames = 40;
     const uint64_t seed = 5;
-    std::vector<float> bb((size_t)40 * MA_N_FEATURES), out(bb.size());
-    REQUIRE(ma_generate(fx.s, &TTS_PROMPT, &seed, 1, &gp, bb.data(), nullptr, &fx.err) == MA_OK);
-    ma_multiact_params mp = ma_multiact_default_params();
-    mp.token_mode = MA_TOKEN_MODE_TTS;
-    ma_multiact_report rep{};
+    std::vector<float> bb((size_t)40 * MULTIACT_N_FEATURES), out(bb.size());
+    REQUIRE(multiact_generate(fx.s, &TTS_PROMPT, &seed, 1, &gp, bb.data(), nullptr, &fx.err) == MULTIACT_OK);
+    multiact_multiact_params mp = multiact_multiact_default_params();
+    mp.token_mode = MULTIACT_TOKEN_MODE_TTS;
+    multiact_multiact_report rep{};
     fake_scores f;
     deviation_scorer sc;
     sc.fn = fake_scores::fn;
@@ -512,11 +512,11 @@ TEST_CASE("multiact generation: keep-backbone option, ties, action-detail mode, 
     SUBCASE("backbone best and kept") {
         mp.keep_backbone = 1;
         REQUIRE(generate_multiact(fx.s, sc, &fx.gate, TTS_PROMPT, seed, &gp, &mp, out.data(), nullptr, &rep, &fx.err) ==
-                MA_OK);
+                MULTIACT_OK);
         CHECK(rep.n_tried == 4);
         CHECK(rep.winner == -1);
         CHECK(rep.err == 1.0f);
-        CHECK(ma_test::max_abs_diff(out.data(), bb.data(), bb.size()) == 0.0);
+        CHECK(multiact_test::max_abs_diff(out.data(), bb.data(), bb.size()) == 0.0);
         CHECK(rep.choice.layer == 4);
         CHECK(rep.choice.tstop == 47);
         CHECK(std::string(rep.choice.neighbour_prompt) == "a person runs");
@@ -525,7 +525,7 @@ TEST_CASE("multiact generation: keep-backbone option, ties, action-detail mode, 
         f.base = 9;
         f.step = -1;  // the last candidate is best
         REQUIRE(generate_multiact(fx.s, sc, &fx.gate, TTS_PROMPT, seed, &gp, &mp, out.data(), nullptr, &rep, &fx.err) ==
-                MA_OK);
+                MULTIACT_OK);
         CHECK(rep.winner == 3);
         CHECK(rep.err == 6.0f);
         CHECK(rep.choice.token == rep.tried_tokens[3]);
@@ -534,14 +534,14 @@ TEST_CASE("multiact generation: keep-backbone option, ties, action-detail mode, 
     SUBCASE("tied candidates: the first") {
         f.step = 0;
         REQUIRE(generate_multiact(fx.s, sc, &fx.gate, TTS_PROMPT, seed, &gp, &mp, out.data(), nullptr, &rep, &fx.err) ==
-                MA_OK);
+                MULTIACT_OK);
         CHECK(rep.winner == 0);
         CHECK(std::string(rep.choice.candidates[rep.choice.pick].word) == "backward");
     }
     SUBCASE("action-detail: one guided generation with the seeded pick") {
-        mp.token_mode = MA_TOKEN_MODE_ACTION_DETAIL;
+        mp.token_mode = MULTIACT_TOKEN_MODE_ACTION_DETAIL;
         REQUIRE(generate_multiact(fx.s, sc, &fx.gate, TTS_PROMPT, seed, &gp, &mp, out.data(), nullptr, &rep, &fx.err) ==
-                MA_OK);
+                MULTIACT_OK);
         CHECK(rep.n_tried == 1);
         CHECK(rep.choice.n_candidates == 5);
         CHECK(rep.choice.pick == action_detail_pick(seed, 4));
@@ -549,9 +549,9 @@ TEST_CASE("multiact generation: keep-backbone option, ties, action-detail mode, 
     }
     SUBCASE("more candidates than the session's batch") {
         tts_fixture small(2);
-        ma_error e{};
+        multiact_error e{};
         CHECK(generate_multiact(small.s, sc, &small.gate, TTS_PROMPT, seed, &gp, &mp, out.data(), nullptr, &rep, &e) ==
-              MA_ERR_INVALID_ARG);
+              MULTIACT_ERR_INVALID_ARG);
         CHECK(has(e, "max_batch"));
     }
 }
@@ -560,47 +560,47 @@ TEST_CASE("test-time scaling with the T2M evaluator twin picks the lowest-err ca
     tts_fixture fx(4);
     // The twins' attention is nearly uniform: a large η makes the candidates differ.
     fx.gate.rules.eta = 200.0f;
-    ma_evaluator* ev =
-        ma_evaluator_load(ma_test::fixture("evaluator/eval_full.mact").c_str(), ma_model_default_params(), &fx.err);
+    multiact_evaluator* ev =
+        multiact_evaluator_load(multiact_test::fixture("evaluator/eval_full.mact").c_str(), multiact_model_default_params(), &fx.err);
     REQUIRE_MESSAGE(ev, fx.err.message);
-    ma_generate_params gp = ma_generate_default_params();
+    multiact_generate_params gp = multiact_generate_default_params();
     gp.n_frames = 40;
     const uint64_t seed = 11;
-    const size_t per = (size_t)40 * MA_N_FEATURES;
-    std::vector<float> out(per), joints((size_t)40 * MA_N_JOINTS * 3);
-    ma_multiact_params mp = ma_multiact_default_params();
-    mp.token_mode = MA_TOKEN_MODE_TTS;
-    ma_multiact_report rep{};
-    REQUIRE(ma_generate_multiact(fx.s, ev, &fx.gate, TTS_PROMPT, seed, &gp, &mp, out.data(), joints.data(), &rep,
-                                 &fx.err) == MA_OK);
+    const size_t per = (size_t)40 * MULTIACT_N_FEATURES;
+    std::vector<float> out(per), joints((size_t)40 * MULTIACT_N_JOINTS * 3);
+    multiact_multiact_params mp = multiact_multiact_default_params();
+    mp.token_mode = MULTIACT_TOKEN_MODE_TTS;
+    multiact_multiact_report rep{};
+    REQUIRE(multiact_generate_multiact(fx.s, ev, &fx.gate, TTS_PROMPT, seed, &gp, &mp, out.data(), joints.data(), &rep,
+                                 &fx.err) == MULTIACT_OK);
     REQUIRE(rep.n_tried == 4);
     // Independently: the backbone and each candidate generated on its own and scored.
     std::vector<float> f(per);
-    ma_deviation d{};
-    REQUIRE(ma_generate(fx.s, &TTS_PROMPT, &seed, 1, &gp, f.data(), nullptr, &fx.err) == MA_OK);
-    REQUIRE(ma_eval_deviation(ev, &TTS_PROMPT, f.data(), 1, 40, &d, &fx.err) == MA_OK);
+    multiact_deviation d{};
+    REQUIRE(multiact_generate(fx.s, &TTS_PROMPT, &seed, 1, &gp, f.data(), nullptr, &fx.err) == MULTIACT_OK);
+    REQUIRE(multiact_eval_deviation(ev, &TTS_PROMPT, f.data(), 1, 40, &d, &fx.err) == MULTIACT_OK);
     CHECK(rep.backbone.dual == doctest::Approx(d.dual).epsilon(1e-5));
     CHECK(rep.backbone.n_parts == 2);
     int32_t best = -1;
     float best_err = 0;
     std::vector<float> best_f;
     for (int32_t i = 0; i < rep.n_tried; i++) {
-        ma_guidance_params gd = ma_guidance_default_params();
-        gd.mode = MA_MODE_FIXED;
+        multiact_guidance_params gd = multiact_guidance_default_params();
+        gd.mode = MULTIACT_MODE_FIXED;
         gd.layer = 4;
         gd.tstop = 47;
         gd.tokens[0] = rep.tried_tokens[i];
         gd.eta = 200.0f;
-        REQUIRE(ma_generate_guided(fx.s, &TTS_PROMPT, &seed, 1, &gp, &gd, f.data(), nullptr, &fx.err) == MA_OK);
-        REQUIRE(ma_eval_deviation(ev, &TTS_PROMPT, f.data(), 1, 40, &d, &fx.err) == MA_OK);
+        REQUIRE(multiact_generate_guided(fx.s, &TTS_PROMPT, &seed, 1, &gp, &gd, f.data(), nullptr, &fx.err) == MULTIACT_OK);
+        REQUIRE(multiact_eval_deviation(ev, &TTS_PROMPT, f.data(), 1, 40, &d, &fx.err) == MULTIACT_OK);
         CHECK(rep.tried[i].dual == doctest::Approx(d.dual).epsilon(1e-4));
         { char b[128]; std::snprintf(b, sizeof b, "token %d err %.9g", (int)rep.tried_tokens[i], (double)d.dual); MESSAGE(b); }
         if (best < 0 || d.dual < best_err) best = i, best_err = d.dual, best_f = f;
     }
     CHECK(rep.winner == best);
     CHECK(rep.err == doctest::Approx(best_err).epsilon(1e-4));
-    CHECK(ma_test::max_abs_diff(out.data(), best_f.data(), per) < 1e-3 * (1 + ma_test::max_abs(best_f.data(), per)));
-    ma_evaluator_free(ev);
+    CHECK(multiact_test::max_abs_diff(out.data(), best_f.data(), per) < 1e-3 * (1 + multiact_test::max_abs(best_f.data(), per)));
+    multiact_evaluator_free(ev);
 }
 
 TEST_CASE("paramgate blob: resealed random corruptions are rejected or parse to valid rules, never crash") {
@@ -616,13 +616,13 @@ TEST_CASE("paramgate blob: resealed random corruptions are rejected or parse to 
         for (int i = 0; i < 8; i++) b[16 + (size_t)i] = (uint8_t)((uint64_t)(b.size() - PARAMGATE_HEADER) >> (8 * i));
         reseal(&b);
         paramgate_rules r;
-        ma_error err{};
-        const ma_status st = paramgate_parse(b.data(), b.size(), &r, &err);
-        if (st != MA_OK) {
+        multiact_error err{};
+        const multiact_status st = paramgate_parse(b.data(), b.size(), &r, &err);
+        if (st != MULTIACT_OK) {
             rejected++;
             CHECK(err.message[0] != '\0');
         } else {
-            CHECK(paramgate_validate(r, nullptr) == MA_OK);
+            CHECK(paramgate_validate(r, nullptr) == MULTIACT_OK);
         }
     }
     CHECK(rejected > 1000);

@@ -7,7 +7,7 @@
 #include <thread>
 #include <vector>
 
-#include "../src/pool.h"
+#include "core/pool.h"
 
 namespace {
 struct count_ctx {
@@ -24,59 +24,59 @@ void count_fn(int ith, int nth, void* c) {
 
 TEST_CASE("pool: every ith runs exactly once per pool_run, for 1..5 threads") {
     for (int n = 1; n <= 5; n++) {
-        ma_error err{};
-        ma::pool* p = ma::pool_create(n, &err);
+        multiact_error err{};
+        multiact::pool* p = multiact::pool_create(n, &err);
         REQUIRE(p != nullptr);
-        CHECK(ma::pool_threads(p) == n);
+        CHECK(multiact::pool_threads(p) == n);
         count_ctx c;
         for (auto& h : c.hits) h = 0;
         c.expect_nth = n;
         const int runs = 2000;
-        for (int r = 0; r < runs; r++) ma::pool_run(p, count_fn, &c);
+        for (int r = 0; r < runs; r++) multiact::pool_run(p, count_fn, &c);
         CHECK(c.bad_nth.load() == 0);
         for (int i = 0; i < 8; i++) CHECK(c.hits[i].load() == (i < n ? runs : 0));
-        ma::pool_free(p);
+        multiact::pool_free(p);
     }
 }
 
 TEST_CASE("pool: workers that fell asleep still wake up") {
-    ma_error err{};
-    ma::pool* p = ma::pool_create(3, &err);
+    multiact_error err{};
+    multiact::pool* p = multiact::pool_create(3, &err);
     REQUIRE(p != nullptr);
     count_ctx c;
     for (auto& h : c.hits) h = 0;
     c.expect_nth = 3;
     for (int r = 0; r < 3; r++) {
         std::this_thread::sleep_for(std::chrono::milliseconds(5));  // longer than the spin phase
-        ma::pool_run(p, count_fn, &c);
+        multiact::pool_run(p, count_fn, &c);
     }
     for (int i = 0; i < 3; i++) CHECK(c.hits[i].load() == 3);
-    ma::pool_free(p);
+    multiact::pool_free(p);
 }
 
 TEST_CASE("pool: the caller's writes are visible to workers and theirs to the caller") {
-    ma_error err{};
-    ma::pool* p = ma::pool_create(4, &err);
+    multiact_error err{};
+    multiact::pool* p = multiact::pool_create(4, &err);
     REQUIRE(p != nullptr);
     std::vector<int64_t> data(4000);
     for (int r = 0; r < 200; r++) {
         for (size_t i = 0; i < data.size(); i++) data[i] = (int64_t)i + r;
         auto f = [&](int ith, int nth) {
             int64_t b, e;
-            ma::split_range((int64_t)data.size(), ith, nth, &b, &e);
+            multiact::split_range((int64_t)data.size(), ith, nth, &b, &e);
             for (int64_t i = b; i < e; i++) data[i] = data[i] * 2 + 1;
         };
-        ma::pool_for(p, f);
+        multiact::pool_for(p, f);
         bool ok = true;
         for (size_t i = 0; i < data.size(); i++) ok = ok && data[i] == ((int64_t)i + r) * 2 + 1;
         REQUIRE(ok);
     }
-    ma::pool_free(p);
+    multiact::pool_free(p);
 }
 
 TEST_CASE("pool: a pool_run from inside a task runs inline instead of deadlocking") {
-    ma_error err{};
-    ma::pool* p = ma::pool_create(2, &err);
+    multiact_error err{};
+    multiact::pool* p = multiact::pool_create(2, &err);
     REQUIRE(p != nullptr);
     std::atomic<int> outer{0}, inner{0}, inner_nth_bad{0};
     auto f = [&](int, int) {
@@ -85,33 +85,33 @@ TEST_CASE("pool: a pool_run from inside a task runs inline instead of deadlockin
             if (ith != 0 || nth != 1) inner_nth_bad++;
             inner++;
         };
-        ma::pool_for(p, g);
+        multiact::pool_for(p, g);
     };
-    for (int r = 0; r < 100; r++) ma::pool_for(p, f);
+    for (int r = 0; r < 100; r++) multiact::pool_for(p, f);
     CHECK(outer.load() == 200);
     CHECK(inner.load() == 200);
     CHECK(inner_nth_bad.load() == 0);
     count_ctx c;  // and the pool still works normally afterwards
     for (auto& h : c.hits) h = 0;
     c.expect_nth = 2;
-    ma::pool_run(p, count_fn, &c);
+    multiact::pool_run(p, count_fn, &c);
     CHECK(c.hits[0].load() == 1);
     CHECK(c.hits[1].load() == 1);
-    ma::pool_free(p);
+    multiact::pool_free(p);
 }
 
 TEST_CASE("pool: null pool runs inline; bad thread counts are errors") {
     count_ctx c;
     for (auto& h : c.hits) h = 0;
     c.expect_nth = 1;
-    ma::pool_run(nullptr, count_fn, &c);
+    multiact::pool_run(nullptr, count_fn, &c);
     CHECK(c.hits[0].load() == 1);
-    CHECK(ma::pool_threads(nullptr) == 1);
-    ma_error err{};
-    CHECK(ma::pool_create(0, &err) == nullptr);
-    CHECK(err.status == MA_ERR_INVALID_ARG);
+    CHECK(multiact::pool_threads(nullptr) == 1);
+    multiact_error err{};
+    CHECK(multiact::pool_create(0, &err) == nullptr);
+    CHECK(err.status == MULTIACT_ERR_INVALID_ARG);
     CHECK(std::string(err.message).find("n_threads") != std::string::npos);
-    ma::pool_free(nullptr);  // no-op
+    multiact::pool_free(nullptr);  // no-op
 }
 
 TEST_CASE("split_range: contiguous, disjoint, aligned shares covering [0, n)") {
@@ -121,7 +121,7 @@ TEST_CASE("split_range: contiguous, disjoint, aligned shares covering [0, n)") {
                 int64_t prev = 0;
                 for (int ith = 0; ith < nth; ith++) {
                     int64_t b, e;
-                    ma::split_range(n, ith, nth, &b, &e, align);
+                    multiact::split_range(n, ith, nth, &b, &e, align);
                     CHECK(b == prev);
                     CHECK(e >= b);
                     if (e < n) CHECK(e % align == 0);
@@ -132,7 +132,7 @@ TEST_CASE("split_range: contiguous, disjoint, aligned shares covering [0, n)") {
         }
     }
     int64_t b, e;
-    ma::split_range(263, 1, 2, &b, &e, 16);  // 17 units of 16: 9 then 8
+    multiact::split_range(263, 1, 2, &b, &e, 16);  // 17 units of 16: 9 then 8
     CHECK(b == 144);
     CHECK(e == 263);
 }

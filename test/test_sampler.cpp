@@ -8,22 +8,22 @@
 #include <cstdio>
 #include <vector>
 
-#include "../src/arena.h"
-#include "../src/mact.h"
-#include "../src/mdm.h"
-#include "../src/pool.h"
-#include "../src/rng.h"
-#include "../src/sampler.h"
-#include "../src/schedule.h"
+#include "core/arena.h"
+#include "io/mact.h"
+#include "model/mdm.h"
+#include "core/pool.h"
+#include "core/rng.h"
+#include "model/sampler.h"
+#include "model/schedule.h"
 #include "test_util.h"
 
-using ma_test::fixture;
-using ma_test::must_load_npy;
+using multiact_test::fixture;
+using multiact_test::must_load_npy;
 
 TEST_CASE("schedule: cosine 50-step tables equal spec/mdm.md §7.7") {
-    ma::schedule s;
-    ma_error err{};
-    REQUIRE(ma::schedule_cosine(50, &s, &err) == MA_OK);
+    multiact::schedule s;
+    multiact_error err{};
+    REQUIRE(multiact::schedule_cosine(50, &s, &err) == MULTIACT_OK);
     // t, beta, abar, posterior variance, log variance (clipped), coef1, coef2, sigma (spec table rows).
     struct row { int t; double beta, abar, var, logvar, c1, c2, sigma; };
     const row rows[] = {
@@ -50,19 +50,19 @@ TEST_CASE("schedule: cosine 50-step tables equal spec/mdm.md §7.7") {
         CHECK(close(s.posterior_log_variance_clipped[r.t], r.logvar));
         CHECK(close(s.coef1[r.t], r.c1));
         CHECK(close(s.coef2[r.t], r.c2));
-        const ma::step_coefs c = ma::schedule_step(s, r.t);
+        const multiact::step_coefs c = multiact::schedule_step(s, r.t);
         CHECK(c.sigma == doctest::Approx(r.sigma).epsilon(1e-7));
         CHECK(c.coef1 == (float)r.c1);
         CHECK(c.coef2 == (float)r.c2);
     }
-    CHECK(ma::schedule_cosine(0, &s, &err) == MA_ERR_MODEL);
+    CHECK(multiact::schedule_cosine(0, &s, &err) == MULTIACT_ERR_MODEL);
 }
 
 TEST_CASE("schedule: every entry equals the NumPy float64 tables of the reference script") {
-    ma::schedule s;
-    ma_error err{};
-    REQUIRE(ma::schedule_cosine(50, &s, &err) == MA_OK);
-    ma_test::npy t = must_load_npy(fixture("mdm/schedule.npy"));
+    multiact::schedule s;
+    multiact_error err{};
+    REQUIRE(multiact::schedule_cosine(50, &s, &err) == MULTIACT_OK);
+    multiact_test::npy t = must_load_npy(fixture("mdm/schedule.npy"));
     REQUIRE(t.descr == "<f8");
     REQUIRE(t.shape.size() == 2);
     REQUIRE(t.shape[1] == 50);
@@ -88,7 +88,7 @@ TEST_CASE("rng: Philox4x32-10 reproduces Random123's known-answer vectors") {
     };
     for (const kat& k : kats) {
         uint32_t out[4];
-        ma::philox4x32_10(k.ctr, k.key, out);
+        multiact::philox4x32_10(k.ctr, k.key, out);
         for (int i = 0; i < 4; i++) CHECK(out[i] == k.out[i]);
     }
 }
@@ -96,7 +96,7 @@ TEST_CASE("rng: Philox4x32-10 reproduces Random123's known-answer vectors") {
 TEST_CASE("rng: Box-Muller normals have the standard moments and are random-access") {
     const int64_t n = 1 << 20;
     std::vector<float> z(n);
-    ma::rng_normal(10, 3, 0, n, z.data());
+    multiact::rng_normal(10, 3, 0, n, z.data());
     double s1 = 0, s2 = 0, s4 = 0;
     int64_t within1 = 0;
     for (float v : z) {
@@ -112,21 +112,21 @@ TEST_CASE("rng: Box-Muller normals have the standard moments and are random-acce
     CHECK(std::fabs((double)within1 / n - 0.6826894921) < 0.002);
     // A window starting mid-block equals the same slice of the full stream.
     std::vector<float> w(37);
-    ma::rng_normal(10, 3, 1001, 37, w.data());
+    multiact::rng_normal(10, 3, 1001, 37, w.data());
     CHECK(std::memcmp(w.data(), z.data() + 1001, 37 * sizeof(float)) == 0);
     // Threads give the same values.
-    ma_error err{};
-    ma::pool* p = ma::pool_create(2, &err);
+    multiact_error err{};
+    multiact::pool* p = multiact::pool_create(2, &err);
     REQUIRE(p);
     std::vector<float> zp(n);
-    ma::rng_normal_par(p, 10, 3, n, zp.data());
-    ma::pool_free(p);
+    multiact::rng_normal_par(p, 10, 3, n, zp.data());
+    multiact::pool_free(p);
     CHECK(std::memcmp(zp.data(), z.data(), (size_t)n * sizeof(float)) == 0);
     // Other seeds and draws are other streams.
     std::vector<float> a(64), b(64), c(64);
-    ma::rng_normal(10, 4, 0, 64, a.data());
-    ma::rng_normal(11, 3, 0, 64, b.data());
-    ma::rng_normal(10ull | (1ull << 32), 3, 0, 64, c.data());
+    multiact::rng_normal(10, 4, 0, 64, a.data());
+    multiact::rng_normal(11, 3, 0, 64, b.data());
+    multiact::rng_normal(10ull | (1ull << 32), 3, 0, 64, c.data());
     CHECK(std::memcmp(a.data(), z.data(), sizeof(float) * 64) != 0);
     CHECK(std::memcmp(b.data(), z.data(), sizeof(float) * 64) != 0);
     CHECK(std::memcmp(c.data(), z.data(), sizeof(float) * 64) != 0);
@@ -141,23 +141,23 @@ struct toy {
     int64_t n = 5;
 };
 
-ma_status toy_denoise(void* u, int32_t t, const float* x_t, float* x0, ma_error*) {
+multiact_status toy_denoise(void* u, int32_t t, const float* x_t, float* x0, multiact_error*) {
     toy& c = *static_cast<toy*>(u);
     c.denoise_t.push_back(t);
     for (int64_t i = 0; i < c.n; i++) x0[i] = 0.5f * x_t[i] + (float)t;
-    return MA_OK;
+    return MULTIACT_OK;
 }
-ma_status toy_noise(void* u, int32_t draw, float* out, ma_error*) {
+multiact_status toy_noise(void* u, int32_t draw, float* out, multiact_error*) {
     toy& c = *static_cast<toy*>(u);
     c.draws.push_back(draw);
     for (int64_t i = 0; i < c.n; i++) out[i] = (float)(draw + i) * 0.01f;
-    return MA_OK;
+    return MULTIACT_OK;
 }
-ma_status toy_pre(void* u, int32_t t, float* x_t, ma_error*) {
+multiact_status toy_pre(void* u, int32_t t, float* x_t, multiact_error*) {
     toy& c = *static_cast<toy*>(u);
     c.pre_t.push_back(t);
     x_t[0] += 1.0f;  // an edit the model must see
-    return MA_OK;
+    return MULTIACT_OK;
 }
 int toy_progress(int32_t step, int32_t n_steps, void* u) {
     toy& c = *static_cast<toy*>(u);
@@ -169,11 +169,11 @@ int toy_progress(int32_t step, int32_t n_steps, void* u) {
 }  // namespace
 
 TEST_CASE("sampler: loop order, hook before the model, posterior step by hand, no noise at t = 0, cancel") {
-    ma::schedule s;
-    ma_error err{};
-    REQUIRE(ma::schedule_cosine(50, &s, &err) == MA_OK);
+    multiact::schedule s;
+    multiact_error err{};
+    REQUIRE(multiact::schedule_cosine(50, &s, &err) == MULTIACT_OK);
     toy c;
-    ma::sampler_fns fns;
+    multiact::sampler_fns fns;
     fns.denoise = toy_denoise;
     fns.noise = toy_noise;
     fns.pre_step = toy_pre;
@@ -181,7 +181,7 @@ TEST_CASE("sampler: loop order, hook before the model, posterior step by hand, n
     fns.progress = toy_progress;
     fns.progress_user = &c;
     std::vector<float> x(5), x0(5), nz(5);
-    REQUIRE(ma::sample_ddpm(s, fns, 5, x.data(), x0.data(), nz.data(), &err) == MA_OK);
+    REQUIRE(multiact::sample_ddpm(s, fns, 5, x.data(), x0.data(), nz.data(), &err) == MULTIACT_OK);
     REQUIRE(c.denoise_t.size() == 50);
     for (int k = 0; k < 50; k++) {
         CHECK(c.denoise_t[k] == 49 - k);
@@ -213,7 +213,7 @@ TEST_CASE("sampler: loop order, hook before the model, posterior step by hand, n
     d.cancel_at = 10;
     fns.user = &d;
     fns.progress_user = &d;
-    CHECK(ma::sample_ddpm(s, fns, 5, x.data(), x0.data(), nz.data(), &err) == MA_ERR_CANCELLED);
+    CHECK(multiact::sample_ddpm(s, fns, 5, x.data(), x0.data(), nz.data(), &err) == MULTIACT_ERR_CANCELLED);
     CHECK(d.denoise_t.size() == 10);
     CHECK(std::string(err.message).find("step 10") != std::string::npos);
 }
@@ -221,18 +221,18 @@ TEST_CASE("sampler: loop order, hook before the model, posterior step by hand, n
 namespace {
 
 struct samp_ctx {
-    const ma::mdm_model* m = nullptr;
-    ma::pool* p = nullptr;
-    ma::arena* scratch = nullptr;
-    const ma::mdm_text* text = nullptr;
+    const multiact::mdm_model* m = nullptr;
+    multiact::pool* p = nullptr;
+    multiact::arena* scratch = nullptr;
+    const multiact::mdm_text* text = nullptr;
     const float* noise = nullptr;  // [B][51][T][F]
     int B = 0, T = 0;
 };
 
-ma_status samp_denoise(void* u, int32_t t, const float* x_t, float* x0, ma_error* err) {
+multiact_status samp_denoise(void* u, int32_t t, const float* x_t, float* x0, multiact_error* err) {
     samp_ctx& c = *static_cast<samp_ctx*>(u);
     c.scratch->reset();
-    ma::mdm_step s;
+    multiact::mdm_step s;
     s.B = c.B;
     s.T = c.T;
     s.t = t;
@@ -240,36 +240,36 @@ ma_status samp_denoise(void* u, int32_t t, const float* x_t, float* x0, ma_error
     s.x_t = x_t;
     s.x0 = x0;
     s.text = c.text;
-    return ma::mdm_denoise(*c.m, c.p, c.scratch, s, err);
+    return multiact::mdm_denoise(*c.m, c.p, c.scratch, s, err);
 }
-ma_status samp_noise(void* u, int32_t draw, float* out, ma_error*) {
+multiact_status samp_noise(void* u, int32_t draw, float* out, multiact_error*) {
     samp_ctx& c = *static_cast<samp_ctx*>(u);
-    const size_t per = (size_t)c.T * MA_N_FEATURES;
+    const size_t per = (size_t)c.T * MULTIACT_N_FEATURES;
     for (int b = 0; b < c.B; b++) std::memcpy(out + b * per, c.noise + ((size_t)b * 51 + draw) * per, per * sizeof(float));
-    return MA_OK;
+    return MULTIACT_OK;
 }
 
 std::vector<float> sample_model(const std::string& model, int n_threads) {
-    ma::mact_file f;
-    ma_error err{};
-    REQUIRE_MESSAGE(f.open(fixture("mdm/" + model + ".mact").c_str(), true, true, &err) == MA_OK, err.message);
-    ma::mdm_model m;
-    REQUIRE_MESSAGE(ma::mdm_load(f, "mdm.", &m, &err) == MA_OK, err.message);
-    ma_test::npy noise = must_load_npy(fixture("mdm/samp_noise.npy"));
-    ma_test::npy H = must_load_npy(fixture("mdm/samp_H_" + std::to_string(m.hp.text_dim) + ".npy"));
-    ma_test::npy pad = must_load_npy(fixture("mdm/samp_pad.npy"));
+    multiact::mact_file f;
+    multiact_error err{};
+    REQUIRE_MESSAGE(f.open(fixture("mdm/" + model + ".mact").c_str(), true, true, &err) == MULTIACT_OK, err.message);
+    multiact::mdm_model m;
+    REQUIRE_MESSAGE(multiact::mdm_load(f, "mdm.", &m, &err) == MULTIACT_OK, err.message);
+    multiact_test::npy noise = must_load_npy(fixture("mdm/samp_noise.npy"));
+    multiact_test::npy H = must_load_npy(fixture("mdm/samp_H_" + std::to_string(m.hp.text_dim) + ".npy"));
+    multiact_test::npy pad = must_load_npy(fixture("mdm/samp_pad.npy"));
     const int B = (int)noise.shape[0], T = (int)noise.shape[2], N = (int)H.shape[1];
     REQUIRE(noise.shape[1] == 51);
     std::vector<float> nv = noise.f32(), Hv = H.f32();
     std::vector<uint8_t> padv(pad.bytes.begin(), pad.bytes.end());
-    ma::pool* p = n_threads > 1 ? ma::pool_create(n_threads, &err) : nullptr;
-    ma::arena keep, scratch;
-    REQUIRE(ma::arena_init(&keep, ma::mdm_text_bytes(m.hp, B, N) + 64, &err) == MA_OK);
-    REQUIRE(ma::arena_init(&scratch, ma::mdm_scratch_bytes(m.hp, B, T, N, n_threads) + ma::mdm_text_scratch_bytes(m.hp, B, N), &err) == MA_OK);
-    ma::mdm_text text;
-    REQUIRE(ma::mdm_encode_text(m, p, &keep, &scratch, Hv.data(), padv.data(), B, N, &text, &err) == MA_OK);
-    ma::schedule s;
-    REQUIRE(ma::schedule_cosine(m.hp.diffusion_steps, &s, &err) == MA_OK);
+    multiact::pool* p = n_threads > 1 ? multiact::pool_create(n_threads, &err) : nullptr;
+    multiact::arena keep, scratch;
+    REQUIRE(multiact::arena_init(&keep, multiact::mdm_text_bytes(m.hp, B, N) + 64, &err) == MULTIACT_OK);
+    REQUIRE(multiact::arena_init(&scratch, multiact::mdm_scratch_bytes(m.hp, B, T, N, n_threads) + multiact::mdm_text_scratch_bytes(m.hp, B, N), &err) == MULTIACT_OK);
+    multiact::mdm_text text;
+    REQUIRE(multiact::mdm_encode_text(m, p, &keep, &scratch, Hv.data(), padv.data(), B, N, &text, &err) == MULTIACT_OK);
+    multiact::schedule s;
+    REQUIRE(multiact::schedule_cosine(m.hp.diffusion_steps, &s, &err) == MULTIACT_OK);
     samp_ctx c;
     c.m = &m;
     c.p = p;
@@ -278,26 +278,26 @@ std::vector<float> sample_model(const std::string& model, int n_threads) {
     c.noise = nv.data();
     c.B = B;
     c.T = T;
-    ma::sampler_fns fns;
+    multiact::sampler_fns fns;
     fns.denoise = samp_denoise;
     fns.noise = samp_noise;
     fns.user = &c;
-    const size_t n = (size_t)B * T * MA_N_FEATURES;
+    const size_t n = (size_t)B * T * MULTIACT_N_FEATURES;
     std::vector<float> x(n), x0(n), nz(n);
-    CHECK_MESSAGE(ma::sample_ddpm(s, fns, (int64_t)n, x.data(), x0.data(), nz.data(), &err) == MA_OK, err.message);
-    ma::pool_free(p);
-    ma::arena_free(&keep);
-    ma::arena_free(&scratch);
+    CHECK_MESSAGE(multiact::sample_ddpm(s, fns, (int64_t)n, x.data(), x0.data(), nz.data(), &err) == MULTIACT_OK, err.message);
+    multiact::pool_free(p);
+    multiact::arena_free(&keep);
+    multiact::arena_free(&scratch);
     return x;
 }
 
 double compare_x0(const std::string& model, const std::string& ref, const std::vector<float>& x) {
-    ma_test::npy r = must_load_npy(fixture("mdm/" + ref + "_x0.npy"));
+    multiact_test::npy r = must_load_npy(fixture("mdm/" + ref + "_x0.npy"));
     std::vector<float> rv = r.f32();
     REQUIRE(rv.size() == x.size());
-    const double e = ma_test::max_abs_diff(x.data(), rv.data(), rv.size());
+    const double e = multiact_test::max_abs_diff(x.data(), rv.data(), rv.size());
     std::printf("[sampler] 50-step CFG x0 %-10s vs torch(%-9s): max abs %.3g (|x0| max %.3g)\n", model.c_str(),
-                ref.c_str(), e, ma_test::max_abs(rv.data(), rv.size()));
+                ref.c_str(), e, multiact_test::max_abs(rv.data(), rv.size()));
     return e;
 }
 

@@ -13,16 +13,16 @@
 #include <string>
 #include <vector>
 
-#include "../src/tokenizer.h"
-#include "../src/unicode_data.h"
+#include "text/tokenizer.h"
+#include "text/unicode_data.h"
 #include "test_util.h"
 
 namespace {
 
 using ids_t = std::vector<int32_t>;
 
-const ma::tokenizer& bert_uncased() {
-    static ma::tokenizer t;
+const multiact::tokenizer& bert_uncased() {
+    static multiact::tokenizer t;
     static bool loaded = false;
     if (!loaded) {
         std::ifstream f("models/vocab/bert-base-uncased-vocab.txt");
@@ -31,23 +31,23 @@ const ma::tokenizer& bert_uncased() {
         std::string line;
         while (std::getline(f, line)) v.push_back(line);
         REQUIRE(v.size() == 30522);
-        ma_error err{};
-        REQUIRE_MESSAGE(t.init(v, &err) == MA_OK, err.message);
+        multiact_error err{};
+        REQUIRE_MESSAGE(t.init(v, &err) == MULTIACT_OK, err.message);
         loaded = true;
     }
     return t;
 }
 
-ids_t enc(const ma::tokenizer& t, const std::string& s, bool special = true, ids_t* words = nullptr) {
+ids_t enc(const multiact::tokenizer& t, const std::string& s, bool special = true, ids_t* words = nullptr) {
     ids_t ids, w;
-    ma_error err{};
-    const ma_status st = t.encode(s, special, &ids, &w, &err);
-    CHECK_MESSAGE(st == MA_OK, s, ": ", err.message);
+    multiact_error err{};
+    const multiact_status st = t.encode(s, special, &ids, &w, &err);
+    CHECK_MESSAGE(st == MULTIACT_OK, s, ": ", err.message);
     if (words) *words = w;
     return ids;
 }
 
-std::vector<std::string> pieces(const ma::tokenizer& t, const ids_t& ids) {
+std::vector<std::string> pieces(const multiact::tokenizer& t, const ids_t& ids) {
     std::vector<std::string> out;
     for (int32_t id : ids) out.push_back(t.token(id) ? t.token(id) : "<null>");
     return out;
@@ -65,10 +65,10 @@ std::vector<std::string> split(const std::string& s) {
     return out;
 }
 
-ma::tokenizer toy(const std::vector<std::string>& v) {
-    ma::tokenizer t;
-    ma_error err{};
-    REQUIRE_MESSAGE(t.init(v, &err) == MA_OK, err.message);
+multiact::tokenizer toy(const std::vector<std::string>& v) {
+    multiact::tokenizer t;
+    multiact_error err{};
+    REQUIRE_MESSAGE(t.init(v, &err) == MULTIACT_OK, err.message);
     return t;
 }
 
@@ -81,7 +81,7 @@ std::string hex(uint32_t c) {
 }  // namespace
 
 TEST_CASE("tokenizer: vocab ids of the special and known tokens (bert.md §1.1)") {
-    const ma::tokenizer& t = bert_uncased();
+    const multiact::tokenizer& t = bert_uncased();
     CHECK(t.vocab_size() == 30522);
     CHECK(t.id_pad() == 0);
     CHECK(t.id_unk() == 100);
@@ -95,7 +95,7 @@ TEST_CASE("tokenizer: vocab ids of the special and known tokens (bert.md §1.1)"
 }
 
 TEST_CASE("tokenizer: HF test vectors with the real vocab (bert.md §1.8 A)") {
-    const ma::tokenizer& t = bert_uncased();
+    const multiact::tokenizer& t = bert_uncased();
     CHECK(enc(t, "My name is John") == ids_t{101, 2026, 2171, 2003, 2198, 102});
     CHECK(enc(t, "My name is John", false) == ids_t{2026, 2171, 2003, 2198});
     CHECK(enc(t, "pair", false) == ids_t{3940});
@@ -118,7 +118,7 @@ TEST_CASE("tokenizer: HF test vectors with the real vocab (bert.md §1.8 A)") {
 }
 
 TEST_CASE("tokenizer: transformers.js vectors with the real vocab (bert.md §1.8 C)") {
-    const ma::tokenizer& t = bert_uncased();
+    const multiact::tokenizer& t = bert_uncased();
     struct vec { const char* in; ids_t ids; };
     const std::vector<vec> cases = {
         {"How are you doing?", {101, 2129, 2024, 2017, 2725, 1029, 102}},
@@ -162,7 +162,7 @@ TEST_CASE("tokenizer: transformers.js vectors with the real vocab (bert.md §1.8
 }
 
 TEST_CASE("tokenizer: HF toy-vocab vectors (bert.md §1.8 B)") {
-    const ma::tokenizer t = toy({"[UNK]", "[CLS]", "[SEP]", "[PAD]", "[MASK]", "want", "##want", "##ed", "wa", "un",
+    const multiact::tokenizer t = toy({"[UNK]", "[CLS]", "[SEP]", "[PAD]", "[MASK]", "want", "##want", "##ed", "wa", "un",
                                  "runn", "##ing", ",", "low", "lowest"});
     CHECK(enc(t, "UNwant\u00E9d,running", false) == ids_t{9, 6, 7, 12, 10, 11});
     CHECK(pieces(t, enc(t, "unwanted running", false)) == split("un ##want ##ed runn ##ing"));
@@ -173,7 +173,7 @@ TEST_CASE("tokenizer: HF toy-vocab vectors (bert.md §1.8 B)") {
     CHECK(enc(t, "test", false) == ids_t{0});
 
     // BasicTokenizer splits: with every expected word in the vocab, the pieces are the words.
-    const ma::tokenizer w = toy({"[UNK]", "[CLS]", "[SEP]", "hello", "!", "how", "are", "you", "?", "hallo", "ah",
+    const multiact::tokenizer w = toy({"[UNK]", "[CLS]", "[SEP]", "hello", "!", "how", "are", "you", "?", "hallo", "ah",
                                  "\u535A", "\u63A8", "zz", "a", "'", "ll", "to", "d", "of", ",", "can", "t", "."});
     CHECK(pieces(w, enc(w, " \tHeLLo!how  \n Are yoU?  ", false)) == split("hello ! how are you ?"));
     CHECK(pieces(w, enc(w, "H\u00e9llo", false)) == split("hello"));
@@ -184,7 +184,7 @@ TEST_CASE("tokenizer: HF toy-vocab vectors (bert.md §1.8 B)") {
 }
 
 TEST_CASE("tokenizer: 100-character word limit counts normalized code points") {
-    const ma::tokenizer t = toy({"[UNK]", "[CLS]", "[SEP]", "a", "##a", "\u0436", "##\u0436"});
+    const multiact::tokenizer t = toy({"[UNK]", "[CLS]", "[SEP]", "a", "##a", "\u0436", "##\u0436"});
     CHECK(enc(t, std::string(100, 'a'), false).size() == 100);
     CHECK(enc(t, std::string(101, 'a'), false) == ids_t{0});
     std::string zh100, zh101;
@@ -199,10 +199,10 @@ TEST_CASE("tokenizer: 100-character word limit counts normalized code points") {
     CHECK(enc(t, "aaab aa", false) == ids_t{0, 3, 4});
 }
 
-TEST_CASE("tokenizer: bad input is MA_ERR_TEXT with a clear message") {
-    const ma::tokenizer& t = bert_uncased();
+TEST_CASE("tokenizer: bad input is MULTIACT_ERR_TEXT with a clear message") {
+    const multiact::tokenizer& t = bert_uncased();
     int32_t ids[8], words[8], n = -1;
-    ma_error err{};
+    multiact_error err{};
     struct bad { std::string s; size_t at; };
     const std::vector<bad> cases = {
         {"ab\x80", 2}, {"\xC0\xAF", 0}, {"x\xE0\x80\x80", 1}, {"ok \xED\xA0\x80", 3}, {"\xF4\x90\x80\x80", 0},
@@ -210,43 +210,43 @@ TEST_CASE("tokenizer: bad input is MA_ERR_TEXT with a clear message") {
     };
     for (const bad& b : cases) {
         err = {};
-        CHECK(t.encode(b.s.c_str(), ids, words, 8, &n, &err) == MA_ERR_TEXT);
-        CHECK(err.status == MA_ERR_TEXT);
+        CHECK(t.encode(b.s.c_str(), ids, words, 8, &n, &err) == MULTIACT_ERR_TEXT);
+        CHECK(err.status == MULTIACT_ERR_TEXT);
         const std::string want = "offset " + std::to_string(b.at);
         CHECK_MESSAGE(std::strstr(err.message, want.c_str()) != nullptr, err.message, " (want ", want, ")");
     }
     err = {};
-    CHECK(t.encode("", ids, words, 8, &n, &err) == MA_ERR_TEXT);
+    CHECK(t.encode("", ids, words, 8, &n, &err) == MULTIACT_ERR_TEXT);
     CHECK(std::strstr(err.message, "empty") != nullptr);
     for (const char* s : {"   \t\n ", "\xC2\xAD", "\xE2\x80\x8B\xEF\xBB\xBF", "\x01\x02"}) {
         err = {};
-        CHECK(t.encode(s, ids, words, 8, &n, &err) == MA_ERR_TEXT);
+        CHECK(t.encode(s, ids, words, 8, &n, &err) == MULTIACT_ERR_TEXT);
         CHECK(std::strstr(err.message, "no tokens") != nullptr);
     }
     err = {};
-    CHECK(t.encode("a b c d e f g", ids, words, 8, &n, &err) == MA_ERR_TEXT);
+    CHECK(t.encode("a b c d e f g", ids, words, 8, &n, &err) == MULTIACT_ERR_TEXT);
     CHECK(n == 9);
     CHECK_MESSAGE(std::strstr(err.message, "9 tokens") != nullptr, err.message);
     err = {};
-    CHECK(t.encode("a b c d e f", ids, words, 8, &n, &err) == MA_OK);
+    CHECK(t.encode("a b c d e f", ids, words, 8, &n, &err) == MULTIACT_OK);
     CHECK(n == 8);
     CHECK(ids[0] == 101);
     CHECK(ids[7] == 102);
     CHECK(words[0] == -1);
     CHECK(words[6] == 5);
-    CHECK(t.encode(nullptr, ids, words, 8, &n, &err) == MA_ERR_INVALID_ARG);
-    CHECK(t.encode("a", nullptr, nullptr, 8, &n, &err) == MA_ERR_INVALID_ARG);
+    CHECK(t.encode(nullptr, ids, words, 8, &n, &err) == MULTIACT_ERR_INVALID_ARG);
+    CHECK(t.encode("a", nullptr, nullptr, 8, &n, &err) == MULTIACT_ERR_INVALID_ARG);
 
-    ma::tokenizer empty;
-    CHECK(empty.encode("a", ids, words, 8, &n, &err) == MA_ERR_INVALID_ARG);
-    ma::tokenizer nounk;
-    CHECK(nounk.init({"[CLS]", "[SEP]", "a"}, &err) == MA_ERR_MODEL);
+    multiact::tokenizer empty;
+    CHECK(empty.encode("a", ids, words, 8, &n, &err) == MULTIACT_ERR_INVALID_ARG);
+    multiact::tokenizer nounk;
+    CHECK(nounk.init({"[CLS]", "[SEP]", "a"}, &err) == MULTIACT_ERR_MODEL);
     CHECK(std::strstr(err.message, "[UNK]") != nullptr);
-    CHECK(nounk.init({}, &err) == MA_ERR_MODEL);
+    CHECK(nounk.init({}, &err) == MULTIACT_ERR_MODEL);
 }
 
 TEST_CASE("tokenizer: a long prompt is linear, not quadratic") {
-    const ma::tokenizer& t = bert_uncased();
+    const multiact::tokenizer& t = bert_uncased();
     std::string s;
     for (int i = 0; i < 40000; i++) s += "walk, ";
     s += std::string(5000, 'x');  // one 5000-char word: a single [UNK]
@@ -260,12 +260,12 @@ TEST_CASE("tokenizer: a long prompt is linear, not quadratic") {
 }
 
 TEST_CASE("tokenizer: corpus ids identical to HF tokenizers (npm, Rust)") {
-    const ma::tokenizer& t = bert_uncased();
-    const ma_test::npy text = ma_test::must_load_npy(ma_test::fixture("tokenizer/corpus_utf8.npy"));
-    const std::vector<int64_t> toff = ma_test::must_load_npy(ma_test::fixture("tokenizer/corpus_off.npy")).i64();
-    const std::vector<int64_t> rid = ma_test::must_load_npy(ma_test::fixture("tokenizer/ids.npy")).i64();
-    const std::vector<int64_t> rwd = ma_test::must_load_npy(ma_test::fixture("tokenizer/words.npy")).i64();
-    const std::vector<int64_t> ioff = ma_test::must_load_npy(ma_test::fixture("tokenizer/ids_off.npy")).i64();
+    const multiact::tokenizer& t = bert_uncased();
+    const multiact_test::npy text = multiact_test::must_load_npy(multiact_test::fixture("tokenizer/corpus_utf8.npy"));
+    const std::vector<int64_t> toff = multiact_test::must_load_npy(multiact_test::fixture("tokenizer/corpus_off.npy")).i64();
+    const std::vector<int64_t> rid = multiact_test::must_load_npy(multiact_test::fixture("tokenizer/ids.npy")).i64();
+    const std::vector<int64_t> rwd = multiact_test::must_load_npy(multiact_test::fixture("tokenizer/words.npy")).i64();
+    const std::vector<int64_t> ioff = multiact_test::must_load_npy(multiact_test::fixture("tokenizer/ids_off.npy")).i64();
     REQUIRE(toff.size() == ioff.size());
     REQUIRE(toff.size() > 2000);
     const size_t n = toff.size() - 1;
@@ -276,10 +276,10 @@ TEST_CASE("tokenizer: corpus ids identical to HF tokenizers (npm, Rust)") {
         const ids_t want(rid.begin() + ioff[i], rid.begin() + ioff[i + 1]);
         const ids_t want_w(rwd.begin() + ioff[i], rwd.begin() + ioff[i + 1]);
         ids_t got, got_w;
-        ma_error err{};
-        const ma_status st = t.encode(s, true, &got, &got_w, &err);
+        multiact_error err{};
+        const multiact_status st = t.encode(s, true, &got, &got_w, &err);
         // HF gives [CLS][SEP] for a text with no tokens; the library rejects it instead.
-        const bool ok = got == want && got_w == want_w && (st == MA_OK) == (want.size() > 2);
+        const bool ok = got == want && got_w == want_w && (st == MULTIACT_OK) == (want.size() > 2);
         if (want.size() == 2) empty++;
         if (ok) same++;
         else if (i < 100000) {
@@ -291,11 +291,11 @@ TEST_CASE("tokenizer: corpus ids identical to HF tokenizers (npm, Rust)") {
         if (s.find('\0') == std::string::npos && want.size() > 2) {  // the C-string entry point too
             c_api++;
             int32_t cnt = 0;
-            const ma_status cs = t.encode(s.c_str(), buf.data(), wbuf.data(), (int32_t)buf.size(), &cnt, &err);
-            if (cs == MA_OK && ids_t(buf.begin(), buf.begin() + cnt) == want &&
+            const multiact_status cs = t.encode(s.c_str(), buf.data(), wbuf.data(), (int32_t)buf.size(), &cnt, &err);
+            if (cs == MULTIACT_OK && ids_t(buf.begin(), buf.begin() + cnt) == want &&
                 ids_t(wbuf.begin(), wbuf.begin() + cnt) == want_w)
                 c_api_same++;
-            else if (cs != MA_OK && cnt > (int32_t)buf.size() && cnt == (int32_t)want.size())
+            else if (cs != MULTIACT_OK && cnt > (int32_t)buf.size() && cnt == (int32_t)want.size())
                 c_api_same++;  // longer than the buffer: the count needed is still exact
         }
     }
@@ -306,9 +306,9 @@ TEST_CASE("tokenizer: corpus ids identical to HF tokenizers (npm, Rust)") {
 }
 
 TEST_CASE("tokenizer: every code point normalizes and classifies as HF tokenizers") {
-    const std::vector<int64_t> cls = ma_test::must_load_npy(ma_test::fixture("tokenizer/cp_class.npy")).i64();
-    const std::vector<int64_t> norm = ma_test::must_load_npy(ma_test::fixture("tokenizer/cp_norm.npy")).i64();
-    const std::vector<int64_t> off = ma_test::must_load_npy(ma_test::fixture("tokenizer/cp_off.npy")).i64();
+    const std::vector<int64_t> cls = multiact_test::must_load_npy(multiact_test::fixture("tokenizer/cp_class.npy")).i64();
+    const std::vector<int64_t> norm = multiact_test::must_load_npy(multiact_test::fixture("tokenizer/cp_norm.npy")).i64();
+    const std::vector<int64_t> off = multiact_test::must_load_npy(multiact_test::fixture("tokenizer/cp_off.npy")).i64();
     REQUIRE(cls.size() == 0x110000);
     REQUIRE(off.size() == 0x110001);
     size_t n = 0, bad_norm = 0, bad_cls = 0;
@@ -316,7 +316,7 @@ TEST_CASE("tokenizer: every code point normalizes and classifies as HF tokenizer
         if (c >= 0xD800 && c <= 0xDFFF) continue;
         n++;
         // Pre-tokenizer class of the raw char: whitespace split first, then punctuation.
-        const int k = ma::uni::is_space(c) ? 1 : ma::uni::is_punct(c) ? 2 : 0;
+        const int k = multiact::uni::is_space(c) ? 1 : multiact::uni::is_punct(c) ? 2 : 0;
         if (k != cls[c]) {
             if (++bad_cls <= 20) MESSAGE(hex(c) << ": class " << k << " want " << cls[c]);
         }
@@ -324,25 +324,25 @@ TEST_CASE("tokenizer: every code point normalizes and classifies as HF tokenizer
         // clean, CJK spacing, NFD (+ canonical order), drop Mn, lowercase.
         std::vector<uint32_t> want(norm.begin() + off[c], norm.begin() + off[c + 1]);
         std::vector<uint32_t> got;
-        if (!ma::uni::is_drop(c)) {
-            if (ma::uni::is_space(c)) {
+        if (!multiact::uni::is_drop(c)) {
+            if (multiact::uni::is_space(c)) {
                 got.push_back(' ');
             } else {
-                uint32_t d[ma::uni::kMaxDecomp], l[ma::uni::kMaxLower];
-                const int nd = ma::uni::nfd(c, d);
+                uint32_t d[multiact::uni::kMaxDecomp], l[multiact::uni::kMaxLower];
+                const int nd = multiact::uni::nfd(c, d);
                 for (int i = 0; i < nd;) {  // stable sort of each run of non-starters
                     int j = i;
-                    while (j < nd && ma::uni::ccc(d[j]) != 0) j++;
-                    std::stable_sort(d + i, d + j, [](uint32_t a, uint32_t b) { return ma::uni::ccc(a) < ma::uni::ccc(b); });
+                    while (j < nd && multiact::uni::ccc(d[j]) != 0) j++;
+                    std::stable_sort(d + i, d + j, [](uint32_t a, uint32_t b) { return multiact::uni::ccc(a) < multiact::uni::ccc(b); });
                     i = j > i ? j : i + 1;
                 }
-                if (ma::uni::is_cjk(c)) got.push_back(' ');
+                if (multiact::uni::is_cjk(c)) got.push_back(' ');
                 for (int i = 0; i < nd; i++) {
-                    if (ma::uni::is_mn(d[i])) continue;
-                    const int nl = ma::uni::lower(d[i], l);
+                    if (multiact::uni::is_mn(d[i])) continue;
+                    const int nl = multiact::uni::lower(d[i], l);
                     got.insert(got.end(), l, l + nl);
                 }
-                if (ma::uni::is_cjk(c)) got.push_back(' ');
+                if (multiact::uni::is_cjk(c)) got.push_back(' ');
             }
         }
         if (got != want) {
@@ -357,7 +357,7 @@ TEST_CASE("tokenizer: every code point normalizes and classifies as HF tokenizer
 
 TEST_CASE("tokenizer: canonical reordering and normalization across characters") {
     // Through encode, with a vocab whose pieces spell the expected normalized text.
-    const ma::tokenizer t = toy({"[UNK]", "[CLS]", "[SEP]", "q", "##\U0001D165\U0001D16D", ";", "`", "\u00b7", "\u8c48"});
+    const multiact::tokenizer t = toy({"[UNK]", "[CLS]", "[SEP]", "q", "##\U0001D165\U0001D16D", ";", "`", "\u00b7", "\u8c48"});
     // U+1D16D (Mc, ccc 226) before U+1D165 (Mc, ccc 216): NFD puts 1D165 first.
     CHECK(enc(t, "q\U0001D16D\U0001D165", false) == ids_t{3, 4});
     // With an accent (Mn, ccc 230) in the run, sorted then stripped.

@@ -5,7 +5,7 @@
 
 #include <cstring>
 
-namespace ma_test {
+namespace multiact_test {
 
 static bool parse_header(const std::string& h, npy* out, std::string* why) {
     auto field = [&](const char* key) -> std::string {
@@ -105,4 +105,4 @@ std::vector<int64_t> npy::i64() const {
     return v;
 }
 
-}  // namespace ma_test
+}  // namespace multiact_test

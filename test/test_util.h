@@ -9,11 +9,11 @@
 #include <string>
 #include <vector>
 
-namespace ma_test {
+namespace multiact_test {
 
-// $MA_FIXTURES/<rel> (default build/fixtures). Fixtures come from test/ref/gen_*.py.
+// $MULTIACT_FIXTURES/<rel> (default build/fixtures). Fixtures come from test/ref/gen_*.py.
 inline std::string fixture(const std::string& rel) {
-    const char* d = std::getenv("MA_FIXTURES");
+    const char* d = std::getenv("MULTIACT_FIXTURES");
     return std::string(d ? d : "build/fixtures") + "/" + rel;
 }
 
@@ -42,4 +42,4 @@ inline double max_abs(const float* a, size_t n) {
     return m;
 }
 
-}  // namespace ma_test
+}  // namespace multiact_test

@@ -1,8 +1,8 @@
-"""Writer and reader of the .mact container (layout: src/mact.h).
+"""Writer and reader of the .mact container (layout: src/io/mact.h).
 
 Pure numpy + the standard library. The storage conversions here are the
 reference for the C++ side: f16 and bf16 round to nearest even, Q8_0 follows
-ma::quantize_row_q8_0_ref bit for bit (see quantize_q8_0).
+multiact::quantize_row_q8_0_ref bit for bit (see quantize_q8_0).
 """
 import mmap
 import os
@@ -17,7 +17,7 @@ HEADER_BYTES = 64
 DEFAULT_ALIGNMENT = 64
 QK8_0 = 32
 
-# kv types and tensor types, as numbered in src/mact.h and src/common.h
+# kv types and tensor types, as numbered in src/io/mact.h and src/core/common.h
 KV_U8, KV_I32, KV_U32, KV_F32, KV_U64, KV_F64, KV_BOOL, KV_STR, KV_ARR = range(9)
 KV_NAMES = {"u8": KV_U8, "i32": KV_I32, "u32": KV_U32, "f32": KV_F32, "u64": KV_U64, "f64": KV_F64,
             "bool": KV_BOOL, "str": KV_STR}
@@ -46,7 +46,7 @@ def _align_up(x, a):
 
 # ---------------------------------------------------------------- storage conversions
 def f32_to_bf16_bits(a):
-    """float32 -> bfloat16 bits, round to nearest even; NaN stays a quiet NaN (as ma::f32_to_bf16)."""
+    """float32 -> bfloat16 bits, round to nearest even; NaN stays a quiet NaN (as multiact::f32_to_bf16)."""
     x = np.ascontiguousarray(a, dtype=np.float32).view(np.uint32)
     lsb = (x >> np.uint32(16)) & np.uint32(1)
     r = ((x + np.uint32(0x7FFF) + lsb) >> np.uint32(16)).astype(np.uint16)
@@ -63,7 +63,7 @@ def bf16_bits_to_f32(b):
 def quantize_q8_0(a):
     """Reference Q8_0 of a float32 array whose last dim is a multiple of 32.
 
-    Same arithmetic as ma::quantize_row_q8_0_ref: amax in float32, d = amax/127
+    Same arithmetic as multiact::quantize_row_q8_0_ref: amax in float32, d = amax/127
     (float32 division), id = 1/d in float32, q = lround(x*id) with the product in
     float32 and round-half-away-from-zero; d is stored as f16 (nearest even).
     Returns a Q8_0_DTYPE array of shape a.shape[:-1] + (a.shape[-1] // 32,).
@@ -86,7 +86,7 @@ def quantize_q8_0(a):
 
 
 def dequantize_q8_0(blocks, shape):
-    """Q8_0 blocks -> float32 of `shape` (d as float32 times q, as ma::dequantize_row_q8_0)."""
+    """Q8_0 blocks -> float32 of `shape` (d as float32 times q, as multiact::dequantize_row_q8_0)."""
     b = np.asarray(blocks).reshape(-1)
     if b.dtype != Q8_0_DTYPE:
         b = np.frombuffer(np.ascontiguousarray(b).tobytes(), dtype=Q8_0_DTYPE)

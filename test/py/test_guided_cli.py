@@ -30,7 +30,7 @@ class GuidedCLI(unittest.TestCase):
     def setUpClass(cls):
         if not os.path.exists(CLI):
             raise AssertionError("%s missing: build it with `make cli`" % CLI)
-        cls.tmp = tempfile.mkdtemp(prefix="ma_guided_cli_")
+        cls.tmp = tempfile.mkdtemp(prefix="multiact_guided_cli_")
         cls.model = small_twin(cls.tmp)
         common = ["--model", cls.model, "--frames", str(T), "--samples", "2", "--seed", "5", "--threads", "2",
                   "--no-render"]

@@ -12,7 +12,7 @@ import unittest
 
 import numpy as np
 
-BUILD = os.environ.get("MA_BUILD", "build")
+BUILD = os.environ.get("MULTIACT_BUILD", "build")
 TOOL = os.path.join(BUILD, "test_tools", "write_outputs")
 CLI = os.path.join(BUILD, "multiact")
 
@@ -44,7 +44,7 @@ class OutputFiles(unittest.TestCase):
     def setUpClass(cls):
         if not os.path.exists(TOOL):
             raise AssertionError("%s missing: build it with `make %s`" % (TOOL, TOOL))
-        cls.dir = tempfile.mkdtemp(prefix="ma_outputs_")
+        cls.dir = tempfile.mkdtemp(prefix="multiact_outputs_")
         p = subprocess.run([TOOL, cls.dir], capture_output=True, text=True)
         if p.returncode != 0:
             raise AssertionError("write_outputs failed: " + p.stderr)
@@ -109,7 +109,7 @@ class OutputFiles(unittest.TestCase):
 
 class FailedWrites(unittest.TestCase):
     def setUp(self):
-        self.tmp = tempfile.mkdtemp(prefix="ma_fail_")
+        self.tmp = tempfile.mkdtemp(prefix="multiact_fail_")
 
     def tearDown(self):
         shutil.rmtree(self.tmp, ignore_errors=True)
@@ -234,7 +234,7 @@ class EndToEnd(unittest.TestCase):
     def setUpClass(cls):
         if not os.path.exists(CLI):
             raise AssertionError("%s missing: build it with `make cli`" % CLI)
-        cls.tmp = tempfile.mkdtemp(prefix="ma_e2e_")
+        cls.tmp = tempfile.mkdtemp(prefix="multiact_e2e_")
         cls.model = small_twin(cls.tmp)
         cls.out = os.path.join(cls.tmp, "out", "nested")
         cls.T = 24

@@ -1,4 +1,4 @@
-"""Fixtures for the T2M evaluator (src/evaluator.cpp, src/eval_metrics.cpp).
+"""Fixtures for the T2M evaluator (src/eval/evaluator.cpp, src/eval/eval_metrics.cpp).
 
 The full-size layout twin of finest.tar + GloVe + t2m stats
 (weights_converter/twins.py --size full) is converted by

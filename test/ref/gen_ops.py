@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Reference outputs of the non-GEMM operators (src/ops.h) from PyTorch.
+"""Reference outputs of the non-GEMM operators (src/cpu/ops.h) from PyTorch.
 
 Run as: /usr/bin/python3 test/ref/gen_ops.py --out build/fixtures/ops/
 Every array is written as .npy (float32, or int32 for ids/masks).

@@ -10,8 +10,8 @@
 #include <cstdio>
 #include <vector>
 
-#include "src/json_out.h"
-#include "src/npy.h"
+#include "io/json_out.h"
+#include "io/npy.h"
 
 int main(int argc, char** argv) {
     if (argc != 2) {
@@ -36,7 +36,7 @@ int main(int argc, char** argv) {
         lengths[r] = T - (r % 3);
         seeds[r] = 10 + (uint64_t)r;
     }
-    ma::results_data res;
+    multiact::results_data res;
     res.joints = joints.data();
     res.n_rows = N;
     res.n_frames = T;
@@ -45,15 +45,15 @@ int main(int argc, char** argv) {
     res.num_samples = S;
     res.num_repetitions = R;
 
-    ma_error err{};
+    multiact_error err{};
     const int64_t fshape[3] = {N, T, 263};
     const int64_t jshape[4] = {N, T, 22, 3};
-    ma_status st = ma::results_write(dir.c_str(), res, &err);
-    if (st == MA_OK) st = ma::npy_write_f32((dir + "/features.npy").c_str(), feat.data(), fshape, 3, &err);
-    if (st == MA_OK)
-        st = ma::write_joints_json((dir + "/joints.json").c_str(), joints.data(), N, T, texts.data(), seeds.data(), &err);
-    if (st == MA_OK) st = ma::npy_write_f32((dir + "/joints_plain.npy").c_str(), joints.data(), jshape, 4, &err);
-    if (st != MA_OK) {
+    multiact_status st = multiact::results_write(dir.c_str(), res, &err);
+    if (st == MULTIACT_OK) st = multiact::npy_write_f32((dir + "/features.npy").c_str(), feat.data(), fshape, 3, &err);
+    if (st == MULTIACT_OK)
+        st = multiact::write_joints_json((dir + "/joints.json").c_str(), joints.data(), N, T, texts.data(), seeds.data(), &err);
+    if (st == MULTIACT_OK) st = multiact::npy_write_f32((dir + "/joints_plain.npy").c_str(), joints.data(), jshape, 4, &err);
+    if (st != MULTIACT_OK) {
         std::fprintf(stderr, "write_outputs: %s\n", err.message);
         return 1;
     }

@@ -1,0 +1,37 @@
+// png.cpp — the one translation unit that compiles stb_image_write.
+#include "png.h"
+
+#include <string>
+
+#include "io/npy.h"
+
+#if defined(__GNUC__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmissing-field-initializers"
+#pragma GCC diagnostic ignored "-Wsign-compare"
+#pragma GCC diagnostic ignored "-Wshadow"
+#pragma GCC diagnostic ignored "-Wunused-parameter"
+#pragma GCC diagnostic ignored "-Wpedantic"
+#endif
+#define STB_IMAGE_WRITE_IMPLEMENTATION
+#define STBI_WRITE_NO_STDIO
+#include <stb/stb_image_write.h>
+#if defined(__GNUC__)
+#pragma GCC diagnostic pop
+#endif
+
+namespace cli {
+
+namespace {
+void append(void* ctx, void* data, int size) { static_cast<std::string*>(ctx)->append(static_cast<const char*>(data), (size_t)size); }
+}  // namespace
+
+multiact_status write_png(const char* path, const multiact::image& img, multiact_error* err) {
+    if (img.w < 1 || img.h < 1) return multiact::fail(err, MULTIACT_ERR_INVALID_ARG, "png '%s': empty image", path);
+    std::string bytes;
+    if (!stbi_write_png_to_func(append, &bytes, img.w, img.h, 3, img.px.data(), img.w * 3))
+        return multiact::fail(err, MULTIACT_ERR_IO, "png '%s': encoding failed", path);
+    return multiact::write_file_atomic(path, bytes.data(), bytes.size(), err);
+}
+
+}  // namespace cli

@@ -1,0 +1,45 @@
+// kernels.h — the matrix kernels every model runs on. Each has a _scalar
+// version, always compiled, which is the test oracle for the SIMD versions
+// (AVX2+FMA, AVX-512, NEON) selected at compile time (or at run time with
+// MULTIACT_DISPATCH=1). Determinism rule: the value of every output element is
+// computed by one fixed sequence of operations that does not depend on which
+// thread or tile produced it, so any thread count gives identical bits.
+#pragma once
+
+#include "core/common.h"
+#include "core/pool.h"
+
+namespace multiact {
+
+// ---- linear layers: y[m, r] = bias[r] + sum_k x[m, k] * W[r, k]
+// W is [rows = out, cols = in] of any storage type; x is f32 [M, cols] with
+// row stride ldx; y is f32 [M, rows] with row stride ldy; bias may be null.
+// For Q8_0 weights, x is quantized to Q8_0 once per call into scratch.
+size_t linear_scratch_bytes(const weight& W, int64_t M);
+void   linear(pool* p, const weight& W, const float* bias, const float* x, int64_t ldx, int64_t M, float* y,
+              int64_t ldy, void* scratch);
+// Same, no threads, scalar oracle.
+void   linear_scalar(const weight& W, const float* bias, const float* x, int64_t ldx, int64_t M, float* y,
+                     int64_t ldy, void* scratch);
+
+// ---- dense f32 products used by attention
+// C[i, j] = alpha * sum_k A[i, k] * B[j, k]           (A·Bᵀ)  i < M, j < N
+void gemm_nt_f32(pool* p, int64_t M, int64_t N, int64_t K, float alpha, const float* A, int64_t lda,
+                 const float* B, int64_t ldb, float* C, int64_t ldc);
+// C[i, j] = (accumulate ? C[i, j] : 0) + sum_k A[i, k] * B[k, j]   (A·B)
+void gemm_nn_f32(pool* p, int64_t M, int64_t N, int64_t K, const float* A, int64_t lda, const float* B,
+                 int64_t ldb, float* C, int64_t ldc, bool accumulate);
+void gemm_nt_f32_scalar(int64_t M, int64_t N, int64_t K, float alpha, const float* A, int64_t lda,
+                        const float* B, int64_t ldb, float* C, int64_t ldc);
+void gemm_nn_f32_scalar(int64_t M, int64_t N, int64_t K, const float* A, int64_t lda, const float* B,
+                        int64_t ldb, float* C, int64_t ldc, bool accumulate);
+
+// ---- vector primitives
+float dot_f32(int64_t n, const float* x, const float* y);
+float dot_f32_scalar(int64_t n, const float* x, const float* y);
+// Q8_0 · Q8_0 over n elements (n % 32 == 0): int32 per block, scaled by d_x*d_y, summed in f32.
+float dot_q8_0(int64_t n, const block_q8_0* x, const block_q8_0* y);
+float dot_q8_0_scalar(int64_t n, const block_q8_0* x, const block_q8_0* y);
+void  quantize_row_q8_0(const float* x, block_q8_0* y, int64_t n);  // SIMD twin of the _ref version
+
+}  // namespace multiact

@@ -1,0 +1,437 @@
+// grad.cpp — forward recording and backward rules of the guidance tape.
+// Backward rules (row-major, per row unless noted):
+//   linear      dx += dy W
+//   layer norm  dx += rstd (γ⊙dy − mean(γ⊙dy) − x̂ mean(γ⊙dy⊙x̂))
+//   gelu        dx += dy (Φ(x) + x φ(x))
+//   softmax     dS  = P ⊙ (dP − Σ_k dP⊙P)
+//   attention   dV += Pᵀ dO, dP = dO Vᵀ, dQ += s dS K, dK += s dSᵀ Q
+#include "guide/grad.h"
+
+#include <cmath>
+#include <initializer_list>
+
+#include "cpu/kernels.h"
+#include "cpu/ops.h"
+
+namespace multiact {
+
+struct gnode {
+    gop   op = GOP_COUNT;
+    gvar* out = nullptr;
+    gvar* in0 = nullptr;
+    gvar* in1 = nullptr;
+    weight W;                       // linear
+    const float* p0 = nullptr;      // linear bias / LN gamma / add_const table
+    const float* p1 = nullptr;      // LN beta
+    float eps = 0.0f;
+    int64_t ldc = 0;
+    attn_args at;                   // attention
+    float* saved = nullptr;         // attention probabilities [H][rows][n_keys]
+    gvar* probs = nullptr;          // the same, exposed as a tape value (attention only)
+};
+
+size_t tape_bytes(size_t max_nodes, size_t value_floats) {
+    arena_size s;
+    s.add_n<gnode>(max_nodes);
+    s.add_n<float>(2 * value_floats);
+    s.add(64 * max_nodes * 4);  // alignment slack of vars and buffers
+    return (size_t)s.bytes;
+}
+
+void tape::reset(arena* a, pool* p) {
+    a_ = a;
+    p_ = p;
+    n_ = 0;
+    oom_ = false;
+    cap_ = 0;
+    nodes_ = nullptr;
+}
+
+gvar* tape::new_var(int64_t rows, int64_t cols, bool requires_grad) {
+    float* val = a_->alloc_n<float>((size_t)(rows * cols));
+    if (!val) { oom_ = true; return nullptr; }
+    return input(val, rows, cols, cols, requires_grad);
+}
+
+// Nodes are arena records reached through a pointer array that grows in
+// chunks of 64 (the old chunk stays in the arena until the caller rewinds).
+gnode* tape::push(gop op, gvar* out) {
+    gnode* slot = a_->alloc_n<gnode>(1);
+    if (!slot) { oom_ = true; return nullptr; }
+    if (n_ == cap_) {
+        gnode** arr = a_->alloc_n<gnode*>(cap_ + 64);
+        if (!arr) { oom_ = true; return nullptr; }
+        for (size_t i = 0; i < n_; i++) arr[i] = nodes_[i];
+        nodes_ = arr;
+        cap_ += 64;
+    }
+    nodes_[n_++] = slot;
+    *slot = gnode{};
+    slot->op = op;
+    slot->out = out;
+    return slot;
+}
+
+float* tape::grad_of(gvar* v) {
+    if (!v->grad) {
+        v->grad = a_->alloc_n<float>((size_t)(v->rows * v->ld));
+        if (!v->grad) { oom_ = true; return nullptr; }
+        std::memset(v->grad, 0, sizeof(float) * (size_t)(v->rows * v->ld));
+    }
+    return v->grad;
+}
+
+gvar* tape::input(float* val, int64_t rows, int64_t cols, int64_t ld, bool requires_grad) {
+    gvar* v = a_->alloc_n<gvar>(1);
+    if (!v) { oom_ = true; return nullptr; }
+    *v = gvar{};
+    v->val = val;
+    v->rows = rows;
+    v->cols = cols;
+    v->ld = ld;
+    v->requires_grad = requires_grad;
+    return v;
+}
+
+gvar* tape::linear(gvar* x, const weight& W, const float* bias) {
+    if (oom_ || !x) return nullptr;
+    gvar* y = new_var(x->rows, W.rows, x->requires_grad);
+    if (!y) return nullptr;
+    const size_t m = a_->mark();
+    void* scratch = nullptr;
+    const size_t sb = linear_scratch_bytes(W, x->rows);
+    if (sb) {
+        scratch = a_->alloc(sb);
+        if (!scratch) { oom_ = true; return nullptr; }
+    }
+    multiact::linear(p_, W, bias, x->val, x->ld, x->rows, y->val, y->ld, scratch);
+    a_->rewind(m);
+    gnode* n = push(GOP_LINEAR, y);
+    if (!n) return nullptr;
+    n->in0 = x;
+    n->W = W;
+    n->p0 = bias;
+    return y;
+}
+
+gvar* tape::add(gvar* a, gvar* b) {
+    if (oom_ || !a || !b) return nullptr;
+    gvar* y = new_var(a->rows, a->cols, a->requires_grad || b->requires_grad);
+    if (!y) return nullptr;
+    for (int64_t r = 0; r < a->rows; r++)
+        for (int64_t c = 0; c < a->cols; c++) y->val[r * y->ld + c] = a->val[r * a->ld + c] + b->val[r * b->ld + c];
+    gnode* n = push(GOP_ADD, y);
+    if (!n) return nullptr;
+    n->in0 = a;
+    n->in1 = b;
+    return y;
+}
+
+gvar* tape::add_const(gvar* x, const float* c, int64_t ldc) {
+    if (oom_ || !x) return nullptr;
+    gvar* y = new_var(x->rows, x->cols, x->requires_grad);
+    if (!y) return nullptr;
+    for (int64_t r = 0; r < x->rows; r++)
+        for (int64_t k = 0; k < x->cols; k++) y->val[r * y->ld + k] = x->val[r * x->ld + k] + c[r * ldc + k];
+    gnode* n = push(GOP_ADD_CONST, y);
+    if (!n) return nullptr;
+    n->in0 = x;
+    n->p0 = c;
+    n->ldc = ldc;
+    return y;
+}
+
+gvar* tape::layer_norm(gvar* x, const float* gamma, const float* beta, float eps) {
+    if (oom_ || !x) return nullptr;
+    gvar* y = new_var(x->rows, x->cols, x->requires_grad);
+    if (!y) return nullptr;
+    if (x->ld == x->cols) {
+        multiact::layer_norm(p_, x->val, x->rows, x->cols, gamma, beta, eps, y->val);
+    } else {
+        for (int64_t r = 0; r < x->rows; r++)
+            multiact::layer_norm(nullptr, x->val + r * x->ld, 1, x->cols, gamma, beta, eps, y->val + r * y->ld);
+    }
+    gnode* n = push(GOP_LAYER_NORM, y);
+    if (!n) return nullptr;
+    n->in0 = x;
+    n->p0 = gamma;
+    n->p1 = beta;
+    n->eps = eps;
+    return y;
+}
+
+gvar* tape::gelu(gvar* x) {
+    if (oom_ || !x) return nullptr;
+    gvar* y = new_var(x->rows, x->cols, x->requires_grad);
+    if (!y) return nullptr;
+    for (int64_t r = 0; r < x->rows; r++) {
+        std::memcpy(y->val + r * y->ld, x->val + r * x->ld, sizeof(float) * (size_t)x->cols);
+        multiact::gelu(y->val + r * y->ld, x->cols);
+    }
+    gnode* n = push(GOP_GELU, y);
+    if (!n) return nullptr;
+    n->in0 = x;
+    return y;
+}
+
+// Column blocks of head h.
+static inline const float* k_ptr(const attn_args& a, int h, int64_t* ld) {
+    if (a.kv) { *ld = a.kv->ld; return a.kv->val + a.k_col + (int64_t)h * a.head_dim; }
+    *ld = a.ld_const;
+    return a.k_const + (int64_t)h * a.head_dim;
+}
+static inline const float* v_ptr(const attn_args& a, int h, int64_t* ld) {
+    if (a.kv) { *ld = a.kv->ld; return a.kv->val + a.v_col + (int64_t)h * a.head_dim; }
+    *ld = a.ld_const;
+    return a.v_const + (int64_t)h * a.head_dim;
+}
+
+// P[h] = softmax(scale · Q_h K_hᵀ) for every head, into probs [H][rows][n_keys].
+static void attention_probs_fwd(pool* p, const gvar* q, const attn_args& a, float* probs) {
+    const int64_t N = q->rows, S = a.n_keys;
+    for (int h = 0; h < a.n_heads; h++) {
+        int64_t ldk;
+        const float* K = k_ptr(a, h, &ldk);
+        float* P = probs + (int64_t)h * N * S;
+        gemm_nt_f32(p, N, S, a.head_dim, a.scale, q->val + a.q_col + (int64_t)h * a.head_dim, q->ld, K, ldk, P, S);
+        softmax_rows(p, P, N, S, 1.0f, a.key_mask);
+    }
+}
+
+gvar* tape::attention(gvar* q, const attn_args& args, gvar** probs_out) {
+    if (oom_ || !q) return nullptr;
+    const bool rg = q->requires_grad || (args.kv && args.kv->requires_grad);
+    const int64_t N = q->rows, S = args.n_keys, D = (int64_t)args.n_heads * args.head_dim;
+    gvar* y = new_var(N, D, rg);
+    float* probs = a_->alloc_n<float>((size_t)(args.n_heads * N * S));
+    if (!y || !probs) { oom_ = true; return nullptr; }
+    attention_probs_fwd(p_, q, args, probs);
+    for (int h = 0; h < args.n_heads; h++) {
+        int64_t ldv;
+        const float* V = v_ptr(args, h, &ldv);
+        gemm_nn_f32(p_, N, args.head_dim, S, probs + (int64_t)h * N * S, S, V, ldv, y->val + (int64_t)h * args.head_dim,
+                    y->ld, false);
+    }
+    gnode* n = push(GOP_ATTENTION, y);
+    if (!n) return nullptr;
+    n->in0 = q;
+    n->in1 = args.kv;
+    n->at = args;
+    n->saved = probs;
+    if (probs_out) {
+        gvar* pv = input(probs, (int64_t)args.n_heads * N, S, S, rg);
+        if (!pv) return nullptr;
+        n->probs = pv;
+        *probs_out = pv;
+    }
+    return y;
+}
+
+gvar* tape::attn_probs(gvar* q, const attn_args& args) {
+    if (oom_ || !q) return nullptr;
+    const bool rg = q->requires_grad || (args.kv && args.kv->requires_grad);
+    const int64_t N = q->rows, S = args.n_keys;
+    gvar* y = new_var((int64_t)args.n_heads * N, S, rg);
+    if (!y) return nullptr;
+    attention_probs_fwd(p_, q, args, y->val);
+    gnode* n = push(GOP_ATTN_PROBS, y);
+    if (!n) return nullptr;
+    n->in0 = q;
+    n->in1 = args.kv;
+    n->at = args;
+    n->saved = y->val;
+    return y;
+}
+
+void linear_backward_input(pool* p, const weight& W, const float* dy, int64_t lddy, int64_t M, float* dx,
+                           int64_t lddx, bool accumulate, float* scratch) {
+    if (W.typ == TYPE_F32) {
+        gemm_nn_f32(p, M, W.cols, W.rows, dy, lddy, static_cast<const float*>(W.data), W.cols, dx, lddx, accumulate);
+        return;
+    }
+    const int64_t rb = row_bytes(W.typ, W.cols);
+    const uint8_t* base = static_cast<const uint8_t*>(W.data);
+    for (int64_t r0 = 0; r0 < W.rows; r0 += LINBW_TILE) {
+        const int64_t nr = W.rows - r0 < LINBW_TILE ? W.rows - r0 : LINBW_TILE;
+        for (int64_t r = 0; r < nr; r++) {
+            const uint8_t* row = base + (r0 + r) * rb;
+            float* out = scratch + r * W.cols;
+            switch (W.typ) {
+                case TYPE_F16:
+                    for (int64_t k = 0; k < W.cols; k++) out[k] = f16_to_f32(reinterpret_cast<const uint16_t*>(row)[k]);
+                    break;
+                case TYPE_BF16:
+                    for (int64_t k = 0; k < W.cols; k++) out[k] = bf16_to_f32(reinterpret_cast<const uint16_t*>(row)[k]);
+                    break;
+                case TYPE_Q8_0: dequantize_row_q8_0(reinterpret_cast<const block_q8_0*>(row), out, W.cols); break;
+                case TYPE_F32:
+                case TYPE_COUNT: break;
+            }
+        }
+        gemm_nn_f32(p, M, W.cols, nr, dy + r0, lddy, scratch, W.cols, dx, lddx, accumulate || r0 > 0);
+    }
+}
+
+void tape::backward(gvar* out, const float* dout) {
+    if (oom_ || !out) return;
+    float* g = grad_of(out);
+    if (!g) return;
+    for (int64_t r = 0; r < out->rows; r++)
+        for (int64_t c = 0; c < out->cols; c++) g[r * out->ld + c] += dout[r * out->cols + c];
+    for (size_t i = n_; i-- > 0;) {
+        gnode& n = *nodes_[i];
+        const bool has_grad = n.out->grad || (n.probs && n.probs->grad);
+        if (!has_grad || !n.out->requires_grad) continue;  // nothing flows through
+        backward_node(n);
+        if (oom_) return;
+    }
+}
+
+static inline double phi_cdf(double x) { return 0.5 * (1.0 + std::erf(x * 0.70710678118654752440)); }
+static inline double phi_pdf(double x) { return 0.39894228040143267794 * std::exp(-0.5 * x * x); }
+
+// dS = P ⊙ (dP − rowsum(dP ⊙ P)), in place over dP.
+static void softmax_backward_rows(const float* P, float* dP, int64_t rows, int64_t n) {
+    for (int64_t i = 0; i < rows; i++) {
+        const float* pr = P + i * n;
+        float* dr = dP + i * n;
+        float dot = 0.0f;
+        for (int64_t k = 0; k < n; k++) dot += pr[k] * dr[k];
+        for (int64_t k = 0; k < n; k++) dr[k] = pr[k] * (dr[k] - dot);
+    }
+}
+
+// dQ_h += s dS K_h, and if K is on the tape dK_h += s dSᵀ Q_h (dS [N, S]).
+static void attn_backward_scores(pool* p, arena* a, const gvar* q, float* dq, const attn_args& at, int h, float* dS,
+                          float* dkv, bool* oom) {
+    const int64_t N = q->rows, S = at.n_keys, d = at.head_dim;
+    int64_t ldk;
+    const float* K = k_ptr(at, h, &ldk);
+    for (int64_t i = 0; i < N * S; i++) dS[i] *= at.scale;
+    if (dq) gemm_nn_f32(p, N, d, S, dS, S, K, ldk, dq + at.q_col + (int64_t)h * d, q->ld, true);
+    if (dkv) {
+        const size_t m = a->mark();
+        float* dSt = a->alloc_n<float>((size_t)(S * N));
+        if (!dSt) { *oom = true; return; }
+        for (int64_t i = 0; i < N; i++)
+            for (int64_t j = 0; j < S; j++) dSt[j * N + i] = dS[i * S + j];
+        gemm_nn_f32(p, S, d, N, dSt, N, q->val + at.q_col + (int64_t)h * d, q->ld, dkv + at.k_col + (int64_t)h * d,
+                    at.kv->ld, true);
+        a->rewind(m);
+    }
+}
+
+void tape::backward_node(gnode& n) {
+    const float* gy = n.out->grad;  // may be null for attention whose probabilities alone carry a gradient
+    gvar* x = n.in0;
+    switch (n.op) {
+        case GOP_LINEAR: {
+            if (!x->requires_grad) break;
+            float* dx = grad_of(x);
+            if (!dx) return;
+            const size_t m = a_->mark();
+            float* scratch = nullptr;
+            if (n.W.typ != TYPE_F32) {
+                scratch = a_->alloc_n<float>((size_t)(LINBW_TILE * n.W.cols));
+                if (!scratch) { oom_ = true; return; }
+            }
+            linear_backward_input(p_, n.W, gy, n.out->ld, x->rows, dx, x->ld, true, scratch);
+            a_->rewind(m);
+            break;
+        }
+        case GOP_ADD:
+        case GOP_ADD_CONST: {
+            for (gvar* in : {n.in0, n.op == GOP_ADD ? n.in1 : nullptr}) {
+                if (!in || !in->requires_grad) continue;
+                float* d = grad_of(in);
+                if (!d) return;
+                for (int64_t r = 0; r < in->rows; r++)
+                    for (int64_t c = 0; c < in->cols; c++) d[r * in->ld + c] += gy[r * n.out->ld + c];
+            }
+            break;
+        }
+        case GOP_LAYER_NORM: {
+            if (!x->requires_grad) break;
+            float* dx = grad_of(x);
+            if (!dx) return;
+            const int64_t C = x->cols;
+            for (int64_t r = 0; r < x->rows; r++) {
+                const float* xr = x->val + r * x->ld;
+                const float* g = gy + r * n.out->ld;
+                float mean = 0.0f;
+                for (int64_t c = 0; c < C; c++) mean += xr[c];
+                mean /= (float)C;
+                float var = 0.0f;
+                for (int64_t c = 0; c < C; c++) var += (xr[c] - mean) * (xr[c] - mean);
+                var /= (float)C;
+                const float rstd = 1.0f / std::sqrt(var + n.eps);
+                float m1 = 0.0f, m2 = 0.0f;
+                for (int64_t c = 0; c < C; c++) {
+                    const float gg = g[c] * n.p0[c];
+                    m1 += gg;
+                    m2 += gg * (xr[c] - mean) * rstd;
+                }
+                m1 /= (float)C;
+                m2 /= (float)C;
+                float* d = dx + r * x->ld;
+                for (int64_t c = 0; c < C; c++) {
+                    const float xh = (xr[c] - mean) * rstd;
+                    d[c] += rstd * (g[c] * n.p0[c] - m1 - xh * m2);
+                }
+            }
+            break;
+        }
+        case GOP_GELU: {
+            if (!x->requires_grad) break;
+            float* dx = grad_of(x);
+            if (!dx) return;
+            for (int64_t r = 0; r < x->rows; r++)
+                for (int64_t c = 0; c < x->cols; c++) {
+                    const double v = x->val[r * x->ld + c];
+                    dx[r * x->ld + c] += (float)(gy[r * n.out->ld + c] * (phi_cdf(v) + v * phi_pdf(v)));
+                }
+            break;
+        }
+        case GOP_ATTENTION:
+        case GOP_ATTN_PROBS: {
+            const attn_args& at = n.at;
+            const int64_t N = x->rows, S = at.n_keys, d = at.head_dim;
+            float* dq = x->requires_grad ? grad_of(x) : nullptr;
+            float* dkv = (at.kv && at.kv->requires_grad) ? grad_of(at.kv) : nullptr;
+            if (oom_) return;
+            const size_t m = a_->mark();
+            float* dP = a_->alloc_n<float>((size_t)(N * S));
+            float* Pt = (n.op == GOP_ATTENTION && dkv) ? a_->alloc_n<float>((size_t)(S * N)) : nullptr;
+            if (!dP || (n.op == GOP_ATTENTION && dkv && !Pt)) { oom_ = true; return; }
+            for (int h = 0; h < at.n_heads; h++) {
+                const float* P = n.saved + (int64_t)h * N * S;
+                if (n.op == GOP_ATTENTION && !gy) {
+                    std::memset(dP, 0, sizeof(float) * (size_t)(N * S));
+                } else if (n.op == GOP_ATTENTION) {
+                    int64_t ldv;
+                    const float* V = v_ptr(at, h, &ldv);
+                    const float* dO = gy + (int64_t)h * d;
+                    gemm_nt_f32(p_, N, S, d, 1.0f, dO, n.out->ld, V, ldv, dP, S);
+                    if (dkv) {  // dV_h += P_hᵀ dO_h
+                        for (int64_t i = 0; i < N; i++)
+                            for (int64_t j = 0; j < S; j++) Pt[j * N + i] = P[i * S + j];
+                        gemm_nn_f32(p_, S, d, N, Pt, N, dO, n.out->ld, dkv + at.v_col + (int64_t)h * d, at.kv->ld, true);
+                    }
+                } else {
+                    for (int64_t i = 0; i < N; i++)
+                        std::memcpy(dP + i * S, gy + ((int64_t)h * N + i) * n.out->ld, sizeof(float) * (size_t)S);
+                }
+                if (n.probs && n.probs->grad)
+                    for (int64_t i = 0; i < N * S; i++) dP[i] += n.probs->grad[(int64_t)h * N * S + i];
+                softmax_backward_rows(P, dP, N, S);
+                attn_backward_scores(p_, a_, x, dq, at, h, dP, dkv, &oom_);
+                if (oom_) return;
+            }
+            a_->rewind(m);
+            break;
+        }
+        case GOP_COUNT: break;
+    }
+}
+
+}  // namespace multiact

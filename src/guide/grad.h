@@ -1,0 +1,105 @@
+// grad.h — the library's reverse-mode autograd, for exactly the path the
+// MultiAct loss needs (multiact.md §2): input projection → positional encoding
+// → decoder layers 0…ℓ → softmax of layer ℓ's cross-attention. Gradients flow
+// to activations only: weights and the text memory are constants, so they get
+// no gradient buffers. Every node and buffer comes from one arena, sized up
+// front by the caller; a tape is rebuilt for each guidance iteration after
+// rewinding that arena, so nothing touches the heap.
+//
+// Shapes are row-major [rows, cols] with a row stride `ld` (paper notation:
+// N frames as rows, 263 / 512 / 1536 features as columns).
+#pragma once
+
+#include "core/arena.h"
+#include "core/common.h"
+#include "core/pool.h"
+
+namespace multiact {
+
+struct gnode;
+
+// A value on the tape: rows × cols f32 with row stride ld, and its gradient
+// (same layout) when requires_grad.
+struct gvar {
+    float*  val = nullptr;
+    float*  grad = nullptr;
+    int64_t rows = 0, cols = 0, ld = 0;
+    bool    requires_grad = false;
+};
+
+enum gop : uint32_t {
+    GOP_LINEAR = 0,      // y = x Wᵀ + b
+    GOP_ADD = 1,         // y = a + b
+    GOP_ADD_CONST = 2,   // y = x + C            (C constant, e.g. positional encoding)
+    GOP_LAYER_NORM = 3,  // y = LN(x) γ + β
+    GOP_GELU = 4,        // y = x Φ(x)
+    GOP_ATTENTION = 5,   // y = concat_h softmax(s Q_h K_hᵀ, mask) V_h
+    GOP_ATTN_PROBS = 6,  // P_h = softmax(s Q_h K_hᵀ, mask), the captured map
+    GOP_COUNT
+};
+
+// Attention operands: Q (and optionally K/V) as column blocks of tape values,
+// or K/V as constants (the cross-attention memory).
+struct attn_args {
+    int32_t n_heads = 0, head_dim = 0;
+    float   scale = 1.0f;
+    const uint8_t* key_mask = nullptr;  // [n_keys], non-zero = padded key (excluded)
+    int64_t q_col = 0;                  // Q = q->val[:, q_col : q_col + n_heads*head_dim]
+    gvar*   kv = nullptr;               // if set, K and V are columns of kv (self-attention)
+    int64_t k_col = 0, v_col = 0;
+    const float* k_const = nullptr;     // else constant K/V [n_keys, ld_const]
+    const float* v_const = nullptr;
+    int64_t ld_const = 0;
+    int64_t n_keys = 0;
+};
+
+class tape {
+public:
+    // All nodes, values and gradients come from `a`; the caller rewinds it.
+    void reset(arena* a, pool* p);
+    bool ok() const { return !oom_; }  // false once the arena ran out (results invalid)
+
+    gvar* input(float* val, int64_t rows, int64_t cols, int64_t ld, bool requires_grad);
+    gvar* linear(gvar* x, const weight& W, const float* bias);
+    gvar* add(gvar* a, gvar* b);
+    gvar* add_const(gvar* x, const float* c, int64_t ldc);
+    gvar* layer_norm(gvar* x, const float* gamma, const float* beta, float eps);
+    gvar* gelu(gvar* x);
+    // probs_out (optional) exposes the probabilities [n_heads * rows, n_keys]
+    // as a tape value: a gradient put on it flows back through this node.
+    gvar* attention(gvar* q, const attn_args& args, gvar** probs_out = nullptr);
+    // Probabilities [n_heads * rows, n_keys] (head-major), as a tape value.
+    gvar* attn_probs(gvar* q, const attn_args& args);
+
+    // Seeds out->grad with dout (same layout as out, ld = out->cols) and runs
+    // the tape backwards. Gradients accumulate (+=) into each input's grad.
+    void backward(gvar* out, const float* dout);
+
+    size_t n_nodes() const { return n_; }
+
+private:
+    gvar* new_var(int64_t rows, int64_t cols, bool requires_grad);
+    gnode* push(gop op, gvar* out);
+    float* grad_of(gvar* v);  // allocates (zeroed) on first use
+    void backward_node(gnode& n);
+
+    arena* a_ = nullptr;
+    pool*  p_ = nullptr;
+    gnode** nodes_ = nullptr;
+    size_t n_ = 0, cap_ = 0;
+    bool   oom_ = false;
+};
+
+// Bytes a tape needs for one pass: `values` floats of activations (forward)
+// doubled for gradients, plus node records. Callers add their own terms.
+size_t tape_bytes(size_t max_nodes, size_t value_floats);
+
+// dx[m, k] (+)= Σ_r dy[m, r] W[r, k]: the input gradient of y = x Wᵀ + b, for
+// any storage type of W. Non-f32 weights are dequantized LINBW_TILE rows at a
+// time into scratch (LINBW_TILE * W.cols floats) and fed to the f32 GEMM, so
+// each element is summed in one fixed order whatever the thread count.
+constexpr int64_t LINBW_TILE = 64;
+void linear_backward_input(pool* p, const weight& W, const float* dy, int64_t lddy, int64_t M, float* dx,
+                           int64_t lddx, bool accumulate, float* scratch);
+
+}  // namespace multiact

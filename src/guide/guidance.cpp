@@ -1,0 +1,336 @@
+// guidance.cpp — the conditional pass of MDM on a tape up to a layer's
+// cross-attention, and the two losses that drive x_t: MultiAct's and A&E*'s.
+#include "guide/guidance.h"
+
+#include <cmath>
+
+#include "cpu/kernels.h"
+
+namespace multiact {
+
+namespace {
+
+// The conditional pass of sample b through layers 0…last (mdm.md §3.7).
+// Layers before `last` run whole, exposing their cross-attention maps in
+// probs[l]; layer `last` stops at its cross-attention softmax (probs[last]).
+multiact_status build_forward(tape& T, const mdm_model& m, const mdm_text& text, int32_t b, const guide_step_consts& c,
+                        gvar* x, int32_t last, gvar** probs, multiact_error* err) {
+    const mdm_hparams& hp = m.hp;
+    const int64_t D = hp.latent_dim, N = text.N, hd = D / hp.n_heads;
+    const float scale = 1.0f / std::sqrt((float)hd);
+    const uint8_t* kmask = text.key_mask ? text.key_mask + (int64_t)b * N : nullptr;
+
+    gvar* h = T.add_const(T.linear(x, m.input, m.input_b), m.pe, D);
+    for (int32_t l = 0; l <= last; l++) {
+        const mdm_layer& L = m.layers[l];
+        attn_args sa;
+        sa.n_heads = hp.n_heads;
+        sa.head_dim = (int32_t)hd;
+        sa.scale = scale;
+        sa.kv = T.linear(h, L.sa_qkv, L.sa_qkv_b);
+        sa.q_col = 0;
+        sa.k_col = D;
+        sa.v_col = 2 * D;
+        sa.n_keys = x->rows;
+        gvar* a = T.linear(T.attention(sa.kv, sa), L.sa_out, L.sa_out_b);
+        h = T.layer_norm(T.add(h, a), L.n1_w, L.n1_b, hp.ln_eps);
+
+        // Memory K = K_txt + W_k te: the shift is equal for every key and
+        // cancels in the softmax; V = V_txt + W_v te (mdm.h).
+        attn_args ca;
+        ca.n_heads = hp.n_heads;
+        ca.head_dim = (int32_t)hd;
+        ca.scale = scale;
+        ca.k_const = text.kv[l] + (int64_t)b * N * 2 * D;
+        ca.v_const = ca.k_const + D;
+        ca.ld_const = 2 * D;
+        ca.n_keys = N;
+        ca.key_mask = kmask;
+        gvar* q = T.linear(h, L.ca_q, L.ca_q_b);
+        if (l == last) {
+            probs[l] = T.attn_probs(q, ca);
+            break;
+        }
+        a = T.attention(q, ca, &probs[l]);
+        a = T.linear(T.add_const(a, c.wv_te + (int64_t)l * D, 0), L.ca_out, L.ca_out_b);
+        h = T.layer_norm(T.add(h, a), L.n2_w, L.n2_b, hp.ln_eps);
+        gvar* f = T.linear(T.gelu(T.linear(h, L.lin1, L.lin1_b)), L.lin2, L.lin2_b);
+        h = T.layer_norm(T.add(h, f), L.n3_w, L.n3_b, hp.ln_eps);
+    }
+    if (!T.ok()) return fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "guidance arena too small for layers 0..%d", (int)last);
+    return MULTIACT_OK;
+}
+
+multiact_status check_common(const mdm_model& m, const mdm_text& text, int32_t b, int32_t T, int32_t n_tokens,
+                       const int32_t* tokens, multiact_error* err) {
+    if (b < 0 || b >= text.B) return fail(err, MULTIACT_ERR_INVALID_ARG, "guidance sample %d outside the batch of %d", (int)b, (int)text.B);
+    if (T < 1 || T > m.hp.pe_rows) return fail(err, MULTIACT_ERR_INVALID_ARG, "guidance frames %d out of range", (int)T);
+    if (n_tokens < 1 || n_tokens > GUIDE_MAX_TOKENS)
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "guided token count %d outside 1..%d", (int)n_tokens, GUIDE_MAX_TOKENS);
+    for (int32_t i = 0; i < n_tokens; i++) {
+        const int32_t tk = tokens[i];
+        if (tk < 0 || tk >= text.N || (text.key_mask && text.key_mask[(int64_t)b * text.N + tk]))
+            return fail(err, MULTIACT_ERR_INVALID_ARG, "guided token index %d is not a token of the prompt (0..%d)", (int)tk,
+                        (int)text.N - 1);
+    }
+    return MULTIACT_OK;
+}
+
+// L = Σ_m (1/N) Σ_i (1 − A[i, m])² with A the head average of probs
+// [H][T][S]; writes dL/dprobs into g (same layout) and returns L.
+float multiact_loss(const float* probs, int32_t H, int32_t T, int32_t S, const guide_params& gp, float* g) {
+    std::memset(g, 0, sizeof(float) * (size_t)H * T * S);
+    float L = 0.0f;
+    for (int32_t k = 0; k < gp.n_tokens; k++) {
+        const int32_t m = gp.tokens[k];
+        for (int32_t i = 0; i < T; i++) {
+            float A = 0.0f;
+            for (int32_t h = 0; h < H; h++) A += probs[((int64_t)h * T + i) * S + m];
+            A /= (float)H;
+            const float r = 1.0f - A;
+            L += r * r / (float)T;
+            const float dA = -2.0f * r / (float)T;
+            for (int32_t h = 0; h < H; h++) g[((int64_t)h * T + i) * S + m] += dA / (float)H;
+        }
+    }
+    return L;
+}
+
+}  // namespace
+
+size_t guide_consts_bytes(const mdm_hparams& hp) {
+    arena_size s;
+    s.add_n<float>((uint64_t)hp.n_layers * hp.latent_dim);
+    s.add_n<float>((uint64_t)hp.latent_dim);
+    return (size_t)s.bytes;
+}
+
+size_t guide_arena_bytes(const mdm_hparams& hp, int32_t max_frames, int32_t max_tokens, int32_t last_layer) {
+    const uint64_t T = (uint64_t)max_frames, D = (uint64_t)hp.latent_dim, F = (uint64_t)hp.n_features;
+    const uint64_t H = (uint64_t)hp.n_heads, N = (uint64_t)max_tokens, FF = (uint64_t)hp.ff_size;
+    const uint64_t layers = (uint64_t)last_layer + 1;
+    // Values per layer: qkv 3D, attention D + H·T probs, out_proj D, add D, LN D,
+    // ca_q D, cross-attention D + H·N probs, shift D, out_proj D, add D, LN D,
+    // lin1 FF, gelu FF, lin2 D, add D, LN D.
+    const uint64_t per_layer = T * (16 * D + 2 * FF + H * T + H * N);
+    const uint64_t values = T * (F + 2 * D) + layers * per_layer;
+    arena_size s;
+    s.add(tape_bytes(64 * layers + 64, (size_t)values));
+    s.add_n<float>(T * F);                          // the gradient copy
+    s.add_n<float>(H * T * N * (layers + 1));       // loss gradients and averaged maps
+    s.add_n<float>(T * ((D > FF ? D : FF) + 3 * D)); // attention scratch (dP, transposes)
+    s.add_n<float>(H * T * (T > N ? T : N) * 2);
+    s.add_n<float>(LINBW_TILE * (FF > D ? FF : D));  // dequantized weight tile
+    weight w;
+    w.typ = TYPE_Q8_0;
+    w.rows = 1;
+    w.cols = (int64_t)align_up(FF > D ? FF : D, QK8_0);
+    s.add(linear_scratch_bytes(w, (int64_t)T) + 64);
+    return (size_t)s.bytes;
+}
+
+multiact_status guide_prepare_step(const mdm_model& m, pool* p, arena* scratch, int32_t t, guide_step_consts* c,
+                             multiact_error* err) {
+    const int64_t D = m.hp.latent_dim;
+    const size_t mark = scratch->mark();
+    float* te = scratch->alloc_n<float>((size_t)D);
+    void* ks = nullptr;
+    if (te) {
+        weight w = m.layers[0].ca_v;
+        ks = scratch->alloc(linear_scratch_bytes(w, 1) + 64);
+    }
+    if (!te || !ks) {
+        scratch->rewind(mark);
+        return fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "scratch arena too small for the guidance step constants");
+    }
+    multiact_status st = mdm_timestep_embedding(m, p, scratch, t, te, err);
+    if (st != MULTIACT_OK) {
+        scratch->rewind(mark);
+        return st;
+    }
+    for (int32_t l = 0; l < m.hp.n_layers; l++)
+        linear(p, m.layers[l].ca_v, nullptr, te, D, 1, c->wv_te + (int64_t)l * D, D, ks);
+    scratch->rewind(mark);
+    return MULTIACT_OK;
+}
+
+multiact_status guide_multiact_grad(const mdm_model& m, pool* p, arena* work, const mdm_text& text, int32_t b,
+                              const guide_step_consts& c, const float* x, int32_t T, const guide_params& gp,
+                              float* loss, float* grad, multiact_error* err) {
+    multiact_status st = check_common(m, text, b, T, gp.n_tokens, gp.tokens, err);
+    if (st != MULTIACT_OK) return st;
+    if (gp.layer < 0 || gp.layer >= m.hp.n_layers)
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "guidance layer %d outside 0..%d", (int)gp.layer, (int)m.hp.n_layers - 1);
+    const size_t mark = work->mark();
+    tape Tp;
+    Tp.reset(work, p);
+    gvar* xv = Tp.input(const_cast<float*>(x), T, m.hp.n_features, m.hp.n_features, true);
+    gvar* probs[MDM_MAX_LAYERS] = {};
+    st = xv ? build_forward(Tp, m, text, b, c, xv, gp.layer, probs, err)
+            : fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "guidance arena too small");
+    if (st == MULTIACT_OK) {
+        const int32_t H = m.hp.n_heads, S = text.N;
+        float* g = work->alloc_n<float>((size_t)H * T * S);
+        if (!g) {
+            st = fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "guidance arena too small for the loss gradient");
+        } else {
+            const float L = multiact_loss(probs[gp.layer]->val, H, T, S, gp, g);
+            if (loss) *loss = L;
+            Tp.backward(probs[gp.layer], g);
+            if (!Tp.ok() || !xv->grad)
+                st = fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "guidance arena too small for the backward pass");
+            else
+                std::memcpy(grad, xv->grad, sizeof(float) * (size_t)T * m.hp.n_features);
+        }
+    }
+    work->rewind(mark);
+    return st;
+}
+
+multiact_status guide_multiact(const mdm_model& m, pool* p, arena* work, const mdm_text& text, int32_t b,
+                         const guide_step_consts& c, float* x, int32_t T, const guide_params& gp, float* losses,
+                         multiact_error* err) {
+    if (gp.iters < 0 || !(gp.eta >= 0.0f) || !std::isfinite(gp.eta))
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "guidance iterations %d / step size %g invalid", (int)gp.iters, (double)gp.eta);
+    const int64_t n = (int64_t)T * m.hp.n_features;
+    const size_t mark = work->mark();
+    float* grad = work->alloc_n<float>((size_t)n);
+    if (!grad) return fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "guidance arena too small for the gradient");
+    multiact_status st = MULTIACT_OK;
+    for (int32_t it = 0; it < gp.iters && st == MULTIACT_OK; it++) {
+        float L = 0.0f;
+        st = guide_multiact_grad(m, p, work, text, b, c, x, T, gp, &L, grad, err);
+        if (st != MULTIACT_OK) break;
+        if (losses) losses[it] = L;
+        for (int64_t i = 0; i < n; i++) x[i] -= gp.eta * grad[i];
+    }
+    work->rewind(mark);
+    return st;
+}
+
+namespace {
+
+// A&E* (peers.md §1.3–1.4 mapped to MDM, §1.6) on the head- and layer-averaged
+// map avg [T][S]: returns the worst target token's score (max over frames of
+// the smoothed re-softmaxed map) and, if dA is non-null and the loss
+// max(0, 1 − score) is positive, writes d loss / d avg into dA [T][S].
+float aande_score(const float* avg, int32_t T, int32_t S, const uint8_t* kmask, const aande_params& ap, float* soft,
+                  float* dA) {
+    int32_t last_real = 0;
+    for (int32_t j = 0; j < S; j++)
+        if (!kmask || !kmask[j]) last_real = j;
+    // Kept tokens: not [CLS], not padding, optionally not [SEP].
+    auto kept = [&](int32_t j) { return j > 0 && (!kmask || !kmask[j]) && !(ap.drop_sep && j == last_real); };
+    for (int32_t i = 0; i < T; i++) {  // re-softmax of 100·A over the kept tokens
+        const float* a = avg + (int64_t)i * S;
+        float* o = soft + (int64_t)i * S;
+        float mx = -INFINITY, sum = 0.0f;
+        for (int32_t j = 0; j < S; j++)
+            if (kept(j)) mx = std::fmax(mx, 100.0f * a[j]);
+        for (int32_t j = 0; j < S; j++) {
+            o[j] = kept(j) ? std::exp(100.0f * a[j] - mx) : 0.0f;
+            sum += o[j];
+        }
+        for (int32_t j = 0; j < S; j++) o[j] /= sum;
+    }
+    // Gaussian k = 3, weights ∝ exp(−((x − μ)/(2σ))²) with σ = 0.5, normalized; reflect padding.
+    const float g1 = std::exp(-1.0f), gs = 1.0f + 2.0f * g1;
+    const float wgt[3] = {g1 / gs, 1.0f / gs, g1 / gs};
+    auto refl = [T](int32_t i) { return i < 0 ? (T > 1 ? 1 : 0) : (i >= T ? (T > 1 ? T - 2 : 0) : i); };
+    float worst = INFINITY;
+    int32_t worst_tok = 0, worst_frame = 0;
+    for (int32_t k = 0; k < ap.n_tokens; k++) {
+        const int32_t m = ap.tokens[k];
+        float best = -INFINITY;
+        int32_t best_i = 0;
+        for (int32_t i = 0; i < T; i++) {
+            float sm = 0.0f;
+            for (int32_t d = -1; d <= 1; d++) sm += wgt[d + 1] * soft[(int64_t)refl(i + d) * S + m];
+            if (sm > best) { best = sm; best_i = i; }
+        }
+        if (best < worst) { worst = best; worst_tok = m; worst_frame = best_i; }
+    }
+    if (!dA || 1.0f - worst <= 0.0f) return worst;
+    const int64_t TS = (int64_t)T * S;
+    std::memset(dA, 0, sizeof(float) * (size_t)TS);
+    for (int32_t d = -1; d <= 1; d++) dA[(int64_t)refl(worst_frame + d) * S + worst_tok] -= wgt[d + 1];
+    for (int32_t i = 0; i < T; i++) {  // through the re-softmax: 100 · soft ⊙ (d − Σ soft·d)
+        float* g = dA + (int64_t)i * S;
+        const float* o = soft + (int64_t)i * S;
+        float dot = 0.0f;
+        for (int32_t j = 0; j < S; j++) dot += o[j] * g[j];
+        for (int32_t j = 0; j < S; j++) g[j] = kept(j) ? 100.0f * o[j] * (g[j] - dot) : 0.0f;
+    }
+    return worst;
+}
+
+}  // namespace
+
+multiact_status guide_aande(const mdm_model& m, pool* p, arena* work, const mdm_text& text, int32_t b,
+                      const guide_step_consts& c, float* x, int32_t T, int32_t k, int32_t n_steps,
+                      const aande_params& ap, float* score_out, multiact_error* err) {
+    multiact_status st = check_common(m, text, b, T, ap.n_tokens, ap.tokens, err);
+    if (st != MULTIACT_OK) return st;
+    if (k < 0 || k >= ap.max_step) return MULTIACT_OK;  // A&E* alters only the first max_step loop steps
+    const int32_t L = m.hp.n_layers, H = m.hp.n_heads, S = text.N;
+    const int64_t n = (int64_t)T * m.hp.n_features, TS = (int64_t)T * S;
+    const float frac = n_steps > 1 ? (float)k / (float)(n_steps - 1) : 0.0f;
+    const float alpha = ap.scale_factor * std::sqrt(1.0f - 0.5f * frac);  // · sqrt(linspace(1, 0.5, steps)[k])
+    const float thr = k == 0 ? 0.05f : k == 10 ? 0.5f : k == 20 ? 0.8f : -1.0f;
+    const uint8_t* kmask = text.key_mask ? text.key_mask + (int64_t)b * S : nullptr;
+
+    const size_t outer = work->mark();
+    float* avg = work->alloc_n<float>((size_t)TS);
+    float* soft = work->alloc_n<float>((size_t)TS);
+    float* dA = work->alloc_n<float>((size_t)TS);
+    if (!avg || !soft || !dA) return fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "guidance arena too small for A&E* maps");
+    const float inv = 1.0f / (float)(L * H);
+    // {forward, score, and if score < apply_below a gradient step}.
+    auto iterate = [&](float apply_below, float* score) -> multiact_status {
+        const size_t mark = work->mark();
+        tape Tp;
+        Tp.reset(work, p);
+        gvar* xv = Tp.input(x, T, m.hp.n_features, m.hp.n_features, true);
+        gvar* probs[MDM_MAX_LAYERS] = {};
+        multiact_status s2 = xv ? build_forward(Tp, m, text, b, c, xv, L - 1, probs, err)
+                          : fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "guidance arena too small");
+        if (s2 == MULTIACT_OK) {
+            std::memset(avg, 0, sizeof(float) * (size_t)TS);
+            for (int32_t l = 0; l < L; l++)
+                for (int32_t h = 0; h < H; h++)
+                    for (int64_t i = 0; i < TS; i++) avg[i] += probs[l]->val[(int64_t)h * TS + i] * inv;
+            *score = aande_score(avg, T, S, kmask, ap, soft, nullptr);
+        }
+        if (s2 == MULTIACT_OK && *score < apply_below && *score < 1.0f) {
+            aande_score(avg, T, S, kmask, ap, soft, dA);
+            float* seed = work->alloc_n<float>((size_t)(H * TS));
+            if (!seed) s2 = fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "guidance arena too small for A&E* gradients");
+            for (int32_t l = 0; l < L && s2 == MULTIACT_OK; l++) {
+                float* g = l == L - 1 ? seed : work->alloc_n<float>((size_t)(H * TS));
+                if (!g) { s2 = fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "guidance arena too small for A&E* gradients"); break; }
+                for (int32_t h = 0; h < H; h++)
+                    for (int64_t i = 0; i < TS; i++) g[(int64_t)h * TS + i] = dA[i] * inv;
+                if (l < L - 1) probs[l]->grad = g;
+            }
+            if (s2 == MULTIACT_OK) {
+                Tp.backward(probs[L - 1], seed);
+                if (!Tp.ok() || !xv->grad) s2 = fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "guidance arena too small for the backward pass");
+                else for (int64_t i = 0; i < n; i++) x[i] -= alpha * xv->grad[i];
+            }
+        }
+        work->rewind(mark);
+        return s2;
+    };
+    float score = 0.0f;
+    if (thr > 0.0f)  // iterative refinement until the worst token reaches thr
+        for (int32_t it = 0; it < ap.max_refine && st == MULTIACT_OK; it++) {
+            st = iterate(thr, &score);
+            if (score >= thr) break;
+        }
+    if (st == MULTIACT_OK) st = iterate(INFINITY, &score);  // the regular update of every altered step
+    if (score_out) *score_out = score;
+    work->rewind(outer);
+    return st;
+}
+
+}  // namespace multiact

@@ -1,0 +1,74 @@
+// guidance.h — MultiAct attention guidance (paper §3.3, Alg. 1–2;
+// multiact.md §2) and the Attend-and-Excite* baseline (peers.md §1.6), as
+// edits of x_t before a diffusion step's model evaluation.
+//
+// MultiAct: for layer ℓ and token m, A_ℓ ∈ R^{N×M} is the head-averaged
+// cross-attention of the conditional pass, and
+//     L_atn = (1/N) Σ_i (1 − A_ℓ[i, m])²,   x_t ← x_t − η ∇_{x_t} L_atn   (r times).
+// The gradient runs through the input projection, positional encoding and
+// layers 0…ℓ up to layer ℓ's cross-attention softmax; later layers are not run.
+#pragma once
+
+#include "core/arena.h"
+#include "core/common.h"
+#include "guide/grad.h"
+#include "model/mdm.h"
+#include "core/pool.h"
+
+namespace multiact {
+
+constexpr int GUIDE_MAX_TOKENS = 8;
+
+struct guide_params {
+    int32_t layer = 5;                   // ℓ
+    int32_t n_tokens = 1;                // 1 = the paper; more = sum of the tokens' losses
+    int32_t tokens[GUIDE_MAX_TOKENS] = {1};  // WordPiece indices ([CLS] = 0)
+    float   eta = 0.02f;                 // η
+    int32_t iters = 18;                  // r
+};
+
+// Attend-and-Excite* (peers.md §1.6): all layers averaged, [CLS] dropped,
+// ×100 re-softmax, 1-D Gaussian smoothing (k = 3, σ = 0.5, reflect), score =
+// max over frames, loss = max over tokens of max(0, 1 − score).
+struct aande_params {
+    int32_t n_tokens = 1;
+    int32_t tokens[GUIDE_MAX_TOKENS] = {1};
+    float   scale_factor = 20.0f;        // step size = scale_factor · sqrt(linspace(1, 0.5, steps)[k])
+    int32_t max_step = 25;               // guided loop steps k = 0 … max_step-1
+    int32_t max_refine = 20;             // iterations at the refinement steps
+    bool    drop_sep = false;            // also drop [SEP] before the re-softmax
+};
+
+// Arena bytes one guidance iteration needs for frames T, tokens N and layers
+// 0…last (the tape's values and gradients, the loss buffers, kernel scratch).
+size_t guide_arena_bytes(const mdm_hparams& hp, int32_t max_frames, int32_t max_tokens, int32_t last_layer);
+
+// Per-step constants of the conditional pass at timestep t: the timestep
+// embedding te and, per layer, W_v te (the memory's value shift; mdm.h).
+struct guide_step_consts {
+    float* wv_te = nullptr;  // [n_layers][D]
+};
+size_t guide_consts_bytes(const mdm_hparams& hp);
+multiact_status guide_prepare_step(const mdm_model& m, pool* p, arena* scratch, int32_t t, guide_step_consts* c,
+                             multiact_error* err);
+
+// MultiAct guidance of sample b of `text` at timestep t: r iterations of
+// x ← x − η ∇L on x [T][F] (normalized features), in place. `work` is rewound
+// between iterations. losses (optional, [iters]) receives L before each update.
+multiact_status guide_multiact(const mdm_model& m, pool* p, arena* work, const mdm_text& text, int32_t b,
+                         const guide_step_consts& c, float* x, int32_t T, const guide_params& gp, float* losses,
+                         multiact_error* err);
+
+// The MultiAct loss and ∇_x of it at x, without updating (for parity tests).
+multiact_status guide_multiact_grad(const mdm_model& m, pool* p, arena* work, const mdm_text& text, int32_t b,
+                              const guide_step_consts& c, const float* x, int32_t T, const guide_params& gp,
+                              float* loss, float* grad, multiact_error* err);
+
+// One A&E* update at loop step k: iterates (refinement steps 0/10/20 until the
+// worst token reaches 0.05/0.5/0.8, at most max_refine times; else once).
+// *score_out (optional) gets the worst token's final score.
+multiact_status guide_aande(const mdm_model& m, pool* p, arena* work, const mdm_text& text, int32_t b,
+                      const guide_step_consts& c, float* x, int32_t T, int32_t k, int32_t n_steps,
+                      const aande_params& ap, float* score_out, multiact_error* err);
+
+}  // namespace multiact

@@ -1,0 +1,431 @@
+// mdm.cpp — the MDM trans_dec denoiser; the algebra it exploits is in mdm.h.
+#include "model/mdm.h"
+
+#include <cmath>
+#include <string>
+
+#include "cpu/kernels.h"
+#include "cpu/ops.h"
+
+namespace multiact {
+
+namespace {
+
+struct namer {
+    std::string prefix;
+    std::string buf;
+    const char* operator()(const char* s) { buf = prefix + s; return buf.c_str(); }
+    const char* layer(int l, const char* s) { buf = prefix + "seqTransDecoder.layers." + std::to_string(l) + "." + s; return buf.c_str(); }
+};
+
+// Rows [r0, r1) of W as a weight of its own (rows are contiguous in every storage type).
+weight row_slice(const weight& W, int64_t r0, int64_t r1) {
+    weight s = W;
+    s.rows = r1 - r0;
+    s.data = static_cast<const uint8_t*>(W.data) + r0 * row_bytes(W.typ, W.cols);
+    return s;
+}
+
+multiact_status read_u32(const mact_file& f, const std::string& key, int32_t lo, int32_t hi, int32_t* out, multiact_error* err) {
+    uint32_t v = 0;
+    multiact_status st = f.get_u32(key.c_str(), &v, err);
+    if (st != MULTIACT_OK) return st;
+    if (v < (uint32_t)lo || v > (uint32_t)hi)
+        return fail(err, MULTIACT_ERR_MODEL, "metadata '%s' = %u outside %d..%d", key.c_str(), v, (int)lo, (int)hi);
+    *out = (int32_t)v;
+    return MULTIACT_OK;
+}
+
+// Elementwise helpers split over the pool (values never depend on the split).
+// h = LN(tmp + h) row by row: the residual add and the norm in one pass over the rows.
+void add_norm(pool* p, float* tmp, float* h, int64_t rows, int64_t D, const float* w, const float* b, float eps) {
+    auto job = [&](int ith, int nth) {
+        int64_t r0, r1;
+        split_range(rows, ith, nth, &r0, &r1);
+        if (r1 <= r0) return;
+        add_inplace(tmp + r0 * D, h + r0 * D, (r1 - r0) * D);
+        layer_norm(nullptr, tmp + r0 * D, r1 - r0, D, w, b, eps, h + r0 * D);
+    };
+    pool_for(p, job);
+}
+void par_gelu(pool* p, float* x, int64_t n) {
+    auto job = [&](int ith, int nth) {
+        int64_t b, e;
+        split_range(n, ith, nth, &b, &e, 64);
+        if (e > b) gelu(x + b, e - b);
+    };
+    pool_for(p, job);
+}
+
+size_t linear_scratch_max(const mdm_model& m, int64_t M) {
+    size_t s = 0;
+    auto see = [&](const weight& W) { size_t b = linear_scratch_bytes(W, M); if (b > s) s = b; };
+    see(m.input); see(m.output); see(m.te0); see(m.te2); see(m.embed_text);
+    for (int l = 0; l < m.hp.n_layers; l++) {
+        const mdm_layer& L = m.layers[l];
+        see(L.sa_qkv); see(L.sa_out); see(L.ca_q); see(L.ca_kv); see(L.ca_v); see(L.ca_out); see(L.lin1); see(L.lin2);
+    }
+    return s;
+}
+
+size_t linear_scratch_bound(const mdm_hparams& hp, int64_t M) {
+    // Q8_0 activations: widest input is ff_size or text_dim; the kernel may add its own padding.
+    int64_t K = hp.latent_dim;
+    if (hp.ff_size > K) K = hp.ff_size;
+    if (hp.text_dim > K) K = hp.text_dim;
+    weight w;
+    w.typ = TYPE_Q8_0;
+    w.rows = 1;
+    w.cols = (K + QK8_0 - 1) / QK8_0 * QK8_0;
+    return linear_scratch_bytes(w, M);
+}
+
+}  // namespace
+
+multiact_status mdm_load(const mact_file& f, const char* prefix, mdm_model* m, multiact_error* err) {
+    *m = mdm_model{};
+    mdm_hparams& hp = m->hp;
+    const std::string pre = prefix ? prefix : "";
+    multiact_status st;
+    if ((st = read_u32(f, pre + "latent_dim", 8, 8192, &hp.latent_dim, err)) != MULTIACT_OK) return st;
+    if ((st = read_u32(f, pre + "layers", 1, MDM_MAX_LAYERS, &hp.n_layers, err)) != MULTIACT_OK) return st;
+    if ((st = read_u32(f, pre + "heads", 1, 256, &hp.n_heads, err)) != MULTIACT_OK) return st;
+    if ((st = read_u32(f, pre + "ff_size", 1, 65536, &hp.ff_size, err)) != MULTIACT_OK) return st;
+    if ((st = read_u32(f, pre + "n_features", 1, 65536, &hp.n_features, err)) != MULTIACT_OK) return st;
+    if ((st = read_u32(f, pre + "text_dim", 1, 65536, &hp.text_dim, err)) != MULTIACT_OK) return st;
+    if ((st = read_u32(f, pre + "diffusion_steps", 1, 1000, &hp.diffusion_steps, err)) != MULTIACT_OK) return st;
+    if (f.find_kv((pre + "ln_eps").c_str()) && (st = f.get_f32((pre + "ln_eps").c_str(), &hp.ln_eps, err)) != MULTIACT_OK)
+        return st;
+    if (f.find_kv((pre + "guidance_scale").c_str()) &&
+        (st = f.get_f32((pre + "guidance_scale").c_str(), &hp.guidance_scale, err)) != MULTIACT_OK)
+        return st;
+    if (f.find_kv((pre + "noise_schedule").c_str())) {
+        std::string sched;
+        if ((st = f.get_str((pre + "noise_schedule").c_str(), &sched, err)) != MULTIACT_OK) return st;
+        if (sched != "cosine")
+            return fail(err, MULTIACT_ERR_MODEL, "metadata '%snoise_schedule' = '%s': only 'cosine' is supported", pre.c_str(),
+                        sched.c_str());
+    }
+    if (hp.n_features != MULTIACT_N_FEATURES)
+        return fail(err, MULTIACT_ERR_MODEL, "metadata '%sn_features' = %d, this build needs %d", pre.c_str(),
+                    (int)hp.n_features, MULTIACT_N_FEATURES);
+    if (hp.latent_dim % hp.n_heads != 0)
+        return fail(err, MULTIACT_ERR_MODEL, "latent_dim %d is not a multiple of heads %d", (int)hp.latent_dim, (int)hp.n_heads);
+
+    const int64_t D = hp.latent_dim, F = hp.n_features, FF = hp.ff_size, TD = hp.text_dim;
+    namer nm{pre, {}};
+    if ((st = f.expect_weight(nm("input_process.poseEmbedding.weight"), D, F, &m->input, err)) != MULTIACT_OK) return st;
+    if ((st = f.expect_f32(nm("input_process.poseEmbedding.bias"), {D}, &m->input_b, err)) != MULTIACT_OK) return st;
+    const mact_tensor* pe = f.find(nm("sequence_pos_encoder.pe"));
+    if (!pe) return fail(err, MULTIACT_ERR_MODEL, "tensor '%s' missing", nm("sequence_pos_encoder.pe"));
+    const int64_t P = pe->shape[0];
+    if ((st = f.expect_f32(nm("sequence_pos_encoder.pe"), {P, 1, D}, &m->pe, err)) != MULTIACT_OK) return st;
+    if (P < MULTIACT_MAX_FRAMES || P < hp.diffusion_steps)
+        return fail(err, MULTIACT_ERR_MODEL, "tensor '%s' has %lld rows, needs >= %d frames and >= %d steps",
+                    nm("sequence_pos_encoder.pe"), (long long)P, MULTIACT_MAX_FRAMES, (int)hp.diffusion_steps);
+    hp.pe_rows = (int32_t)P;
+    if ((st = f.expect_weight(nm("embed_timestep.time_embed.0.weight"), D, D, &m->te0, err)) != MULTIACT_OK) return st;
+    if ((st = f.expect_f32(nm("embed_timestep.time_embed.0.bias"), {D}, &m->te0_b, err)) != MULTIACT_OK) return st;
+    if ((st = f.expect_weight(nm("embed_timestep.time_embed.2.weight"), D, D, &m->te2, err)) != MULTIACT_OK) return st;
+    if ((st = f.expect_f32(nm("embed_timestep.time_embed.2.bias"), {D}, &m->te2_b, err)) != MULTIACT_OK) return st;
+    if ((st = f.expect_weight(nm("embed_text.weight"), D, TD, &m->embed_text, err)) != MULTIACT_OK) return st;
+    if ((st = f.expect_f32(nm("embed_text.bias"), {D}, &m->embed_text_b, err)) != MULTIACT_OK) return st;
+    if ((st = f.expect_weight(nm("output_process.poseFinal.weight"), F, D, &m->output, err)) != MULTIACT_OK) return st;
+    if ((st = f.expect_f32(nm("output_process.poseFinal.bias"), {F}, &m->output_b, err)) != MULTIACT_OK) return st;
+
+    for (int l = 0; l < hp.n_layers; l++) {
+        mdm_layer& L = m->layers[l];
+        weight ca_in;
+        const float* ca_in_b = nullptr;
+        if ((st = f.expect_weight(nm.layer(l, "self_attn.in_proj_weight"), 3 * D, D, &L.sa_qkv, err)) != MULTIACT_OK) return st;
+        if ((st = f.expect_f32(nm.layer(l, "self_attn.in_proj_bias"), {3 * D}, &L.sa_qkv_b, err)) != MULTIACT_OK) return st;
+        if ((st = f.expect_weight(nm.layer(l, "self_attn.out_proj.weight"), D, D, &L.sa_out, err)) != MULTIACT_OK) return st;
+        if ((st = f.expect_f32(nm.layer(l, "self_attn.out_proj.bias"), {D}, &L.sa_out_b, err)) != MULTIACT_OK) return st;
+        if ((st = f.expect_weight(nm.layer(l, "multihead_attn.in_proj_weight"), 3 * D, D, &ca_in, err)) != MULTIACT_OK) return st;
+        if ((st = f.expect_f32(nm.layer(l, "multihead_attn.in_proj_bias"), {3 * D}, &ca_in_b, err)) != MULTIACT_OK) return st;
+        if ((st = f.expect_weight(nm.layer(l, "multihead_attn.out_proj.weight"), D, D, &L.ca_out, err)) != MULTIACT_OK) return st;
+        if ((st = f.expect_f32(nm.layer(l, "multihead_attn.out_proj.bias"), {D}, &L.ca_out_b, err)) != MULTIACT_OK) return st;
+        if ((st = f.expect_weight(nm.layer(l, "linear1.weight"), FF, D, &L.lin1, err)) != MULTIACT_OK) return st;
+        if ((st = f.expect_f32(nm.layer(l, "linear1.bias"), {FF}, &L.lin1_b, err)) != MULTIACT_OK) return st;
+        if ((st = f.expect_weight(nm.layer(l, "linear2.weight"), D, FF, &L.lin2, err)) != MULTIACT_OK) return st;
+        if ((st = f.expect_f32(nm.layer(l, "linear2.bias"), {D}, &L.lin2_b, err)) != MULTIACT_OK) return st;
+        if ((st = f.expect_f32(nm.layer(l, "norm1.weight"), {D}, &L.n1_w, err)) != MULTIACT_OK) return st;
+        if ((st = f.expect_f32(nm.layer(l, "norm1.bias"), {D}, &L.n1_b, err)) != MULTIACT_OK) return st;
+        if ((st = f.expect_f32(nm.layer(l, "norm2.weight"), {D}, &L.n2_w, err)) != MULTIACT_OK) return st;
+        if ((st = f.expect_f32(nm.layer(l, "norm2.bias"), {D}, &L.n2_b, err)) != MULTIACT_OK) return st;
+        if ((st = f.expect_f32(nm.layer(l, "norm3.weight"), {D}, &L.n3_w, err)) != MULTIACT_OK) return st;
+        if ((st = f.expect_f32(nm.layer(l, "norm3.bias"), {D}, &L.n3_b, err)) != MULTIACT_OK) return st;
+        L.ca_q = row_slice(ca_in, 0, D);
+        L.ca_kv = row_slice(ca_in, D, 3 * D);
+        L.ca_v = row_slice(ca_in, 2 * D, 3 * D);
+        L.ca_q_b = ca_in_b;
+        L.ca_kv_b = ca_in_b + D;
+        L.ca_v_b = ca_in_b + 2 * D;
+    }
+
+    // Model constants of the unconditional branch: W_v b_text + b_v per layer.
+    m->uncond_v.assign((size_t)(hp.n_layers * D), 0.0f);
+    std::vector<uint8_t> scratch(linear_scratch_bound(hp, 1) + 64);
+    for (int l = 0; l < hp.n_layers; l++)
+        linear_scalar(m->layers[l].ca_v, m->layers[l].ca_v_b, m->embed_text_b, D, 1, &m->uncond_v[(size_t)(l * D)], D,
+                      scratch.data());
+    return MULTIACT_OK;
+}
+
+// ---------------------------------------------------------------- text
+
+size_t mdm_text_bytes(const mdm_hparams& hp, int32_t max_batch, int32_t max_tokens) {
+    arena_size s;
+    for (int l = 0; l < hp.n_layers; l++) s.add_n<float>((uint64_t)max_batch * max_tokens * 2 * hp.latent_dim);
+    return s.overflow ? SIZE_MAX : (size_t)s.bytes;
+}
+
+size_t mdm_text_scratch_bytes(const mdm_hparams& hp, int32_t max_batch, int32_t max_tokens) {
+    arena_size s;
+    const uint64_t rows = (uint64_t)max_batch * max_tokens;
+    s.add_n<float>(rows * hp.latent_dim);
+    s.add(linear_scratch_bound(hp, (int64_t)rows) + 64);
+    return s.overflow ? SIZE_MAX : (size_t)s.bytes + 64;
+}
+
+multiact_status mdm_encode_text(const mdm_model& m, pool* p, arena* keep, arena* scratch, const float* H,
+                          const uint8_t* pad, int32_t B, int32_t N, mdm_text* out, multiact_error* err) {
+    const mdm_hparams& hp = m.hp;
+    const int64_t D = hp.latent_dim, rows = (int64_t)B * N;
+    if (B < 1 || N < 1) return fail(err, MULTIACT_ERR_INVALID_ARG, "text batch %d x %d tokens is empty", (int)B, (int)N);
+    *out = mdm_text{};
+    out->B = B;
+    out->N = N;
+    out->key_mask = pad;
+    const size_t mark = scratch->mark();
+    float* E = scratch->alloc_n<float>((size_t)(rows * D));
+    void* ks = scratch->alloc(linear_scratch_max(m, rows) + 64);
+    if (!E || !ks) {
+        scratch->rewind(mark);
+        return fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "scratch arena too small for the text of %d prompts x %d tokens", (int)B,
+                    (int)N);
+    }
+    linear(p, m.embed_text, m.embed_text_b, H, hp.text_dim, rows, E, D, ks);
+    for (int l = 0; l < hp.n_layers; l++) {
+        out->kv[l] = keep->alloc_n<float>((size_t)(rows * 2 * D));
+        if (!out->kv[l]) {
+            scratch->rewind(mark);
+            return fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "session arena too small for the cross-attention keys of layer %d", l);
+        }
+        linear(p, m.layers[l].ca_kv, m.layers[l].ca_kv_b, E, D, rows, out->kv[l], 2 * D, ks);
+    }
+    scratch->rewind(mark);
+    return MULTIACT_OK;
+}
+
+// ---------------------------------------------------------------- denoiser
+
+size_t mdm_scratch_bytes(const mdm_hparams& hp, int32_t max_batch, int32_t max_frames, int32_t max_tokens,
+                         int32_t n_threads) {
+    arena_size s;
+    const uint64_t D = hp.latent_dim, R = 2ull * max_batch * max_frames;
+    const uint64_t keys = (uint64_t)(max_frames > max_tokens ? max_frames : max_tokens);
+    s.add_n<float>(R * D);                     // h
+    s.add_n<float>(R * 3 * D);                 // qkv
+    s.add_n<float>(R * D);                     // att
+    s.add_n<float>(R * D);                     // tmp
+    s.add_n<float>(R * hp.ff_size);            // ffn hidden
+    s.add_n<float>(R * hp.n_features);         // outputs
+    s.add_n<float>(D);                         // te
+    s.add_n<float>(D);                         // W_v te
+    s.add_n<float>(2 * D);                     // unconditional row
+    s.add_n<float>(D);                         // timestep MLP hidden
+    s.add(linear_scratch_bound(hp, 1) + 64);   // its kernel scratch
+    s.add_n<float>((uint64_t)n_threads * max_frames * keys);  // attention scores per thread
+    s.add(linear_scratch_bound(hp, (int64_t)R) + 64);
+    return s.overflow ? SIZE_MAX : (size_t)s.bytes + 64;
+}
+
+multiact_status mdm_timestep_embedding(const mdm_model& m, pool* p, arena* scratch, int32_t t, float* te, multiact_error* err) {
+    const int64_t D = m.hp.latent_dim;
+    if (t < 0 || t >= m.hp.pe_rows) return fail(err, MULTIACT_ERR_INVALID_ARG, "timestep %d outside the positional table", (int)t);
+    const size_t mark = scratch->mark();
+    float* h = scratch->alloc_n<float>((size_t)D);
+    void* ks = scratch->alloc(linear_scratch_bound(m.hp, 1) + 64);
+    if (!h || !ks) {
+        scratch->rewind(mark);
+        return fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "scratch arena too small for the timestep embedding");
+    }
+    linear(p, m.te0, m.te0_b, m.pe + (size_t)t * D, D, 1, h, D, ks);
+    silu(h, D);
+    linear(p, m.te2, m.te2_b, h, D, 1, te, D, ks);
+    scratch->rewind(mark);
+    return MULTIACT_OK;
+}
+
+namespace {
+
+// One attention over heads of a batch of sequences, jobs = (sequence, head),
+// split in contiguous ranges over the threads; each job is computed whole by
+// one thread with its own score buffer, so results do not depend on the split.
+struct attn_job {
+    int64_t n_seq = 0, heads = 0, hd = 0, Tq = 0, Tk = 0;
+    const float* q = nullptr; int64_t ldq = 0, q_seq = 0;   // Q of sequence s: q + s*q_seq
+    const float* k = nullptr; int64_t ldk = 0, k_seq = 0;
+    const float* v = nullptr; int64_t ldv = 0, v_seq = 0;
+    float* o = nullptr; int64_t ldo = 0, o_seq = 0;
+    const uint8_t* mask = nullptr; int64_t mask_seq = 0;     // per sequence, non-zero = excluded key
+    float* scores = nullptr; int64_t scores_per_thread = 0;
+    float scale = 1.0f;
+    float* avg = nullptr;  // optional head average [n_seq][Tq][Tk]
+};
+
+void run_attention(pool* p, const attn_job& a) {
+    auto job = [&](int ith, int nth) {
+        int64_t b, e;
+        split_range(a.n_seq * a.heads, ith, nth, &b, &e);
+        float* S = a.scores + (size_t)ith * a.scores_per_thread;
+        for (int64_t j = b; j < e; j++) {
+            const int64_t s = j / a.heads, h = j % a.heads;
+            const float* Q = a.q + s * a.q_seq + h * a.hd;
+            const float* K = a.k + s * a.k_seq + h * a.hd;
+            const float* V = a.v + s * a.v_seq + h * a.hd;
+            float* O = a.o + s * a.o_seq + h * a.hd;
+            gemm_nt_f32(nullptr, a.Tq, a.Tk, a.hd, a.scale, Q, a.ldq, K, a.ldk, S, a.Tk);
+            softmax_rows(nullptr, S, a.Tq, a.Tk, 1.0f, a.mask ? a.mask + s * a.mask_seq : nullptr);
+            gemm_nn_f32(nullptr, a.Tq, a.hd, a.Tk, S, a.Tk, V, a.ldv, O, a.ldo, false);
+        }
+    };
+    pool_for(p, job);
+}
+
+// Head average of the probabilities, recomputed per sequence (only when asked for).
+void attention_average(pool* p, const attn_job& a) {
+    auto job = [&](int ith, int nth) {
+        int64_t b, e;
+        split_range(a.n_seq, ith, nth, &b, &e);
+        float* S = a.scores + (size_t)ith * a.scores_per_thread;
+        for (int64_t s = b; s < e; s++) {
+            float* A = a.avg + s * a.Tq * a.Tk;
+            for (int64_t i = 0; i < a.Tq * a.Tk; i++) A[i] = 0.0f;
+            for (int64_t h = 0; h < a.heads; h++) {
+                gemm_nt_f32(nullptr, a.Tq, a.Tk, a.hd, a.scale, a.q + s * a.q_seq + h * a.hd, a.ldq,
+                            a.k + s * a.k_seq + h * a.hd, a.ldk, S, a.Tk);
+                softmax_rows(nullptr, S, a.Tq, a.Tk, 1.0f, a.mask ? a.mask + s * a.mask_seq : nullptr);
+                add_inplace(A, S, a.Tq * a.Tk);
+            }
+            scale_inplace(A, 1.0f / (float)a.heads, a.Tq * a.Tk);
+        }
+    };
+    pool_for(p, job);
+}
+
+}  // namespace
+
+multiact_status mdm_denoise(const mdm_model& m, pool* p, arena* scratch, const mdm_step& s, multiact_error* err) {
+    const mdm_hparams& hp = m.hp;
+    const int64_t D = hp.latent_dim, F = hp.n_features, FF = hp.ff_size, H = hp.n_heads, hd = D / H;
+    const int64_t B = s.B, T = s.T;
+    if (!s.text || !s.x_t || !s.x0) return fail(err, MULTIACT_ERR_INVALID_ARG, "mdm_denoise: null text, x_t or x0");
+    if (B < 1 || s.text->B != B) return fail(err, MULTIACT_ERR_INVALID_ARG, "mdm_denoise: batch %d, text batch %d", (int)B, (int)s.text->B);
+    if (T < 1 || T > hp.pe_rows) return fail(err, MULTIACT_ERR_INVALID_ARG, "mdm_denoise: %d frames outside 1..%d", (int)T, (int)hp.pe_rows);
+    if (s.t < 0 || s.t >= hp.pe_rows) return fail(err, MULTIACT_ERR_INVALID_ARG, "mdm_denoise: timestep %d", (int)s.t);
+    if (s.attn && (s.attn_layer < 0 || s.attn_layer >= hp.n_layers || s.branches == MDM_UNCOND_ONLY))
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "mdm_denoise: attention layer %d not available", (int)s.attn_layer);
+    const bool has_c = s.branches != MDM_UNCOND_ONLY, has_u = s.branches != MDM_COND_ONLY;
+    const int64_t nb = (has_c ? 1 : 0) + (has_u ? 1 : 0);
+    const int64_t BT = B * T, R = nb * BT;
+    const int64_t c0 = 0, u0 = has_c ? BT : 0;  // first row of each branch
+    const int64_t N = s.text->N;
+    const int64_t keys = T > N ? T : N;
+    const int nth = pool_threads(p);
+
+    const size_t mark = scratch->mark();
+    float* h = scratch->alloc_n<float>((size_t)(R * D));
+    float* qkv = scratch->alloc_n<float>((size_t)(R * 3 * D));
+    float* att = scratch->alloc_n<float>((size_t)(R * D));
+    float* tmp = scratch->alloc_n<float>((size_t)(R * D));
+    float* ff = scratch->alloc_n<float>((size_t)(R * FF));
+    float* out = s.raw ? s.raw : scratch->alloc_n<float>((size_t)(R * F));
+    float* te = scratch->alloc_n<float>((size_t)D);
+    float* vte = scratch->alloc_n<float>((size_t)D);
+    float* urow = scratch->alloc_n<float>((size_t)(2 * D));
+    float* scores = scratch->alloc_n<float>((size_t)(nth * T * keys));
+    void* ks = scratch->alloc(linear_scratch_max(m, R) + 64);
+    if (!h || !qkv || !att || !tmp || !ff || !out || !te || !vte || !urow || !scores || !ks) {
+        scratch->rewind(mark);
+        return fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "scratch arena too small for a denoiser pass of %d x %d frames",
+                    (int)B, (int)T);
+    }
+
+    multiact_status st = mdm_timestep_embedding(m, p, scratch, s.t, te, err);
+    if (st != MULTIACT_OK) { scratch->rewind(mark); return st; }
+
+    // Input projection + positional encoding, once; both branches start equal.
+    linear(p, m.input, m.input_b, s.x_t, F, BT, h, D, ks);
+    for (int64_t b = 0; b < B; b++) add_inplace(h + b * T * D, m.pe, T * D);
+
+    const float scale = 1.0f / std::sqrt((float)hd);
+    for (int l = 0; l < hp.n_layers; l++) {
+        const mdm_layer& L = m.layers[l];
+        // Self-attention. In layer 0 both branches have the same input: compute it once.
+        const int64_t Rs = (l == 0) ? BT : R, nseq = (l == 0) ? B : nb * B;
+        linear(p, L.sa_qkv, L.sa_qkv_b, h, D, Rs, qkv, 3 * D, ks);
+        attn_job sa;
+        sa.n_seq = nseq; sa.heads = H; sa.hd = hd; sa.Tq = T; sa.Tk = T;
+        sa.q = qkv; sa.ldq = 3 * D; sa.q_seq = T * 3 * D;
+        sa.k = qkv + D; sa.ldk = 3 * D; sa.k_seq = T * 3 * D;
+        sa.v = qkv + 2 * D; sa.ldv = 3 * D; sa.v_seq = T * 3 * D;
+        sa.o = att; sa.ldo = D; sa.o_seq = T * D;
+        sa.scores = scores; sa.scores_per_thread = T * keys; sa.scale = scale;
+        run_attention(p, sa);
+        linear(p, L.sa_out, L.sa_out_b, att, D, Rs, tmp, D, ks);
+        add_norm(p, tmp, h, Rs, D, L.n1_w, L.n1_b, hp.ln_eps);
+        if (l == 0 && nb == 2) std::memcpy(h + BT * D, h, (size_t)(BT * D) * sizeof(float));
+
+        // Cross-attention. Per step only W_v te is needed (see mdm.h).
+        linear(p, L.ca_v, nullptr, te, D, 1, vte, D, ks);
+        if (has_c) {
+            linear(p, L.ca_q, L.ca_q_b, h + c0 * D, D, BT, qkv, D, ks);
+            attn_job ca;
+            ca.n_seq = B; ca.heads = H; ca.hd = hd; ca.Tq = T; ca.Tk = N;
+            ca.q = qkv; ca.ldq = D; ca.q_seq = T * D;
+            ca.k = s.text->kv[l]; ca.ldk = 2 * D; ca.k_seq = N * 2 * D;
+            ca.v = s.text->kv[l] + D; ca.ldv = 2 * D; ca.v_seq = N * 2 * D;
+            ca.o = att; ca.ldo = D; ca.o_seq = T * D;
+            ca.mask = s.text->key_mask; ca.mask_seq = N;
+            ca.scores = scores; ca.scores_per_thread = T * keys; ca.scale = scale;
+            run_attention(p, ca);
+            if (s.attn && l == s.attn_layer) {
+                ca.avg = s.attn;
+                attention_average(p, ca);
+            }
+            add_row_broadcast(att, BT, D, vte);  // P (V_txt + W_v te) = P V_txt + W_v te
+            linear(p, L.ca_out, L.ca_out_b, att, D, BT, tmp + c0 * D, D, ks);
+        }
+        if (has_u) {
+            // out_proj(W_v b_text + b_v + W_v te), the same row for every frame.
+            const float* uv = &m.uncond_v[(size_t)(l * D)];
+            for (int64_t i = 0; i < D; i++) urow[i] = uv[i] + vte[i];
+            linear(p, L.ca_out, L.ca_out_b, urow, D, 1, urow + D, D, ks);
+            for (int64_t r = 0; r < BT; r++) std::memcpy(tmp + (u0 + r) * D, urow + D, (size_t)D * sizeof(float));
+        }
+        add_norm(p, tmp, h, R, D, L.n2_w, L.n2_b, hp.ln_eps);
+
+        // Feed-forward.
+        linear(p, L.lin1, L.lin1_b, h, D, R, ff, FF, ks);
+        par_gelu(p, ff, R * FF);
+        linear(p, L.lin2, L.lin2_b, ff, FF, R, tmp, D, ks);
+        add_norm(p, tmp, h, R, D, L.n3_w, L.n3_b, hp.ln_eps);
+    }
+
+    linear(p, m.output, m.output_b, h, D, R, out, F, ks);
+    const int64_t n = BT * F;
+    if (nb == 2) {
+        const float* c = out;
+        const float* u = out + n;
+        const float g = s.guidance;
+        for (int64_t i = 0; i < n; i++) s.x0[i] = u[i] + g * (c[i] - u[i]);
+    } else {
+        std::memcpy(s.x0, out, (size_t)n * sizeof(float));
+    }
+    scratch->rewind(mark);
+    return MULTIACT_OK;
+}
+
+}  // namespace multiact

@@ -1,0 +1,244 @@
+// paramgate_api.cpp — the public ParamGate functions: action-detail tokens,
+// loading a blob for a model, choosing θ, and MultiAct generation driven by a
+// deviation scorer (the evaluator wrapper is in paramgate_eval.cpp).
+#include <cmath>
+#include <vector>
+
+#include "paramgate/action_detail.h"
+#include "model/model.h"
+#include "paramgate/paramgate.h"
+
+using namespace multiact;
+
+namespace {
+
+void fill_token(const action_token& a, multiact_action_token* o) {
+    std::snprintf(o->word, sizeof o->word, "%s", a.word.c_str());
+    o->index = a.index;
+    o->word_index = a.word_index;
+    o->cls = a.cls;
+}
+
+multiact_status copy_tokens(const std::vector<action_token>& v, multiact_action_token* out, int32_t max_out, int32_t* n_out,
+                      multiact_error* err) {
+    if (max_out > 0 && !out) return fail(err, MULTIACT_ERR_INVALID_ARG, "action tokens: null output with max_out %d", (int)max_out);
+    *n_out = (int32_t)v.size();
+    for (int32_t i = 0; i < max_out && i < (int32_t)v.size(); i++) fill_token(v[(size_t)i], &out[i]);
+    return MULTIACT_OK;
+}
+
+}  // namespace
+
+extern "C" const char* multiact_token_class_name(int32_t cls) { return token_class_name(cls); }
+
+extern "C" multiact_status multiact_action_tokens(const multiact_model* model, const char* prompt, multiact_action_token* out, int32_t max_out,
+                                      int32_t* n_out, multiact_error* err) {
+    if (!model || !prompt || !n_out) return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_action_tokens: null model, prompt or n_out");
+    std::vector<action_token> v;
+    multiact_status st = action_tokens(model->tok, prompt, &v, err);
+    if (st != MULTIACT_OK) return st;
+    return copy_tokens(v, out, max_out, n_out, err);
+}
+
+extern "C" multiact_status multiact_prompt_word_classes(const multiact_model* model, const char* prompt, multiact_action_token* out,
+                                            int32_t max_out, int32_t* n_out, multiact_error* err) {
+    if (!model || !prompt || !n_out)
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_prompt_word_classes: null model, prompt or n_out");
+    std::vector<action_token> v;
+    multiact_status st = prompt_words(model->tok, prompt, &v, err);
+    if (st != MULTIACT_OK) return st;
+    return copy_tokens(v, out, max_out, n_out, err);
+}
+
+extern "C" multiact_paramgate* multiact_paramgate_load(const char* path, const multiact_model* model, multiact_error* err) {
+    if (!path || !model) {
+        fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_paramgate_load: null path or model");
+        return nullptr;
+    }
+    multiact_paramgate* g = new (std::nothrow) multiact_paramgate;
+    if (!g) {
+        fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "multiact_paramgate_load: out of memory");
+        return nullptr;
+    }
+    multiact_status st = paramgate_read_file(path, &g->rules, err);
+    if (st == MULTIACT_OK && g->rules.model_hash != model->file_hash)
+        st = fail(err, MULTIACT_ERR_MODEL,
+                  "paramgate '%s' was calibrated for the model with hash %016llx, but this model's hash is %016llx "
+                  "(run multiact calibrate for this model)",
+                  path, (unsigned long long)g->rules.model_hash, (unsigned long long)model->file_hash);
+    if (st == MULTIACT_OK && g->rules.dim != model->bert.hp.dim)
+        st = fail(err, MULTIACT_ERR_MODEL, "paramgate '%s' holds [CLS] embeddings of width %d, the model's text encoder has %d",
+                  path, (int)g->rules.dim, (int)model->bert.hp.dim);
+    if (st == MULTIACT_OK && !g->rules.layers.empty()) {
+        for (int32_t l : g->rules.layers)
+            if (l >= model->mdm.hp.n_layers)
+                st = fail(err, MULTIACT_ERR_MODEL, "paramgate '%s' uses layer %d; the model has %d decoder layers", path,
+                          (int)l, (int)model->mdm.hp.n_layers);
+    }
+    if (st != MULTIACT_OK) {
+        delete g;
+        return nullptr;
+    }
+    return g;
+}
+
+extern "C" void multiact_paramgate_free(multiact_paramgate* gate) { delete gate; }
+
+extern "C" multiact_status multiact_paramgate_get_info(const multiact_paramgate* gate, multiact_paramgate_info* info) {
+    if (!gate || !info) return MULTIACT_ERR_INVALID_ARG;
+    const paramgate_rules& r = gate->rules;
+    *info = multiact_paramgate_info{};
+    info->model_hash = r.model_hash;
+    info->token_mode = (int32_t)r.token_mode;
+    info->keep_backbone = r.keep_backbone ? 1 : 0;
+    info->eta = r.eta;
+    info->iters = r.iters;
+    info->n_layers = (int32_t)r.layers.size();
+    info->n_steps = (int32_t)r.steps.size();
+    for (size_t i = 0; i < r.layers.size() && i < MULTIACT_PARAMGATE_MAX_SET; i++) info->layers[i] = r.layers[i];
+    for (size_t i = 0; i < r.steps.size() && i < MULTIACT_PARAMGATE_MAX_SET; i++) info->steps[i] = r.steps[i];
+    for (size_t i = 0; i < r.kappa.size() && i < MULTIACT_PARAMGATE_MAX_SET; i++) info->kappa[i] = r.kappa[i];
+    info->n_refs = r.n_refs();
+    info->dim = r.dim;
+    return MULTIACT_OK;
+}
+
+extern "C" multiact_status multiact_paramgate_choose(multiact_session* session, const multiact_paramgate* gate, const char* prompt,
+                                         float backbone_err, uint64_t seed, int32_t max_candidates,
+                                         multiact_paramgate_choice* out, multiact_error* err) {
+    if (!session || !gate || !prompt || !out)
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_paramgate_choose: null session, gate, prompt or output");
+    if (!std::isfinite(backbone_err))
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_paramgate_choose: backbone err %g is not finite", (double)backbone_err);
+    if (max_candidates < 1 || max_candidates > MULTIACT_MAX_CANDIDATES)
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_paramgate_choose: max_candidates %d outside 1..%d", (int)max_candidates,
+                    MULTIACT_MAX_CANDIDATES);
+    const multiact_model* m = session->model;
+    const paramgate_rules& r = gate->rules;
+    if (r.dim != m->bert.hp.dim)
+        return fail(err, MULTIACT_ERR_MODEL, "paramgate [CLS] width %d differs from the model's %d", (int)r.dim,
+                    (int)m->bert.hp.dim);
+    *out = multiact_paramgate_choice{};
+    // ℓ: the best layer of the nearest reference prompt by [CLS] distance.
+    int32_t n_tok = 0;
+    multiact_tokenize(m, prompt, nullptr, nullptr, 0, &n_tok, nullptr);
+    if (n_tok < 1) return fail(err, MULTIACT_ERR_TEXT, "multiact_paramgate_choose: prompt has no tokens");
+    std::vector<float> hidden((size_t)n_tok * (size_t)r.dim);
+    multiact_status st = multiact_encode_text(session, prompt, hidden.data(), n_tok, &n_tok, err);
+    if (st != MULTIACT_OK) return st;
+    out->neighbour = paramgate_nearest(r, hidden.data(), &out->neighbour_dist);
+    out->layer = out->neighbour >= 0 ? r.ref_layer[(size_t)out->neighbour] : r.layers[0];
+    out->neighbour_prompt = out->neighbour >= 0 ? r.ref_prompts[(size_t)out->neighbour].c_str() : "";
+    // t̂: the backbone error through the thresholds.
+    out->backbone_err = backbone_err;
+    out->tstop = paramgate_step(r, backbone_err);
+    out->eta = r.eta;
+    out->iters = r.iters;
+    // m: the action-detail pick.
+    std::vector<action_token> cands;
+    if ((st = action_tokens(m->tok, prompt, &cands, err)) != MULTIACT_OK) return st;
+    out->n_candidates = (int32_t)std::min(cands.size(), (size_t)MULTIACT_MAX_CANDIDATES);
+    for (int32_t i = 0; i < out->n_candidates; i++) fill_token(cands[(size_t)i], &out->candidates[i]);
+    out->pick = out->n_candidates > 0 ? action_detail_pick(seed, std::min(out->n_candidates, max_candidates)) : -1;
+    out->token = out->pick >= 0 ? out->candidates[out->pick].index : -1;
+    return MULTIACT_OK;
+}
+
+extern "C" multiact_multiact_params multiact_multiact_default_params(void) {
+    multiact_multiact_params p;
+    p.token_mode = -1;
+    p.keep_backbone = 0;
+    p.max_candidates = 4;
+    return p;
+}
+
+namespace multiact {
+
+multiact_status generate_multiact(multiact_session* session, const deviation_scorer& scorer, const multiact_paramgate* gate,
+                            const char* prompt, uint64_t seed, const multiact_generate_params* params,
+                            const multiact_multiact_params* mp_in, float* features, float* joints, multiact_multiact_report* report,
+                            multiact_error* err) {
+    if (!session || !scorer.fn || !gate || !prompt || !params)
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_generate_multiact: null session, evaluator, gate, prompt or params");
+    const multiact_multiact_params mp = mp_in ? *mp_in : multiact_multiact_default_params();
+    const int32_t mode = mp.token_mode < 0 ? (int32_t)gate->rules.token_mode : mp.token_mode;
+    if (mode != MULTIACT_TOKEN_MODE_ACTION_DETAIL && mode != MULTIACT_TOKEN_MODE_TTS)
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_generate_multiact: token mode %d unknown", (int)mode);
+    if (mp.max_candidates < 1 || mp.max_candidates > MULTIACT_MAX_CANDIDATES)
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_generate_multiact: max_candidates %d outside 1..%d",
+                    (int)mp.max_candidates, MULTIACT_MAX_CANDIDATES);
+    const int32_t T = params->n_frames, F = MULTIACT_N_FEATURES, J = MULTIACT_N_JOINTS * 3;
+    if (T < 1 || T > session->params.max_frames)
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_generate_multiact: n_frames %d outside 1..%d", (int)T,
+                    (int)session->params.max_frames);
+    multiact_multiact_report rep{};
+    rep.token_mode = mode;
+    // 1. The backbone motion and its err (→ t̂, and a candidate when kept).
+    std::vector<float> bf((size_t)T * F), bj((size_t)T * J);
+    multiact_status st = multiact_generate(session, &prompt, &seed, 1, params, bf.data(), bj.data(), err);
+    if (st != MULTIACT_OK) return st;
+    if ((st = scorer.fn(scorer.user, &prompt, bf.data(), 1, T, &rep.backbone, err)) != MULTIACT_OK) return st;
+    // 2. θ.
+    if ((st = multiact_paramgate_choose(session, gate, prompt, rep.backbone.dual, seed, mp.max_candidates, &rep.choice, err)) !=
+        MULTIACT_OK)
+        return st;
+    const multiact_paramgate_choice& ch = rep.choice;
+    std::vector<int32_t> toks;
+    if (mode == MULTIACT_TOKEN_MODE_TTS)
+        for (int32_t i = 0; i < ch.n_candidates && i < mp.max_candidates; i++) toks.push_back(ch.candidates[i].index);
+    else if (ch.pick >= 0)
+        toks.push_back(ch.token);
+    const int32_t n = (int32_t)toks.size();
+    rep.winner = -1;
+    rep.err = rep.backbone.dual;
+    const float* out_f = bf.data();
+    const float* out_j = bj.data();
+    std::vector<float> gf, gj;
+    if (n > 0) {
+        if (n > session->params.max_batch)
+            return fail(err, MULTIACT_ERR_INVALID_ARG,
+                        "multiact_generate_multiact: %d candidate tokens run as one batch but the session has max_batch %d",
+                        (int)n, (int)session->params.max_batch);
+        if (ch.layer > session->params.max_guided_layer)
+            return fail(err, MULTIACT_ERR_INVALID_ARG,
+                        "multiact_generate_multiact: ParamGate chose layer %d; the session has max_guided_layer %d",
+                        (int)ch.layer, (int)session->params.max_guided_layer);
+        // 3. One guided generation per candidate token, same seed, one batch.
+        multiact_guidance_params gd = multiact_guidance_default_params();
+        gd.mode = MULTIACT_MODE_FIXED;
+        gd.layer = ch.layer;
+        gd.tstop = ch.tstop;
+        gd.eta = ch.eta;
+        gd.iters = ch.iters;
+        gd.n_tokens = 1;
+        gd.sample_tokens = toks.data();
+        std::vector<const char*> prompts((size_t)n, prompt);
+        std::vector<uint64_t> seeds((size_t)n, seed);
+        gf.resize((size_t)n * T * F);
+        gj.resize((size_t)n * T * J);
+        st = multiact_generate_guided(session, prompts.data(), seeds.data(), n, params, &gd, gf.data(), gj.data(), err);
+        if (st != MULTIACT_OK) return st;
+        if ((st = scorer.fn(scorer.user, prompts.data(), gf.data(), n, T, rep.tried, err)) != MULTIACT_OK) return st;
+        rep.n_tried = n;
+        int32_t w = 0;
+        for (int32_t i = 0; i < n; i++) {
+            rep.tried_tokens[i] = toks[(size_t)i];
+            if (rep.tried[i].dual < rep.tried[w].dual) w = i;  // first on ties
+        }
+        if (!(mp.keep_backbone && rep.backbone.dual < rep.tried[w].dual)) {
+            rep.winner = w;
+            rep.err = rep.tried[w].dual;
+            out_f = gf.data() + (size_t)w * T * F;
+            out_j = gj.data() + (size_t)w * T * J;
+            rep.choice.token = toks[(size_t)w];
+            for (int32_t i = 0; i < ch.n_candidates; i++)
+                if (ch.candidates[i].index == toks[(size_t)w]) rep.choice.pick = i;
+        }
+    }
+    if (features) std::memcpy(features, out_f, sizeof(float) * (size_t)T * F);
+    if (joints) std::memcpy(joints, out_j, sizeof(float) * (size_t)T * J);
+    if (report) *report = rep;
+    return MULTIACT_OK;
+}
+
+}  // namespace multiact
