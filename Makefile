@@ -132,7 +132,7 @@ bench: $(BENCH_BIN) $(CLI) fixtures
 bench-quality: $(CLI)
 	$(PY) world/detect.py --validate --out $(BUILD)/world/detect_validation.json
 	$(PY) world/bench_quality.py --cli $(CLI) --out $(BUILD)/world/bench_quality --sweep \
-	    --paramgate models/paramgate_paper_phi.bin --calib-report models/calib_report_paper_phi.txt
+	    --paramgate models/paramgate_paper_phi.mact --calib-report models/calib_report_paper_phi.txt
 	$(PY) world/bench_quality.py --cli $(CLI) --out $(BUILD)/world/bench_quality_calibrated --sweep --etas calibrated \
 	    --modes backbone,fixed,multiact-ad,multiact-tts
 

@@ -1,4 +1,4 @@
-// test_paramgate.cpp — ParamGate: the rules blob and its errors, ERM
+// test_paramgate.cpp — ParamGate: the rules file (.mact) and its errors, ERM
 // thresholds against exhaustive search and hand-made cuts, nearest neighbour,
 // cross-validation on a dataset with a known answer, action-detail tokens,
 // and test-time scaling on the small MDM twin.
@@ -6,13 +6,16 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <random>
 #include <string>
+#include <unistd.h>
 #include <vector>
 
 #include "paramgate/action_detail.h"
 #include "core/common.h"
 #include "io/mact.h"
+#include "io/mact_write.h"
 #include "paramgate/paramgate.h"
 #include "../examples/cli/calib/paramgate_fit.h"
 #include "test_util.h"
@@ -46,10 +49,58 @@ std::vector<uint8_t> blob_of(const paramgate_rules& g) {
     return b;
 }
 
-// Re-seals a hand-edited payload so that only the edited field is wrong.
+// The rules file written here key by key (the format as docs/paramgate_format.md
+// lists it), leaving out `skip` so that a test can add a wrong version of it.
+mact_writer rules_writer(const paramgate_rules& g, const std::string& skip = "") {
+    mact_writer w;
+    auto want = [&](const char* k) { return skip != k; };
+    if (want("general.architecture")) w.add_str("general.architecture", "multiact_paramgate");
+    if (want("paramgate.version")) w.add_u32("paramgate.version", 1);
+    if (want("paramgate.model_hash")) w.add_u64("paramgate.model_hash", g.model_hash);
+    if (want("paramgate.token_mode")) w.add_u32("paramgate.token_mode", g.token_mode);
+    if (want("paramgate.keep_backbone")) w.add_bool("paramgate.keep_backbone", g.keep_backbone);
+    if (want("paramgate.eta")) w.add_f32("paramgate.eta", g.eta);
+    if (want("paramgate.iters")) w.add_u32("paramgate.iters", (uint32_t)g.iters);
+    if (want("paramgate.layers")) w.add_i32_array("paramgate.layers", g.layers);
+    if (want("paramgate.steps")) w.add_i32_array("paramgate.steps", g.steps);
+    if (want("paramgate.kappa")) w.add_f32_array("paramgate.kappa", g.kappa);
+    if (want("paramgate.dim")) w.add_u32("paramgate.dim", (uint32_t)g.dim);
+    if (want("paramgate.ref_layers")) w.add_i32_array("paramgate.ref_layers", g.ref_layer);
+    if (want("paramgate.ref_prompts")) w.add_str_array("paramgate.ref_prompts", g.ref_prompts);
+    if (want("paramgate.ref_emb") && g.n_refs() > 0)
+        w.add_tensor("paramgate.ref_emb", TYPE_F16, {(int64_t)g.n_refs(), (int64_t)g.dim}, g.ref_emb.data(), g.ref_emb.size() * 2);
+    return w;
+}
+
+std::vector<uint8_t> bytes_of(const mact_writer& w) {
+    std::vector<uint8_t> b;
+    multiact_error err{};
+    REQUIRE_MESSAGE(w.serialize(&b, &err) == MULTIACT_OK, err.message);
+    return b;
+}
+
+// Re-seals a hand-edited file (its size and CRC) so that only the edited bytes are wrong.
 void reseal(std::vector<uint8_t>* b) {
-    const uint32_t crc = crc32_update(0, b->data() + PARAMGATE_HEADER, b->size() - PARAMGATE_HEADER);
-    for (int i = 0; i < 4; i++) (*b)[24 + (size_t)i] = (uint8_t)(crc >> (8 * i));
+    const uint64_t size = b->size();
+    for (int i = 0; i < 8; i++) (*b)[48 + (size_t)i] = (uint8_t)(size >> (8 * i));
+    const uint32_t crc = crc32_update(0, b->data() + 64, b->size() - 64);
+    for (int i = 0; i < 4; i++) (*b)[56 + (size_t)i] = (uint8_t)(crc >> (8 * i));
+}
+
+// Offset of the first byte after `key`'s name in the tables (its u32 value type).
+size_t after_key(const std::vector<uint8_t>& b, const std::string& key) {
+    for (size_t i = 64; i + 4 + key.size() <= b.size(); i++)
+        if ((size_t)b[i] == key.size() && b[i + 1] == 0 && b[i + 2] == 0 && b[i + 3] == 0 &&
+            std::memcmp(&b[i + 4], key.data(), key.size()) == 0)
+            return i + 4 + key.size();
+    FAIL("key not found: ", key);
+    return 0;
+}
+
+multiact_status parse(const std::vector<uint8_t>& b, multiact_error* err) {
+    paramgate_rules r;
+    *err = multiact_error{};
+    return paramgate_parse(b.data(), b.size(), &r, err);
 }
 
 bool has(const multiact_error& e, const char* s) { return std::string(e.message).find(s) != std::string::npos; }
@@ -74,7 +125,7 @@ int32_t brute_force_3(const std::vector<float>& x, const std::vector<int32_t>& l
 
 }  // namespace
 
-TEST_CASE("paramgate blob: round trip keeps every field") {
+TEST_CASE("paramgate rules file: round trip keeps every field") {
     const paramgate_rules g = sample_rules();
     const std::vector<uint8_t> b = blob_of(g);
     paramgate_rules r;
@@ -88,33 +139,71 @@ TEST_CASE("paramgate blob: round trip keeps every field") {
     CHECK(r.layers == g.layers);
     CHECK(r.steps == g.steps);
     CHECK(r.kappa == g.kappa);
+    CHECK(r.dim == 16);
     CHECK(r.ref_prompts == g.ref_prompts);
     CHECK(r.ref_layer == g.ref_layer);
     CHECK(r.ref_emb == g.ref_emb);
+    CHECK(blob_of(r) == b);
     // f16 storage: within half an f16 ulp of the original embedding.
     std::vector<float> e(16), q(16);
     for (int32_t i = 0; i < 16; i++) e[(size_t)i] = std::sin(0.7f * (float)(i + 1) * 2.0f);
     r.reference(1, q.data());
     for (int32_t i = 0; i < 16; i++)
         CHECK(std::fabs(q[(size_t)i] - e[(size_t)i]) <= std::ldexp(std::fabs(e[(size_t)i]), -11) + 1e-7f);
-    // Header + payload: 32 + 16 (mode..iters) + 4+12 + 4+12 + 8 + 8 + refs + 3·16 halves.
-    size_t refs = 0;
-    for (const auto& p : g.ref_prompts) refs += 8 + p.size();
-    CHECK(b.size() == 32 + 16 + 16 + 16 + 8 + 8 + refs + 96);
+    // The library writes exactly the key list of the format (rules_writer here).
+    CHECK(bytes_of(rules_writer(g)) == b);
+    // As a container: 13 keys and one f16 tensor [n_refs, dim] holding the halves.
+    mact_file f;
+    REQUIRE(f.open_memory(b.data(), b.size(), true, &err) == MULTIACT_OK);
+    CHECK(f.metadata().size() == 13);
+    REQUIRE(f.tensors().size() == 1);
+    const mact_tensor* t = nullptr;
+    REQUIRE(f.expect("paramgate.ref_emb", {3, 16}, 1u << TYPE_F16, &t, &err) == MULTIACT_OK);
+    CHECK(std::memcmp(t->data, g.ref_emb.data(), 96) == 0);
+    CHECK(b.size() % 64 == 0);
+    CHECK(b.size() < 1024);
+
+    SUBCASE("no references: no tensor; one step: no thresholds") {
+        paramgate_rules h = g;
+        h.ref_prompts.clear();
+        h.ref_layer.clear();
+        h.ref_emb.clear();
+        h.steps = {40};
+        h.kappa.clear();
+        const std::vector<uint8_t> hb = blob_of(h);
+        REQUIRE(paramgate_parse(hb.data(), hb.size(), &r, &err) == MULTIACT_OK);
+        CHECK(r.n_refs() == 0);
+        CHECK(r.dim == 16);
+        CHECK(r.steps == std::vector<int32_t>{40});
+        CHECK(r.kappa.empty());
+        CHECK(paramgate_step(r, 1e9f) == 40);
+        REQUIRE(f.open_memory(hb.data(), hb.size(), true, &err) == MULTIACT_OK);
+        CHECK(f.tensors().empty());
+    }
+    SUBCASE("any alignment of the caller's buffer") {
+        std::vector<uint8_t> shifted(b.size() + 3);
+        std::memcpy(shifted.data() + 3, b.data(), b.size());
+        REQUIRE(paramgate_parse(shifted.data() + 3, b.size(), &r, &err) == MULTIACT_OK);
+        CHECK(r.ref_emb == g.ref_emb);
+    }
 }
 
-TEST_CASE("paramgate blob: corrupt, truncated, wrong version and malformed blobs get clear errors") {
-    const std::vector<uint8_t> good = blob_of(sample_rules());
-    paramgate_rules r;
+TEST_CASE("paramgate rules file: corrupt, truncated, wrong version and malformed files get clear errors") {
+    const paramgate_rules g = sample_rules();
+    const std::vector<uint8_t> good = blob_of(g);
     multiact_error err{};
-    SUBCASE("a flipped payload byte fails the checksum") {
-        std::vector<uint8_t> b = good;
-        b[b.size() - 5] ^= 0x40;
-        CHECK(paramgate_parse(b.data(), b.size(), &r, &err) == MULTIACT_ERR_CHECKSUM);
-        CHECK(has(err, "checksum"));
+    SUBCASE("a flipped byte fails the checksum") {
+        for (size_t at : {(size_t)70, good.size() / 2, good.size() - 40}) {
+            std::vector<uint8_t> b = good;
+            b[at] ^= 0x40;
+            CHECK(parse(b, &err) == MULTIACT_ERR_CHECKSUM);
+            CHECK(has(err, "checksum"));
+        }
     }
     SUBCASE("truncated anywhere") {
-        for (size_t n : {(size_t)0, (size_t)10, (size_t)31, (size_t)32, good.size() / 2, good.size() - 1}) {
+        for (size_t n : {(size_t)0, (size_t)10, (size_t)63, (size_t)64, good.size() / 2, good.size() - 1}) {
+            CAPTURE(n);
+            paramgate_rules r;
             err = multiact_error{};
             CHECK(paramgate_parse(good.data(), n, &r, &err) == MULTIACT_ERR_FORMAT);
             CHECK(has(err, "truncated"));
@@ -123,60 +212,174 @@ TEST_CASE("paramgate blob: corrupt, truncated, wrong version and malformed blobs
     SUBCASE("trailing bytes") {
         std::vector<uint8_t> b = good;
         b.push_back(0);
-        CHECK(paramgate_parse(b.data(), b.size(), &r, &err) == MULTIACT_ERR_FORMAT);
+        CHECK(parse(b, &err) == MULTIACT_ERR_FORMAT);
         CHECK(has(err, "trailing"));
     }
-    SUBCASE("wrong version") {
+    SUBCASE("a newer container version") {
         std::vector<uint8_t> b = good;
         b[4] = 2;
-        CHECK(paramgate_parse(b.data(), b.size(), &r, &err) == MULTIACT_ERR_VERSION);
+        CHECK(parse(b, &err) == MULTIACT_ERR_VERSION);
         CHECK(has(err, "version 2"));
     }
-    SUBCASE("bad magic") {
+    SUBCASE("a newer rules version") {
+        mact_writer w = rules_writer(g, "paramgate.version");
+        w.add_u32("paramgate.version", 2);
+        CHECK(parse(bytes_of(w), &err) == MULTIACT_ERR_VERSION);
+        CHECK(has(err, "rules version 2"));
+    }
+    SUBCASE("bad magic, and the old MAPG blob") {
         std::vector<uint8_t> b = good;
         b[0] = 'X';
-        CHECK(paramgate_parse(b.data(), b.size(), &r, &err) == MULTIACT_ERR_FORMAT);
+        CHECK(parse(b, &err) == MULTIACT_ERR_FORMAT);
         CHECK(has(err, "magic"));
+        std::memcpy(b.data(), "MAPG", 4);
+        CHECK(parse(b, &err) == MULTIACT_ERR_VERSION);
+        CHECK(has(err, "old-format"));
     }
     SUBCASE("a count that exceeds the data, with a valid checksum") {
         std::vector<uint8_t> b = good;
-        // n_refs sits after mode, flags, eta, iters, 1+3 layers, 1+3 steps, 2 kappas, dim.
-        const size_t at = PARAMGATE_HEADER + 16 + 16 + 16 + 8 + 4;
+        const size_t at = after_key(b, "paramgate.ref_prompts") + 8;  // type, element type, then the count
         CHECK(b[at] == 3);
         b[at] = 200;
         reseal(&b);
-        CHECK(paramgate_parse(b.data(), b.size(), &r, &err) == MULTIACT_ERR_FORMAT);
-        CHECK_MESSAGE((has(err, "truncated") || has(err, "exceeds the data")), err.message);
+        CHECK(parse(b, &err) == MULTIACT_ERR_FORMAT);
+        CHECK_MESSAGE((has(err, "runs past the tables") || has(err, "cannot fit")), err.message);
     }
     SUBCASE("decreasing thresholds, with a valid checksum") {
-        paramgate_rules g = sample_rules();
-        std::vector<uint8_t> b = blob_of(g);
+        std::vector<uint8_t> b = good;
+        const size_t at = after_key(b, "paramgate.kappa");
         const float k = 1.0f;  // κ1 = 1 < κ0 = 2.5
-        std::memcpy(&b[PARAMGATE_HEADER + 16 + 16 + 16 + 4], &k, 4);
+        std::memcpy(&b[align_up(at + 16, 8) + 4], &k, 4);
         reseal(&b);
-        CHECK(paramgate_parse(b.data(), b.size(), &r, &err) == MULTIACT_ERR_FORMAT);
+        CHECK(parse(b, &err) == MULTIACT_ERR_FORMAT);
         CHECK(has(err, "thresholds decrease"));
     }
+    SUBCASE("every key is required") {
+        for (const char* k : {"general.architecture", "paramgate.version", "paramgate.model_hash", "paramgate.token_mode",
+                              "paramgate.keep_backbone", "paramgate.eta", "paramgate.iters", "paramgate.layers",
+                              "paramgate.steps", "paramgate.kappa", "paramgate.dim", "paramgate.ref_layers",
+                              "paramgate.ref_prompts", "paramgate.ref_emb"}) {
+            CAPTURE(k);
+            CHECK(parse(bytes_of(rules_writer(g, k)), &err) == MULTIACT_ERR_MODEL);
+            CHECK_MESSAGE(has(err, std::string(k).substr(std::string(k).find('.') + 1).c_str()), err.message);
+        }
+    }
+    SUBCASE("keys of the wrong type") {
+        mact_writer w = rules_writer(g, "paramgate.eta");
+        w.add_u32("paramgate.eta", 1);
+        CHECK(parse(bytes_of(w), &err) == MULTIACT_ERR_MODEL);
+        CHECK(has(err, "'paramgate.eta' is u32, expected f32"));
+        w = rules_writer(g, "paramgate.layers");
+        w.add_f32_array("paramgate.layers", {3, 4, 5});
+        CHECK(parse(bytes_of(w), &err) == MULTIACT_ERR_MODEL);
+        CHECK(has(err, "array of f32, expected an array of i32"));
+        w = rules_writer(g, "paramgate.keep_backbone");
+        w.add_u32("paramgate.keep_backbone", 1);
+        CHECK(parse(bytes_of(w), &err) == MULTIACT_ERR_MODEL);
+        w = rules_writer(g, "paramgate.kappa");
+        w.add_i32_array("paramgate.kappa", {2, 4});
+        CHECK(parse(bytes_of(w), &err) == MULTIACT_ERR_MODEL);
+        CHECK(has(err, "kappa"));
+    }
+    SUBCASE("values out of range") {
+        struct { const char* key; uint32_t v; const char* msg; } cases[] = {
+            {"paramgate.iters", 10001, "iterations"}, {"paramgate.dim", 0, "width 0"},
+            {"paramgate.dim", 4097, "width 4097"},    {"paramgate.token_mode", 2, "token mode 2"},
+        };
+        for (const auto& c : cases) {
+            CAPTURE(c.key);
+            mact_writer w = rules_writer(g, c.key);
+            w.add_u32(c.key, c.v);
+            CHECK(parse(bytes_of(w), &err) == MULTIACT_ERR_FORMAT);
+            CHECK_MESSAGE(has(err, c.msg), err.message);
+        }
+        mact_writer w = rules_writer(g, "paramgate.ref_layers");
+        w.add_i32_array("paramgate.ref_layers", {3, 4});
+        CHECK(parse(bytes_of(w), &err) == MULTIACT_ERR_FORMAT);
+        CHECK(has(err, "3 reference prompts but 2 reference layers"));
+        w = rules_writer(g, "paramgate.layers");
+        w.add_i32_array("paramgate.layers", {3, 4, 64});
+        CHECK(parse(bytes_of(w), &err) == MULTIACT_ERR_FORMAT);
+        CHECK(has(err, "outside 0..63"));
+        w = rules_writer(g, "paramgate.ref_prompts");
+        w.add_str_array("paramgate.ref_prompts", {"a", "b\xc0\xaf", "c"});  // an overlong '/'
+        CHECK(parse(bytes_of(w), &err) == MULTIACT_ERR_FORMAT);
+        CHECK(has(err, "not UTF-8"));
+    }
+    SUBCASE("the embeddings tensor: shape, type, values, and nothing else") {
+        mact_writer w = rules_writer(g, "paramgate.ref_emb");
+        w.add_tensor("paramgate.ref_emb", TYPE_F16, {3, 15}, g.ref_emb.data(), 90);
+        CHECK(parse(bytes_of(w), &err) == MULTIACT_ERR_MODEL);
+        CHECK(has(err, "shape [3, 15]"));
+        std::vector<float> e32(48, 0.5f);
+        w = rules_writer(g, "paramgate.ref_emb");
+        w.add_tensor("paramgate.ref_emb", TYPE_F32, {3, 16}, e32.data(), 192);
+        CHECK(parse(bytes_of(w), &err) == MULTIACT_ERR_MODEL);
+        CHECK(has(err, "stored as f32"));
+        std::vector<uint16_t> nan = g.ref_emb;
+        nan[20] = 0x7e00;
+        w = rules_writer(g, "paramgate.ref_emb");
+        w.add_tensor("paramgate.ref_emb", TYPE_F16, {3, 16}, nan.data(), 96);
+        CHECK(parse(bytes_of(w), &err) == MULTIACT_ERR_FORMAT);
+        CHECK(has(err, "reference 1 embedding has a non-finite value"));
+        w = rules_writer(g);
+        w.add_tensor("extra", TYPE_F32, {1}, e32.data(), 4);
+        CHECK(parse(bytes_of(w), &err) == MULTIACT_ERR_FORMAT);
+        CHECK(has(err, "unexpected tensor 'extra'"));
+        w = rules_writer(g);
+        w.add_u32("paramgate.extra", 1);
+        CHECK(parse(bytes_of(w), &err) == MULTIACT_ERR_FORMAT);
+        CHECK(has(err, "unknown key 'paramgate.extra'"));
+        w = rules_writer(g);
+        w.add_str("general.name", "other namespaces are free");
+        CHECK(parse(bytes_of(w), &err) == MULTIACT_OK);
+    }
     SUBCASE("the writer refuses invalid rules") {
-        paramgate_rules g = sample_rules();
-        g.ref_layer[0] = 7;  // not in S
+        paramgate_rules h = sample_rules();
+        h.ref_layer[0] = 7;  // not in S
         std::vector<uint8_t> b;
-        CHECK(paramgate_serialize(g, &b, &err) == MULTIACT_ERR_FORMAT);
+        CHECK(paramgate_serialize(h, &b, &err) == MULTIACT_ERR_FORMAT);
         CHECK(has(err, "candidate layers"));
-        g = sample_rules();
-        g.steps = {46, 47, 48};
-        CHECK(paramgate_serialize(g, &b, &err) == MULTIACT_ERR_FORMAT);
+        h = sample_rules();
+        h.steps = {46, 47, 48};
+        CHECK(paramgate_serialize(h, &b, &err) == MULTIACT_ERR_FORMAT);
         CHECK(has(err, "decrease"));
+        h = sample_rules();
+        h.ref_prompts[2] = std::string("nul\0inside", 10);
+        CHECK(paramgate_serialize(h, &b, &err) == MULTIACT_ERR_FORMAT);
+        CHECK(has(err, "UTF-8 without NUL"));
     }
 }
 
-TEST_CASE("paramgate blob: the loader checks the model it was calibrated for") {
+TEST_CASE("paramgate rules file: a model is not rules, rules are not a model") {
+    multiact_error err{};
+    paramgate_rules r;
+    const std::string model = multiact_test::fixture("mdm/small_f32.mact");
+    CHECK(paramgate_read_file(model.c_str(), &r, &err) == MULTIACT_ERR_MODEL);
+    CHECK_MESSAGE(has(err, "not a ParamGate rules file: general.architecture is \"mdm_trans_dec\""), err.message);
+    CHECK(has(err, "this is a model"));
+    CHECK(paramgate_read_file(multiact_test::fixture("evaluator/eval_full.mact").c_str(), &r, &err) == MULTIACT_ERR_MODEL);
+    CHECK(has(err, "\"t2m_evaluator\", expected \"multiact_paramgate\""));
+    CHECK(paramgate_read_file(multiact_test::fixture("mact/empty.mact").c_str(), &r, &err) == MULTIACT_ERR_MODEL);
+    CHECK(has(err, "no general.architecture"));
+
+    const std::string path = "/tmp/test_paramgate_kind_" + std::to_string((long long)getpid()) + ".mact";
+    REQUIRE(paramgate_write_file(path.c_str(), sample_rules(), &err) == MULTIACT_OK);
+    CHECK(multiact_model_load(path.c_str(), multiact_model_default_params(), &err) == nullptr);
+    CHECK(err.status == MULTIACT_ERR_MODEL);
+    CHECK_MESSAGE(has(err, "'multiact_paramgate', expected 'mdm_trans_dec'"), err.message);
+    CHECK(multiact_evaluator_load(path.c_str(), multiact_model_default_params(), &err) == nullptr);
+    CHECK(has(err, "not a T2M evaluator"));
+    std::remove(path.c_str());
+}
+
+TEST_CASE("paramgate rules file: the loader checks the model it was calibrated for") {
     multiact_error err{};
     multiact_model* m = multiact_model_load(multiact_test::fixture("mdm/small_f32.mact").c_str(), multiact_model_default_params(), &err);
     REQUIRE_MESSAGE(m, err.message);
     multiact_model_info info{};
     REQUIRE(multiact_model_get_info(m, &info) == MULTIACT_OK);
-    const std::string path = "/tmp/test_paramgate_" + std::to_string((long long)std::rand()) + ".bin";
+    const std::string path = "/tmp/test_paramgate_" + std::to_string((long long)getpid()) + ".mact";
     paramgate_rules g = sample_rules(info.text_dim);
     g.model_hash = info.file_hash;
     REQUIRE(paramgate_write_file(path.c_str(), g, &err) == MULTIACT_OK);
@@ -187,6 +390,7 @@ TEST_CASE("paramgate blob: the loader checks the model it was calibrated for") {
     CHECK(pi.n_refs == 3);
     CHECK(pi.n_steps == 3);
     CHECK(pi.kappa[1] == 4.5f);
+    CHECK(pi.model_hash == info.file_hash);
     multiact_paramgate_free(pg);
 
     g.model_hash = info.file_hash ^ 1;
@@ -201,7 +405,7 @@ TEST_CASE("paramgate blob: the loader checks the model it was calibrated for") {
     CHECK(multiact_paramgate_load(path.c_str(), m, &err) == nullptr);
     CHECK(has(err, "width"));
 
-    CHECK(multiact_paramgate_load("/nonexistent/pg.bin", m, &err) == nullptr);
+    CHECK(multiact_paramgate_load("/nonexistent/pg.mact", m, &err) == nullptr);
     CHECK(err.status == MULTIACT_ERR_IO);
     std::remove(path.c_str());
     multiact_model_free(m);
@@ -603,21 +807,20 @@ TEST_CASE("test-time scaling with the T2M evaluator twin picks the lowest-err ca
     multiact_evaluator_free(ev);
 }
 
-TEST_CASE("paramgate blob: resealed random corruptions are rejected or parse to valid rules, never crash") {
+TEST_CASE("paramgate rules file: resealed random corruptions are rejected or parse to valid rules, never crash") {
     const std::vector<uint8_t> good = blob_of(sample_rules());
     std::mt19937 rng(3);
-    int rejected = 0;
+    int rejected = 0, checksum = 0;
     for (int trial = 0; trial < 3000; trial++) {
         std::vector<uint8_t> b = good;
         const int flips = 1 + (int)(rng() % 4);
-        for (int k = 0; k < flips; k++)
-            b[PARAMGATE_HEADER + rng() % (b.size() - PARAMGATE_HEADER)] = (uint8_t)rng();
-        if (rng() % 4 == 0) b.resize(PARAMGATE_HEADER + rng() % (b.size() - PARAMGATE_HEADER));
-        for (int i = 0; i < 8; i++) b[16 + (size_t)i] = (uint8_t)((uint64_t)(b.size() - PARAMGATE_HEADER) >> (8 * i));
+        for (int k = 0; k < flips; k++) b[64 + rng() % (b.size() - 64)] = (uint8_t)rng();
+        if (rng() % 4 == 0) b.resize(64 + rng() % (b.size() - 64));
         reseal(&b);
         paramgate_rules r;
         multiact_error err{};
         const multiact_status st = paramgate_parse(b.data(), b.size(), &r, &err);
+        checksum += st == MULTIACT_ERR_CHECKSUM;
         if (st != MULTIACT_OK) {
             rejected++;
             CHECK(err.message[0] != '\0');
@@ -625,5 +828,17 @@ TEST_CASE("paramgate blob: resealed random corruptions are rejected or parse to 
             CHECK(paramgate_validate(r, nullptr) == MULTIACT_OK);
         }
     }
-    CHECK(rejected > 1000);
+    MESSAGE("resealed rules corruptions rejected: " << rejected << " of 3000");
+    CHECK(checksum == 0);  // every rejection came from a check of the contents
+    CHECK(rejected > 2000);
+    // The header is outside the CRC: corrupt it too, without resealing.
+    for (int trial = 0; trial < 2000; trial++) {
+        std::vector<uint8_t> b = good;
+        const int flips = 1 + (int)(rng() % 3);
+        for (int k = 0; k < flips; k++) b[rng() % 64] = (uint8_t)rng();
+        paramgate_rules r;
+        multiact_error err{};
+        if (paramgate_parse(b.data(), b.size(), &r, &err) != MULTIACT_OK) CHECK(err.message[0] != '\0');
+        else CHECK(paramgate_validate(r, nullptr) == MULTIACT_OK);
+    }
 }

@@ -392,7 +392,7 @@ def main():
     ap.add_argument("--cli", default=os.path.join(ROOT, "build", "multiact"))
     ap.add_argument("--model", default=os.path.join(ROOT, "models", "demo.mact"))
     ap.add_argument("--evaluator", default=os.path.join(ROOT, "models", "eval.mact"))
-    ap.add_argument("--paramgate", default=os.path.join(ROOT, "models", "paramgate.bin"))
+    ap.add_argument("--paramgate", default=os.path.join(ROOT, "models", "paramgate.mact"))
     ap.add_argument("--fixed", default=None, help="candidate,layer,tstop (default: the calibration report's fixed best θ)")
     ap.add_argument("--calib-report", default=os.path.join(ROOT, "models", "calib_report.txt"))
     ap.add_argument("--out", default=os.path.join(ROOT, "build", "world", "bench_quality"))

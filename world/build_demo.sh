@@ -59,12 +59,12 @@ fi
 stage "ParamGate: φ's step size η for this model, then the calibration (multiact calibrate)"
 # The paper's η = 0.02 was set for its 512-wide MDM. A quick probe on the calibration prompts (one
 # layer, one t̂, two candidate tokens) scores each η by the "fixed best θ" dual MM-dist; the full
-# calibration then runs at the best η (models/paramgate.bin) and at the paper's η
-# (models/paramgate_paper_phi.bin). The benchmark's held-out prompts play no part in this choice.
+# calibration then runs at the best η (models/paramgate.mact) and at the paper's η
+# (models/paramgate_paper_phi.mact). The benchmark's held-out prompts play no part in this choice.
 ETAS=${ETAS:-"0.02 2 20 200 2000"}
 CAL="--model $DEMO --evaluator $EVAL --prompts models/calib_prompts.txt --seeds 2 --frames 120"
-if [ ! -f "$WORK/calib/paramgate.bin" ] || [ "$DEMO" -nt "$WORK/calib/paramgate.bin" ] || \
-   [ "$EVAL" -nt "$WORK/calib/paramgate.bin" ]; then
+if [ ! -f "$WORK/calib/paramgate.mact" ] || [ "$DEMO" -nt "$WORK/calib/paramgate.mact" ] || \
+   [ "$EVAL" -nt "$WORK/calib/paramgate.mact" ]; then
     make -s cli
     BEST=""
     BEST_ERR=""
@@ -86,12 +86,12 @@ if [ ! -f "$WORK/calib/paramgate.bin" ] || [ "$DEMO" -nt "$WORK/calib/paramgate.
         rm -rf "$WORK/calib_eta$E"
         build/multiact calibrate $CAL --out "$WORK/calib_eta$E" --candidates 3 --eta "$E" > "$WORK/calib_eta$E.log"
     done
-    cp "$WORK/calib_eta0.02/paramgate.bin" models/paramgate_paper_phi.bin
+    cp "$WORK/calib_eta0.02/paramgate.mact" models/paramgate_paper_phi.mact
     cp "$WORK/calib_eta0.02.log" models/calib_report_paper_phi.txt
     cp "$WORK/eta_probe.txt" models/eta_probe.txt
     rm -rf "$WORK/calib"
     cp -r "$WORK/calib_eta$BEST" "$WORK/calib"
-    cp "$WORK/calib/paramgate.bin" models/paramgate.bin
+    cp "$WORK/calib/paramgate.mact" models/paramgate.mact
     (echo "φ: η = $BEST (probe: models/eta_probe.txt), r = 18"; cat "$WORK/calib_eta$BEST.log") > models/calib_report.txt
 fi
 

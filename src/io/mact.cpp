@@ -532,6 +532,25 @@ multiact_status mact_file::get_u32(const char* key, uint32_t* v, multiact_error*
     return kv_wrong(err, key, kv, "an unsigned integer");
 }
 
+multiact_status mact_file::get_u64(const char* key, uint64_t* v, multiact_error* err) const {
+    const mact_kv* kv = find_kv(key);
+    if (kv && kv->typ == KV_U64) { *v = rd64(kv->value); return MULTIACT_OK; }
+    if (kv && (kv->typ == KV_U32 || kv->typ == KV_U8 || kv->typ == KV_I32)) {
+        uint32_t x;
+        const multiact_status st = get_u32(key, &x, err);
+        if (st == MULTIACT_OK) *v = x;
+        return st;
+    }
+    return kv_wrong(err, key, kv, "an unsigned integer");
+}
+
+multiact_status mact_file::get_bool(const char* key, bool* v, multiact_error* err) const {
+    const mact_kv* kv = find_kv(key);
+    if (!kv || kv->typ != KV_BOOL) return kv_wrong(err, key, kv, "a bool");
+    *v = kv->value[0] != 0;
+    return MULTIACT_OK;
+}
+
 multiact_status mact_file::get_f32(const char* key, float* v, multiact_error* err) const {
     const mact_kv* kv = find_kv(key);
     if (kv && kv->typ == KV_F32) { std::memcpy(v, kv->value, 4); return MULTIACT_OK; }
@@ -558,6 +577,14 @@ multiact_status mact_file::get_f32_array(const char* key, uint64_t expected_coun
         return fail(err, MULTIACT_ERR_MODEL, "metadata '%s' has %llu values but the model needs %llu", key,
                     (unsigned long long)kv->count, (unsigned long long)expected_count);
     *v = reinterpret_cast<const float*>(kv->value);  // 8-byte aligned by the layout
+    return MULTIACT_OK;
+}
+
+multiact_status mact_file::get_i32_array(const char* key, std::vector<int32_t>* v, multiact_error* err) const {
+    const mact_kv* kv = find_kv(key);
+    if (!kv || kv->typ != KV_ARR || kv->elem != KV_I32) return kv_wrong(err, key, kv, "an array of i32");
+    v->resize((size_t)kv->count);  // the count was bounded by the table bytes in parse()
+    for (uint64_t i = 0; i < kv->count; i++) (*v)[(size_t)i] = (int32_t)rd32(kv->value + 4 * i);
     return MULTIACT_OK;
 }
 

@@ -22,6 +22,7 @@
 // The CRC covers everything after the header; the header fields are checked
 // structurally. A Q8_0 scale that is NaN/Inf makes the file invalid.
 // Memory given to open_memory must be 8-byte aligned (f32 arrays are then aligned).
+// Writers: io/mact_write.h (C++) and weights_converter/mact.py, byte-identical.
 #pragma once
 
 #include <initializer_list>
@@ -82,9 +83,12 @@ public:
 
     // Typed metadata getters: MULTIACT_ERR_MODEL naming the key when absent or of another type.
     multiact_status get_u32(const char* key, uint32_t* v, multiact_error* err) const;   // accepts U32 or I32 >= 0
+    multiact_status get_u64(const char* key, uint64_t* v, multiact_error* err) const;   // accepts U64, U32, U8 or I32 >= 0
+    multiact_status get_bool(const char* key, bool* v, multiact_error* err) const;
     multiact_status get_f32(const char* key, float* v, multiact_error* err) const;      // accepts F32 or F64
     multiact_status get_str(const char* key, std::string* v, multiact_error* err) const;
     multiact_status get_f32_array(const char* key, uint64_t expected_count, const float** v, multiact_error* err) const;
+    multiact_status get_i32_array(const char* key, std::vector<int32_t>* v, multiact_error* err) const;
     multiact_status get_str_array(const char* key, std::vector<std::string>* v, multiact_error* err) const;
 
     // The tensor `name` must exist with exactly this shape and a type in

@@ -1,68 +1,90 @@
-// paramgate.cpp — the ParamGate rules blob: writer, validating reader, and the
-// two table look-ups (t̂ by thresholds, ℓ by nearest [CLS] neighbour).
+// paramgate.cpp — the ParamGate rules as a .mact file (keys in paramgate.h):
+// writer, validating reader, and the two table look-ups (t̂ by thresholds, ℓ
+// by nearest [CLS] neighbour).
 #include "paramgate/paramgate.h"
 
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 
 #include "io/mact.h"
+#include "io/mact_write.h"
 #include "io/npy.h"
 
 namespace multiact {
 
 namespace {
 
-constexpr char MAGIC[4] = {'M', 'A', 'P', 'G'};
+// Every paramgate.* key a version-1 rules file has; any other paramgate.* key is refused.
+const char* const KEYS[] = {"paramgate.version",  "paramgate.model_hash", "paramgate.token_mode", "paramgate.keep_backbone",
+                            "paramgate.eta",      "paramgate.iters",      "paramgate.layers",     "paramgate.steps",
+                            "paramgate.kappa",    "paramgate.dim",        "paramgate.ref_layers", "paramgate.ref_prompts"};
+constexpr char EMB[] = "paramgate.ref_emb";
 
-void put_u32(std::vector<uint8_t>* b, uint32_t v) {
-    for (int i = 0; i < 4; i++) b->push_back((uint8_t)(v >> (8 * i)));
-}
-void put_u64(std::vector<uint8_t>* b, uint64_t v) {
-    for (int i = 0; i < 8; i++) b->push_back((uint8_t)(v >> (8 * i)));
-}
-void put_f32(std::vector<uint8_t>* b, float f) {
-    uint32_t v;
-    std::memcpy(&v, &f, 4);
-    put_u32(b, v);
-}
-
-// Bounds-checked little-endian cursor over the payload.
-struct reader {
-    const uint8_t* p;
-    size_t n, at = 0;
-    bool take(size_t k, const uint8_t** q) {
-        if (k > n - at) return false;
-        *q = p + at;
-        at += k;
-        return true;
+// The rules a validated container holds; every key is checked for presence, type and range.
+multiact_status rules_from(const mact_file& f, paramgate_rules* out, multiact_error* err) {
+    std::string arch;
+    const mact_kv* ak = f.find_kv("general.architecture");
+    if (!ak || ak->typ != KV_STR)
+        return fail(err, MULTIACT_ERR_MODEL, "not a ParamGate rules file: no general.architecture string (expected \"%s\")",
+                    PARAMGATE_ARCH);
+    f.get_str("general.architecture", &arch, nullptr);
+    if (arch != PARAMGATE_ARCH)
+        return fail(err, MULTIACT_ERR_MODEL,
+                    "not a ParamGate rules file: general.architecture is \"%s\", expected \"%s\"%s", arch.c_str(),
+                    PARAMGATE_ARCH, arch == "mdm_trans_dec" ? " (this is a model: pass it as the model)" : "");
+    for (const mact_kv& kv : f.metadata()) {
+        if (kv.key.compare(0, 10, "paramgate.") != 0) continue;
+        bool known = false;
+        for (const char* k : KEYS) known = known || kv.key == k;
+        if (!known) return fail(err, MULTIACT_ERR_FORMAT, "paramgate rules: unknown key '%s'", kv.key.c_str());
     }
-    bool u32(uint32_t* v) {
-        const uint8_t* q;
-        if (!take(4, &q)) return false;
-        *v = (uint32_t)q[0] | (uint32_t)q[1] << 8 | (uint32_t)q[2] << 16 | (uint32_t)q[3] << 24;
-        return true;
+    uint32_t version = 0, iters = 0, dim = 0;
+    multiact_status st = f.get_u32("paramgate.version", &version, err);
+    if (st != MULTIACT_OK) return st;
+    if (version != PARAMGATE_VERSION)
+        return fail(err, MULTIACT_ERR_VERSION, "paramgate rules version %u; this build reads version %u", version,
+                    PARAMGATE_VERSION);
+    paramgate_rules g;
+    if ((st = f.get_u64("paramgate.model_hash", &g.model_hash, err)) != MULTIACT_OK ||
+        (st = f.get_u32("paramgate.token_mode", &g.token_mode, err)) != MULTIACT_OK ||
+        (st = f.get_bool("paramgate.keep_backbone", &g.keep_backbone, err)) != MULTIACT_OK ||
+        (st = f.get_f32("paramgate.eta", &g.eta, err)) != MULTIACT_OK ||
+        (st = f.get_u32("paramgate.iters", &iters, err)) != MULTIACT_OK ||
+        (st = f.get_i32_array("paramgate.layers", &g.layers, err)) != MULTIACT_OK ||
+        (st = f.get_i32_array("paramgate.steps", &g.steps, err)) != MULTIACT_OK ||
+        (st = f.get_u32("paramgate.dim", &dim, err)) != MULTIACT_OK ||
+        (st = f.get_i32_array("paramgate.ref_layers", &g.ref_layer, err)) != MULTIACT_OK ||
+        (st = f.get_str_array("paramgate.ref_prompts", &g.ref_prompts, err)) != MULTIACT_OK)
+        return st;
+    if (iters > 10000) return fail(err, MULTIACT_ERR_FORMAT, "paramgate rules: r = %u iterations out of range", iters);
+    g.iters = (int32_t)iters;
+    const mact_kv* kk = f.find_kv("paramgate.kappa");
+    if (!kk || kk->typ != KV_ARR || kk->elem != KV_F32)
+        return fail(err, MULTIACT_ERR_MODEL, "paramgate rules: 'paramgate.kappa' %s", kk ? "is not an array of f32" : "is missing");
+    g.kappa.resize((size_t)kk->count);  // bounded by the table bytes
+    if (kk->count) std::memcpy(g.kappa.data(), kk->value, (size_t)kk->count * 4);
+    if (dim < 1 || dim > 4096) return fail(err, MULTIACT_ERR_FORMAT, "paramgate rules: embedding width %u outside 1..4096", dim);
+    g.dim = (int32_t)dim;
+    const size_t n = g.ref_prompts.size();
+    if (n > 65536) return fail(err, MULTIACT_ERR_FORMAT, "paramgate rules: %zu references (at most 65536)", n);
+    if (g.ref_layer.size() != n)
+        return fail(err, MULTIACT_ERR_FORMAT, "paramgate rules: %zu reference prompts but %zu reference layers", n,
+                    g.ref_layer.size());
+    for (const mact_tensor& t : f.tensors())
+        if (t.name != EMB || !n)
+            return fail(err, MULTIACT_ERR_FORMAT, "paramgate rules: unexpected tensor '%s'", t.name.c_str());
+    if (n) {
+        const mact_tensor* t = nullptr;
+        if ((st = f.expect(EMB, {(int64_t)n, (int64_t)dim}, 1u << TYPE_F16, &t, err)) != MULTIACT_OK) return st;
+        const uint8_t* q = static_cast<const uint8_t*>(t->data);
+        g.ref_emb.resize(n * dim);
+        for (size_t i = 0; i < g.ref_emb.size(); i++) g.ref_emb[i] = (uint16_t)(q[2 * i] | q[2 * i + 1] << 8);
     }
-    bool i32(int32_t* v) {
-        uint32_t u;
-        if (!u32(&u)) return false;
-        std::memcpy(v, &u, 4);
-        return true;
-    }
-    bool f32(float* v) {
-        uint32_t u;
-        if (!u32(&u)) return false;
-        std::memcpy(v, &u, 4);
-        return true;
-    }
-};
-
-uint64_t get_u64(const uint8_t* q) {
-    uint64_t v = 0;
-    for (int i = 0; i < 8; i++) v |= (uint64_t)q[i] << (8 * i);
-    return v;
-}
-uint32_t get_u32(const uint8_t* q) {
-    return (uint32_t)q[0] | (uint32_t)q[1] << 8 | (uint32_t)q[2] << 16 | (uint32_t)q[3] << 24;
+    if ((st = paramgate_validate(g, err)) != MULTIACT_OK) return st;
+    *out = std::move(g);
+    return MULTIACT_OK;
 }
 
 }  // namespace
@@ -122,6 +144,9 @@ multiact_status paramgate_validate(const paramgate_rules& g, multiact_error* err
                         (int)g.ref_layer[r]);
         if (g.ref_prompts[r].size() > 4096)
             return fail(err, MULTIACT_ERR_FORMAT, "paramgate: reference %zu prompt longer than 4096 bytes", r);
+        if (!utf8_valid(g.ref_prompts[r].data(), g.ref_prompts[r].size()) ||
+            std::memchr(g.ref_prompts[r].data(), 0, g.ref_prompts[r].size()))
+            return fail(err, MULTIACT_ERR_FORMAT, "paramgate: reference %zu prompt is not UTF-8 without NUL", r);
         for (int32_t i = 0; i < g.dim; i++)
             if ((g.ref_emb[r * (size_t)g.dim + (size_t)i] & 0x7c00u) == 0x7c00u)
                 return fail(err, MULTIACT_ERR_FORMAT, "paramgate: reference %zu embedding has a non-finite value", r);
@@ -132,112 +157,49 @@ multiact_status paramgate_validate(const paramgate_rules& g, multiact_error* err
 multiact_status paramgate_serialize(const paramgate_rules& g, std::vector<uint8_t>* out, multiact_error* err) {
     multiact_status st = paramgate_validate(g, err);
     if (st != MULTIACT_OK) return st;
-    std::vector<uint8_t> p;
-    put_u32(&p, g.token_mode);
-    put_u32(&p, g.keep_backbone ? 1u : 0u);
-    put_f32(&p, g.eta);
-    put_u32(&p, (uint32_t)g.iters);
-    put_u32(&p, (uint32_t)g.layers.size());
-    for (int32_t l : g.layers) put_u32(&p, (uint32_t)l);
-    put_u32(&p, (uint32_t)g.steps.size());
-    for (int32_t t : g.steps) put_u32(&p, (uint32_t)t);
-    for (float k : g.kappa) put_f32(&p, k);
-    put_u32(&p, (uint32_t)g.dim);
-    put_u32(&p, (uint32_t)g.ref_prompts.size());
-    for (size_t r = 0; r < g.ref_prompts.size(); r++) {
-        put_u32(&p, (uint32_t)g.ref_layer[r]);
-        put_u32(&p, (uint32_t)g.ref_prompts[r].size());
-        for (char c : g.ref_prompts[r]) p.push_back((uint8_t)c);
-    }
-    for (uint16_t h : g.ref_emb) p.push_back((uint8_t)(h & 0xff)), p.push_back((uint8_t)(h >> 8));
-    out->clear();
-    out->reserve(PARAMGATE_HEADER + p.size());
-    for (char c : MAGIC) out->push_back((uint8_t)c);
-    put_u32(out, PARAMGATE_VERSION);
-    put_u64(out, g.model_hash);
-    put_u64(out, (uint64_t)p.size());
-    put_u32(out, crc32_update(0, p.data(), p.size()));
-    put_u32(out, 0);
-    out->resize(PARAMGATE_HEADER + p.size());
-    if (!p.empty()) std::memcpy(out->data() + PARAMGATE_HEADER, p.data(), p.size());
-    return MULTIACT_OK;
+    mact_writer w;
+    w.add_str("general.architecture", PARAMGATE_ARCH);
+    w.add_u32("paramgate.version", PARAMGATE_VERSION);
+    w.add_u64("paramgate.model_hash", g.model_hash);
+    w.add_u32("paramgate.token_mode", g.token_mode);
+    w.add_bool("paramgate.keep_backbone", g.keep_backbone);
+    w.add_f32("paramgate.eta", g.eta);
+    w.add_u32("paramgate.iters", (uint32_t)g.iters);
+    w.add_i32_array("paramgate.layers", g.layers);
+    w.add_i32_array("paramgate.steps", g.steps);
+    w.add_f32_array("paramgate.kappa", g.kappa);
+    w.add_u32("paramgate.dim", (uint32_t)g.dim);
+    w.add_i32_array("paramgate.ref_layers", g.ref_layer);
+    w.add_str_array("paramgate.ref_prompts", g.ref_prompts);
+    std::vector<uint8_t> emb;
+    emb.reserve(g.ref_emb.size() * 2);
+    for (uint16_t h : g.ref_emb) emb.push_back((uint8_t)(h & 0xff)), emb.push_back((uint8_t)(h >> 8));
+    if (g.n_refs() > 0) w.add_tensor(EMB, TYPE_F16, {(int64_t)g.n_refs(), (int64_t)g.dim}, emb.data(), emb.size());
+    return w.serialize(out, err);
 }
 
 multiact_status paramgate_parse(const void* data, size_t size, paramgate_rules* out, multiact_error* err) {
-    const uint8_t* b = static_cast<const uint8_t*>(data);
-    if (!b || size < PARAMGATE_HEADER)
-        return fail(err, MULTIACT_ERR_FORMAT, "paramgate blob truncated: %zu bytes, the header alone is %zu", size,
-                    PARAMGATE_HEADER);
-    if (std::memcmp(b, MAGIC, 4) != 0) return fail(err, MULTIACT_ERR_FORMAT, "not a paramgate blob (magic is not \"MAPG\")");
-    const uint32_t version = get_u32(b + 4);
-    if (version != PARAMGATE_VERSION)
-        return fail(err, MULTIACT_ERR_VERSION, "paramgate blob version %u; this build reads version %u", version,
-                    PARAMGATE_VERSION);
-    const uint64_t payload = get_u64(b + 16);
-    if (payload != size - PARAMGATE_HEADER)
-        return fail(err, MULTIACT_ERR_FORMAT, "paramgate blob %s: header says %llu payload bytes, the file has %zu",
-                    payload > size - PARAMGATE_HEADER ? "truncated" : "has trailing bytes", (unsigned long long)payload,
-                    size - PARAMGATE_HEADER);
-    if (get_u32(b + 28) != 0) return fail(err, MULTIACT_ERR_FORMAT, "paramgate blob: reserved header field is not 0");
-    const uint32_t crc = crc32_update(0, b + PARAMGATE_HEADER, (size_t)payload);
-    if (crc != get_u32(b + 24))
-        return fail(err, MULTIACT_ERR_CHECKSUM, "paramgate blob checksum mismatch (stored %08x, computed %08x): file is corrupt",
-                    get_u32(b + 24), crc);
-
-    paramgate_rules g;
-    g.model_hash = get_u64(b + 8);
-    reader r{b + PARAMGATE_HEADER, (size_t)payload};
-    uint32_t flags = 0, iters = 0, nl = 0, ns = 0, dim = 0, nref = 0;
-    if (!r.u32(&g.token_mode) || !r.u32(&flags) || !r.f32(&g.eta) || !r.u32(&iters))
-        return fail(err, MULTIACT_ERR_FORMAT, "paramgate blob truncated in φ");
-    if (flags > 1) return fail(err, MULTIACT_ERR_FORMAT, "paramgate blob: unknown flags %08x", flags);
-    g.keep_backbone = flags & 1;
-    if (iters > 10000) return fail(err, MULTIACT_ERR_FORMAT, "paramgate blob: r = %u iterations out of range", iters);
-    g.iters = (int32_t)iters;
-    if (!r.u32(&nl) || nl < 1 || nl > 64) return fail(err, MULTIACT_ERR_FORMAT, "paramgate blob: layer count missing or outside 1..64");
-    g.layers.resize(nl);
-    for (auto& l : g.layers)
-        if (!r.i32(&l)) return fail(err, MULTIACT_ERR_FORMAT, "paramgate blob truncated in the layers");
-    if (!r.u32(&ns) || ns < 1 || ns > 64) return fail(err, MULTIACT_ERR_FORMAT, "paramgate blob: step count missing or outside 1..64");
-    g.steps.resize(ns);
-    for (auto& t : g.steps)
-        if (!r.i32(&t)) return fail(err, MULTIACT_ERR_FORMAT, "paramgate blob truncated in the steps");
-    g.kappa.resize(ns - 1);
-    for (auto& k : g.kappa)
-        if (!r.f32(&k)) return fail(err, MULTIACT_ERR_FORMAT, "paramgate blob truncated in the thresholds");
-    if (!r.u32(&dim) || !r.u32(&nref)) return fail(err, MULTIACT_ERR_FORMAT, "paramgate blob truncated before the references");
-    if (dim < 1 || dim > 4096 || nref > 65536)
-        return fail(err, MULTIACT_ERR_FORMAT, "paramgate blob: %u references of width %u out of range", nref, dim);
-    g.dim = (int32_t)dim;
-    for (uint32_t i = 0; i < nref; i++) {
-        int32_t layer;
-        uint32_t len;
-        const uint8_t* text;
-        if (!r.i32(&layer) || !r.u32(&len))
-            return fail(err, MULTIACT_ERR_FORMAT, "paramgate blob truncated in reference %u", i);
-        if (len > 4096 || !r.take(len, &text))
-            return fail(err, MULTIACT_ERR_FORMAT, "paramgate blob: reference %u prompt length %u exceeds the data", i, len);
-        g.ref_layer.push_back(layer);
-        g.ref_prompts.emplace_back(reinterpret_cast<const char*>(text), len);
+    if (!data || !out) return fail(err, MULTIACT_ERR_INVALID_ARG, "paramgate_parse: null data or output");
+    if (size >= 4 && std::memcmp(data, "MAPG", 4) == 0)
+        return fail(err, MULTIACT_ERR_VERSION,
+                    "an old-format ParamGate blob (magic \"MAPG\"); rules are .mact files now: run multiact calibrate again");
+    // The container reader wants 8-byte aligned memory (its f32 arrays are then aligned).
+    std::vector<uint64_t> copy;
+    if ((uintptr_t)data % 8 != 0) {
+        copy.resize(size / 8 + 1);
+        std::memcpy(copy.data(), data, size);
+        data = copy.data();
     }
-    const uint8_t* emb;
-    uint64_t eb;
-    if (!mul_ok((uint64_t)nref * 2u, dim, &eb) || !r.take((size_t)eb, &emb))
-        return fail(err, MULTIACT_ERR_FORMAT, "paramgate blob truncated in the embeddings (%u x %u halves)", nref, dim);
-    g.ref_emb.resize((size_t)nref * dim);
-    for (size_t i = 0; i < g.ref_emb.size(); i++) g.ref_emb[i] = (uint16_t)(emb[2 * i] | emb[2 * i + 1] << 8);
-    if (r.at != r.n)
-        return fail(err, MULTIACT_ERR_FORMAT, "paramgate blob: %zu bytes after the embeddings", r.n - r.at);
-    multiact_status st = paramgate_validate(g, err);
+    mact_file f;
+    const multiact_status st = f.open_memory(data, size, true, err);
     if (st != MULTIACT_OK) return st;
-    *out = std::move(g);
-    return MULTIACT_OK;
+    return rules_from(f, out, err);
 }
 
 multiact_status paramgate_read_file(const char* path, paramgate_rules* out, multiact_error* err) {
     if (!path) return fail(err, MULTIACT_ERR_INVALID_ARG, "paramgate: null path");
     FILE* f = std::fopen(path, "rb");
-    if (!f) return fail(err, MULTIACT_ERR_IO, "paramgate: cannot open '%s'", path);
+    if (!f) return fail(err, MULTIACT_ERR_IO, "paramgate: cannot open '%s': %s", path, std::strerror(errno));
     std::vector<uint8_t> bytes;
     uint8_t buf[65536];
     size_t k;

@@ -1,24 +1,22 @@
-// paramgate.h — the ParamGate rules blob (multiact.md §4): what the predictors
-// of θ = (m, ℓ, t̂) need at generation time, written by `multiact calibrate`.
+// paramgate.h — the ParamGate rules (docs/paramgate.md): what the predictors of
+// θ = (m, ℓ, t̂) need at generation time, written by `multiact calibrate`.
 //
-// File layout (all integers little-endian, floats IEEE binary32):
-//   header, 32 bytes:
-//     char[4] magic "MAPG"; u32 version (1)
-//     u64 model_hash      multiact_model_info.file_hash of the backbone it was calibrated for
-//     u64 payload_size    bytes after the header; header + payload == file size
-//     u32 crc             CRC-32 (zlib's crc32) of the payload
-//     u32 reserved (0)
-//   payload, read in this order:
-//     u32 token_mode      0 = action-detail, 1 = test-time scaling
-//     u32 flags           bit 0: keep the backbone motion as a candidate; other bits 0
-//     f32 eta; u32 iters  φ = (η, r): η finite and >= 0, r in 0..10000
-//     u32 n_layers (1..64)  i32 layers[n_layers]            S, each 0..63, distinct
-//     u32 n_steps (1..64)   i32 steps[n_steps]              T as t0 > t1 > …, each -1..999
-//     f32 kappa[n_steps - 1]   κ0 <= κ1 <= … (finite): err <= κ0 → t0, κ(i-1) < err <= κ(i) → t(i), else last
-//     u32 dim (1..4096)     u32 n_refs (0..65536)
-//     n_refs references:    i32 best_layer (one of S); u32 text_len (0..4096); text bytes (the prompt)
-//     f16 emb[n_refs][dim]  [CLS] embedding of each reference, IEEE half (finite)
-//   The payload must end exactly after the embeddings.
+// A rules file is a .mact container (io/mact.h) read by the same validated
+// reader as the models; docs/paramgate_format.md lists every key. In short:
+//   general.architecture    str   "multiact_paramgate" (a model or evaluator is refused, and vice versa)
+//   paramgate.version       u32   1
+//   paramgate.model_hash    u64   multiact_model_info.file_hash of the backbone it was calibrated for
+//   paramgate.token_mode    u32   0 = action-detail, 1 = test-time scaling
+//   paramgate.keep_backbone bool  keep the backbone motion as a candidate
+//   paramgate.eta, .iters   f32, u32   φ = (η, r): η finite and >= 0, r in 0..10000
+//   paramgate.layers        [i32] S (1..64 distinct, each 0..63)
+//   paramgate.steps         [i32] T as t0 > t1 > … (1..64, each -1..999)
+//   paramgate.kappa         [f32] |T| - 1 finite thresholds κ0 <= κ1 <= …:
+//                                 err <= κ0 → t0, κ(i-1) < err <= κ(i) → t(i), else the last
+//   paramgate.dim           u32   [CLS] width, 1..4096
+//   paramgate.ref_layers    [i32] best layer of each reference (one of S), 0..65536 of them
+//   paramgate.ref_prompts   [str] the reference prompts (UTF-8, at most 4096 bytes each)
+//   tensor paramgate.ref_emb      f16 [n_refs, dim] [CLS] embeddings (finite); absent when n_refs = 0
 #pragma once
 
 #include <string>
@@ -28,8 +26,8 @@
 
 namespace multiact {
 
-constexpr uint32_t PARAMGATE_VERSION = 1;
-constexpr size_t   PARAMGATE_HEADER = 32;
+constexpr uint32_t PARAMGATE_VERSION = 1;                  // paramgate.version
+constexpr char     PARAMGATE_ARCH[] = "multiact_paramgate";  // general.architecture
 
 struct paramgate_rules {
     uint64_t model_hash = 0;
@@ -54,10 +52,10 @@ struct paramgate_rules {
 
 // Structural checks shared by the writer and the reader (counts, orders, ranges).
 multiact_status paramgate_validate(const paramgate_rules& g, multiact_error* err);
-// The blob bytes of g (validated first).
+// The .mact bytes of g (validated first).
 multiact_status paramgate_serialize(const paramgate_rules& g, std::vector<uint8_t>* out, multiact_error* err);
-// Parses and validates a blob; every count and length is checked against the
-// bytes that remain, the checksum before anything is interpreted.
+// Parses and validates a rules file held in memory (any alignment): the
+// container's every count, offset, shape and checksum, then every key.
 multiact_status paramgate_parse(const void* data, size_t size, paramgate_rules* out, multiact_error* err);
 multiact_status paramgate_read_file(const char* path, paramgate_rules* out, multiact_error* err);
 multiact_status paramgate_write_file(const char* path, const paramgate_rules& g, multiact_error* err);
