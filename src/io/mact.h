@@ -1,5 +1,5 @@
-// mact.h — reader of the .mact container, the one weight file format of
-// multiact (DistilBERT + MDM, the T2M evaluator, anything later).
+// mact.h — reader of the .mact container, the one file format of multiact:
+// models (DistilBERT + MDM), the T2M evaluator, ParamGate rules, anything later.
 //
 // Layout (all integers little-endian):
 //   header, 64 bytes:
