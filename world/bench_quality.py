@@ -230,7 +230,7 @@ def r_precision(memb, own, prompt_texts, temb, rng, pool=32):
 # ---- the benchmark ---------------------------------------------------------------------------
 def fixed_theta(a):
     """the fixed mode's θ: the calibration report's "fixed best θ" row (world/build_demo.sh keeps
-    the report next to the blob); its first line names φ's η when it is not the paper's."""
+    the report next to the rules file); its first line names φ's η when it is not the paper's."""
     text = ""
     if os.path.exists(a.calib_report):
         with open(a.calib_report) as f:
@@ -402,7 +402,7 @@ def main():
     ap.add_argument("--threads", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--modes", default=",".join(MODES))
     ap.add_argument("--eta", type=float, default=None,
-                    help="φ's η of the fixed mode (default: the calibration report's, else 0.02; the multiact modes take the blob's)")
+                    help="φ's η of the fixed mode (default: the calibration report's, else 0.02; the multiact modes take the rules file's)")
     ap.add_argument("--cache", default=None, help="folder of cached runs (default OUT/runs)")
     ap.add_argument("--sweep", action="store_true", help="add the layer / η sweeps and attention diagnostics")
     ap.add_argument("--layers", type=int, default=8)
