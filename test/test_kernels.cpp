@@ -1,15 +1,17 @@
 // test_kernels.cpp — the matrix kernels against hand-derived values, a
 // double-precision reference, and their scalar twins (bit for bit: every
-// ISA follows the same canonical operation order, see src/kernels_impl.h),
+// ISA follows the same canonical operation order, see src/cpu/isa.h),
 // on odd shapes and tails, for every weight type and thread count.
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <string>
 #include <vector>
 
-#include "cpu/kernels_impl.h"
+#include "cpu/isa.h"
+#include "cpu/kernels.h"
 #include "test_util.h"
 
 namespace {
@@ -84,7 +86,7 @@ void run_both(multiact::pool* p, const multiact::weight& w, const float* bias, c
 }
 
 // One kernel table's linear over columns [0, s) and [s, N) (two ranges, as two threads would).
-void table_linear(const multiact::kimpl::ktable& kt, const multiact::weight& w, const float* bias, const std::vector<float>& x,
+void table_linear(const multiact::isa::backend& kt, const multiact::weight& w, const float* bias, const std::vector<float>& x,
                   int64_t ldx, int64_t M, int64_t ldy, std::vector<float>* y) {
     y->assign((size_t)(M * ldy), -7.0f);
     const int64_t s = w.rows / 3;
@@ -101,36 +103,63 @@ void table_linear(const multiact::kimpl::ktable& kt, const multiact::weight& w, 
     }
 }
 
-std::vector<const multiact::kimpl::ktable*> tables() {
-    const multiact::kimpl::ktable* t[8];
-    const int n = multiact::kimpl::usable_tables(t);
-    return std::vector<const multiact::kimpl::ktable*>(t, t + n);
+std::vector<const multiact::isa::backend*> tables() {
+    const multiact::isa::backend* t[multiact::isa::kMaxBackends];
+    const int n = multiact::isa::usable_backends(t);
+    return std::vector<const multiact::isa::backend*>(t, t + n);
 }
 
 }  // namespace
 
-TEST_CASE("kernels: kernel name matches the compiled ISA") {
+// What the CPU offers, asked here independently of isa.cpp (no OS-state check).
+static std::string expected_kernel_name() {
+    std::string e = "scalar";
+#if MULTIACT_BUILD_AVX2
+    __builtin_cpu_init();
+    if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") && __builtin_cpu_supports("f16c")) e = "avx2";
+#endif
+#if MULTIACT_BUILD_AVX512
+    if (e == "avx2" && __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+        __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512dq"))
+        e = __builtin_cpu_supports("avx512vnni") ? "avx512-vnni" : "avx512";
+#endif
+#if MULTIACT_BUILD_NEON && defined(__ARM_FEATURE_DOTPROD)
+    e = "neon-dotprod";
+#elif MULTIACT_BUILD_NEON
+    e = "neon";
+#endif
+    return e;
+}
+
+TEST_CASE("kernels: the kernel name reports the backend that runs, matrix and row kernels alike") {
     const std::string name = multiact_kernel_name();
-    CHECK(!name.empty());
+    const std::string best = expected_kernel_name();
+    MESSAGE("kernels: ", name, " (best for this CPU and build: ", best, ")");
 #if !MULTIACT_DISPATCH
-#if defined(__AVX512F__) && defined(__AVX512BW__) && defined(__AVX512VL__) && defined(__AVX512DQ__)
-    CHECK(name.rfind("avx512", 0) == 0);
-#elif defined(__AVX2__) && defined(__FMA__)
-    CHECK(name == "avx2+fma");
-#elif defined(__ARM_NEON)
-    CHECK(name == "neon");
+    // a compile-time build has exactly the backends its flags allow
+#if defined(__AVX512F__) && defined(__AVX512BW__) && defined(__AVX512VL__) && defined(__AVX512DQ__) && \
+    defined(__FMA__) && defined(__F16C__)
+    CHECK(best.rfind("avx512", 0) == 0);
+#elif defined(__AVX2__) && defined(__FMA__) && defined(__F16C__)
+    CHECK(best == "avx2");
+#elif defined(__aarch64__) && defined(__ARM_NEON)
+    CHECK(best.rfind("neon", 0) == 0);
 #else
-    CHECK(name == "scalar");
+    CHECK(best == "scalar");
 #endif
 #endif
-    MESSAGE("kernels: ", name);
     auto ts = tables();
     REQUIRE(!ts.empty());
     CHECK(std::string(ts[0]->name) == "scalar");
-    bool active_listed = false;
-    for (auto* t : ts) active_listed = active_listed || t == &multiact::kimpl::active();
-    CHECK(active_listed);
-    for (auto* t : ts) MESSAGE("usable kernel table: ", std::string(t->name));
+    CHECK(std::string(ts.back()->name) == best);
+    CHECK(&multiact::isa::pick(nullptr) == ts.back());
+    CHECK(&multiact::isa::pick("no-such-isa") == ts.back());
+    for (auto* t : ts) CHECK(&multiact::isa::pick(t->name) == t);
+    const char* env = std::getenv("MULTIACT_KERNELS");
+    CHECK(&multiact::isa::active() == &multiact::isa::pick(env));
+    CHECK(name == multiact::isa::active().name);
+    if (!env) CHECK(name == best);
+    for (auto* t : ts) MESSAGE("usable backend: ", std::string(t->name));
 }
 
 TEST_CASE("linear: hand-derived small cases, every weight type") {

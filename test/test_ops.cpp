@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "cpu/ops.h"
-#include "cpu/ops_isa.h"
+#include "cpu/isa.h"
 #include "test_util.h"
 
 using multiact_test::fixture;
@@ -22,11 +22,13 @@ std::vector<int64_t> load_i(const char* name) {
     return must_load_npy(fixture(std::string("ops/") + name + ".npy")).i64();
 }
 
-std::vector<const multiact::ops_isa*> simd_isas() {
-    std::vector<const multiact::ops_isa*> v;
-    for (const multiact::ops_isa* i : {multiact::ops_isa_avx2(), multiact::ops_isa_avx512(), multiact::ops_isa_neon()})
-        if (i) v.push_back(i);
-    return v;
+using backend = multiact::isa::backend;
+
+// Every usable backend but the scalar one.
+std::vector<const backend*> simd_isas() {
+    const backend* t[multiact::isa::kMaxBackends];
+    const int n = multiact::isa::usable_backends(t);
+    return std::vector<const backend*>(t + 1, t + n);
 }
 
 std::vector<float> randv(std::mt19937& g, size_t n, float lo, float hi) {
@@ -63,7 +65,7 @@ TEST_CASE("ops: layer_norm matches torch F.layer_norm (eps 1e-5 and 1e-12)") {
         multiact::layer_norm(nullptr, x.data(), rows, width, g.data(), b.data(), c.eps, yd.data());
         const double es = max_abs_diff(ys.data(), ref.data(), ref.size());
         const double ed = max_abs_diff(yd.data(), ref.data(), ref.size());
-        MESSAGE(n << ": scalar " << es << ", " << std::string(multiact::ops_isa_active()->name) << " " << ed);
+        MESSAGE(n << ": scalar " << es << ", " << std::string(multiact::isa::active().name) << " " << ed);
         CHECK(es <= 1e-5);
         CHECK(ed <= 1e-5);
     }
@@ -82,7 +84,7 @@ TEST_CASE("ops: masked softmax matches torch softmax(masked_fill(-inf))") {
         multiact::softmax_rows(nullptr, yd.data(), rows, width, scale, mask.data());
         const double es = max_abs_diff(ys.data(), ref.data(), ref.size());
         const double ed = max_abs_diff(yd.data(), ref.data(), ref.size());
-        MESSAGE(n << ": scalar " << es << ", " << std::string(multiact::ops_isa_active()->name) << " " << ed);
+        MESSAGE(n << ": scalar " << es << ", " << std::string(multiact::isa::active().name) << " " << ed);
         CHECK(es <= 1e-6);
         CHECK(ed <= 1e-6);
         for (int64_t r = 0; r < rows; r++)
@@ -95,7 +97,7 @@ TEST_CASE("ops: masked softmax matches torch softmax(masked_fill(-inf))") {
 }
 
 TEST_CASE("ops: softmax edge cases (all masked, -inf scores, one key)") {
-    for (const multiact::ops_isa* isa : [] { auto v = simd_isas(); v.push_back(multiact::ops_isa_scalar()); return v; }()) {
+    for (const backend* isa : [] { auto v = simd_isas(); v.push_back(&multiact::isa::be_scalar); return v; }()) {
         CAPTURE(isa->name);
         std::vector<float> x = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19};
         std::vector<uint8_t> all(x.size(), 1);
@@ -126,7 +128,7 @@ TEST_CASE("ops: gelu (erf), silu, leaky_relu match torch") {
     multiact::gelu(gd.data(), n);
     multiact::silu(sd.data(), n);
     multiact::leaky_relu(ld.data(), n, 0.2f);
-    MESSAGE("gelu: scalar abs " << max_abs_diff(gs.data(), gref.data(), n) << ", " << std::string(multiact::ops_isa_active()->name)
+    MESSAGE("gelu: scalar abs " << max_abs_diff(gs.data(), gref.data(), n) << ", " << std::string(multiact::isa::active().name)
                                 << " abs " << max_abs_diff(gd.data(), gref.data(), n) << " rel1 "
                                 << max_rel1(gd.data(), gref.data(), n));
     MESSAGE("silu: abs " << max_abs_diff(sd.data(), sref.data(), n) << " rel1 " << max_rel1(sd.data(), sref.data(), n));
@@ -134,7 +136,7 @@ TEST_CASE("ops: gelu (erf), silu, leaky_relu match torch") {
     CHECK(max_rel1(gd.data(), gref.data(), n) <= 1e-6);
     CHECK(max_rel1(sd.data(), sref.data(), n) <= 1e-6);
     CHECK(max_abs_diff(ld.data(), lref.data(), n) == 0.0);
-    for (const multiact::ops_isa* isa : simd_isas()) {
+    for (const backend* isa : simd_isas()) {
         std::vector<float> g2 = x, s2 = x;
         isa->gelu(g2.data(), n);
         isa->silu(s2.data(), n);
@@ -158,15 +160,15 @@ TEST_CASE("ops: conv1d channels-last matches torch nn.Conv1d (stride, padding)")
         multiact::conv1d(nullptr, x.data(), L, ci, w.data(), b.data(), co, K, s, p, y.data());
         const double e = max_abs_diff(y.data(), ref.data(), ref.size());
         std::vector<float> ys(ref.size(), NAN);
-        multiact::conv1d_with(multiact::ops_isa_scalar(), nullptr, x.data(), L, ci, w.data(), b.data(), co, K, s, p, ys.data());
+        multiact::isa::conv1d_with(multiact::isa::be_scalar, nullptr, x.data(), L, ci, w.data(), b.data(), co, K, s, p, ys.data());
         const double es = max_abs_diff(ys.data(), ref.data(), ref.size());
         MESSAGE(n << " [" << L << "x" << ci << "] -> [" << Lo << "x" << co << "]: scalar " << es << ", "
-                  << std::string(multiact::ops_isa_active()->name) << " " << e);
+                  << std::string(multiact::isa::active().name) << " " << e);
         CHECK(e <= 1e-5);
         CHECK(es <= 1e-5);
-        for (const multiact::ops_isa* isa : simd_isas()) {
+        for (const backend* isa : simd_isas()) {
             std::vector<float> yi(ref.size(), NAN);
-            multiact::conv1d_with(isa, nullptr, x.data(), L, ci, w.data(), b.data(), co, K, s, p, yi.data());
+            multiact::isa::conv1d_with(*isa, nullptr, x.data(), L, ci, w.data(), b.data(), co, K, s, p, yi.data());
             CAPTURE(isa->name);
             CHECK(max_abs_diff(yi.data(), ref.data(), ref.size()) <= 1e-5);
         }
@@ -249,10 +251,10 @@ TEST_CASE("ops: elementwise helpers (hand-derived)") {
 TEST_CASE("ops: every SIMD twin matches the scalar oracle on odd sizes and tails") {
     std::mt19937 g(7);
     auto isas = simd_isas();
-    MESSAGE("SIMD sets tested: " << isas.size() << " (active " << std::string(multiact::ops_isa_active()->name) << ")");
-    const multiact::ops_isa* sc = multiact::ops_isa_scalar();
+    MESSAGE("SIMD sets tested: " << isas.size() << " (active " << std::string(multiact::isa::active().name) << ")");
+    const backend* sc = &multiact::isa::be_scalar;
     double worst_sm = 0, worst_ln = 0, worst_ge = 0, worst_si = 0;
-    for (const multiact::ops_isa* isa : isas) {
+    for (const backend* isa : isas) {
         CAPTURE(isa->name);
         for (int64_t n : kSizes) {
             CAPTURE(n);
@@ -303,8 +305,8 @@ TEST_CASE("ops: every SIMD twin matches the scalar oracle on odd sizes and tails
             const int64_t Lo = multiact::conv1d_out_len(L, K, s, p);
             auto x = randv(g, L * ci, -1, 1), w = randv(g, co * ci * K, -1, 1), bias = randv(g, co, -1, 1);
             std::vector<float> a(Lo * co), b(Lo * co);
-            multiact::conv1d_with(sc, nullptr, x.data(), L, ci, w.data(), bias.data(), co, K, s, p, a.data());
-            multiact::conv1d_with(isa, nullptr, x.data(), L, ci, w.data(), bias.data(), co, K, s, p, b.data());
+            multiact::isa::conv1d_with(*sc, nullptr, x.data(), L, ci, w.data(), bias.data(), co, K, s, p, a.data());
+            multiact::isa::conv1d_with(*isa, nullptr, x.data(), L, ci, w.data(), bias.data(), co, K, s, p, b.data());
             CHECK(max_abs_diff(a.data(), b.data(), a.size()) <= 1e-5);
         }
     }

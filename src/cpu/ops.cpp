@@ -1,172 +1,60 @@
-// ops.cpp — scalar oracles of the non-GEMM operators and the public entry
-// points, which hand rows to the active ISA set (see ops_isa.h).
-#include "cpu/ops_isa.h"
-
+// ops.cpp — the public entry points of the non-GEMM operators: rows handed
+// to the active backend (isa.h), the conv1d tiling, and the plain loops.
 #include <cmath>
-#include <limits>
+#include <cstring>
 
-#define MULTIACT_OPS_TWINS 1
+#include "cpu/isa.h"
+#include "cpu/ops.h"
 
 namespace multiact {
 
-// ---------------------------------------------------------------- scalar rows
-static void softmax_row_scalar(float* x, int64_t n, float scale, const uint8_t* mask) {
-    const float ninf = -std::numeric_limits<float>::infinity();
-    float mx = ninf;
-    for (int64_t k = 0; k < n; k++) {
-        const float v = (mask && mask[k]) ? ninf : x[k] * scale;
-        x[k] = v;
-        if (v > mx) mx = v;
-    }
-    if (!(mx > ninf)) {  // every key masked (or -inf): zeros, never NaN
-        for (int64_t k = 0; k < n; k++) x[k] = 0.0f;
-        return;
-    }
-    float sum = 0.0f;
-    for (int64_t k = 0; k < n; k++) {
-        const float e = std::exp(x[k] - mx);
-        x[k] = e;
-        sum += e;
-    }
-    const float inv = 1.0f / sum;
-    for (int64_t k = 0; k < n; k++) x[k] *= inv;
-}
-
-static void layer_norm_row_scalar(const float* x, int64_t n, const float* gamma, const float* beta, float eps,
-                                  float* y) {
-    float s = 0.0f;
-    for (int64_t i = 0; i < n; i++) s += x[i];
-    const float mean = s / (float)n;
-    float v = 0.0f;
-    for (int64_t i = 0; i < n; i++) {
-        const float d = x[i] - mean;
-        v += d * d;
-    }
-    const float rstd = 1.0f / std::sqrt(v / (float)n + eps);
-    for (int64_t i = 0; i < n; i++) {
-        float t = (x[i] - mean) * rstd;
-        if (gamma) t *= gamma[i];
-        if (beta) t += beta[i];
-        y[i] = t;
-    }
-}
-
-static void gelu_row_scalar(float* x, int64_t n) {
-    for (int64_t i = 0; i < n; i++) x[i] = 0.5f * x[i] * (1.0f + std::erf(x[i] * 0.70710678118654752f));
-}
-
-static void silu_row_scalar(float* x, int64_t n) {
-    for (int64_t i = 0; i < n; i++) x[i] = x[i] / (1.0f + std::exp(-x[i]));
-}
-
-static void conv_tile_scalar(const float* Wp, int64_t nk, int64_t cc, const float* const* xr, int nt, float* acc) {
-    for (int t = 0; t < nt; t++) {
-        float a[CONV_OB] = {};
-        for (int64_t k = 0; k < nk; k++) {
-            const float* xv = xr[t * nk + k];
-            const float* w = Wp + k * cc * CONV_OB;
-            for (int64_t i = 0; i < cc; i++)
-                for (int j = 0; j < CONV_OB; j++) a[j] += w[i * CONV_OB + j] * xv[i];
-        }
-        for (int j = 0; j < CONV_OB; j++) acc[t * CONV_OB + j] = a[j];
-    }
-}
-
-static const ops_isa scalar_table = {"scalar", softmax_row_scalar, layer_norm_row_scalar, gelu_row_scalar,
-                                     silu_row_scalar, conv_tile_scalar};
-
-// ---------------------------------------------------------------- ISA selection
-const ops_isa* ops_isa_scalar() { return &scalar_table; }
-
-const ops_isa* ops_isa_avx2() {
-#if MULTIACT_OPS_AVX2 && MULTIACT_OPS_TWINS
-#if MULTIACT_OPS_RUNTIME
-    static const bool ok = (__builtin_cpu_init(), __builtin_cpu_supports("avx2")) && __builtin_cpu_supports("fma");
-    return ok ? &avx2::table : nullptr;
-#else
-    return &avx2::table;
-#endif
-#else
-    return nullptr;
-#endif
-}
-
-const ops_isa* ops_isa_avx512() {
-#if MULTIACT_OPS_AVX512 && MULTIACT_OPS_TWINS
-#if MULTIACT_OPS_RUNTIME
-    static const bool ok = (__builtin_cpu_init(), __builtin_cpu_supports("avx512f")) && __builtin_cpu_supports("avx512bw") &&
-                           __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512dq");
-    return ok ? &avx512::table : nullptr;
-#else
-    return &avx512::table;
-#endif
-#else
-    return nullptr;
-#endif
-}
-
-const ops_isa* ops_isa_neon() {
-#if MULTIACT_OPS_NEON && MULTIACT_OPS_TWINS
-    return &neon::table;
-#else
-    return nullptr;
-#endif
-}
-
-const ops_isa* ops_isa_active() {
-    static const ops_isa* const act = [] {
-        if (const ops_isa* a = ops_isa_avx512()) return a;
-        if (const ops_isa* a = ops_isa_avx2()) return a;
-        if (const ops_isa* a = ops_isa_neon()) return a;
-        return ops_isa_scalar();
-    }();
-    return act;
-}
+using isa::CONV_OB;
+using isa::CONV_TB;
 
 // ---------------------------------------------------------------- layer norm / softmax
 void layer_norm_scalar(const float* x, int64_t rows, int64_t n, const float* gamma, const float* beta, float eps,
                        float* y) {
     if (n <= 0) return;
-    for (int64_t r = 0; r < rows; r++) layer_norm_row_scalar(x + r * n, n, gamma, beta, eps, y + r * n);
+    for (int64_t r = 0; r < rows; r++) isa::be_scalar.layer_norm_row(x + r * n, n, gamma, beta, eps, y + r * n);
 }
 
 void layer_norm(pool* p, const float* x, int64_t rows, int64_t n, const float* gamma, const float* beta, float eps,
                 float* y) {
     if (n <= 0 || rows <= 0) return;
-    const ops_isa* isa = ops_isa_active();
+    const isa::backend& be = isa::active();
     auto body = [&](int ith, int nth) {
         int64_t b, e;
         split_range(rows, ith, nth, &b, &e);
-        for (int64_t r = b; r < e; r++) isa->layer_norm_row(x + r * n, n, gamma, beta, eps, y + r * n);
+        for (int64_t r = b; r < e; r++) be.layer_norm_row(x + r * n, n, gamma, beta, eps, y + r * n);
     };
     if (rows == 1) body(0, 1); else pool_for(p, body);
 }
 
 void softmax_rows_scalar(float* x, int64_t rows, int64_t n, float scale, const uint8_t* mask) {
     if (n <= 0) return;
-    for (int64_t r = 0; r < rows; r++) softmax_row_scalar(x + r * n, n, scale, mask);
+    for (int64_t r = 0; r < rows; r++) isa::be_scalar.softmax_row(x + r * n, n, scale, mask);
 }
 
 void softmax_rows(pool* p, float* x, int64_t rows, int64_t n, float scale, const uint8_t* mask) {
     if (n <= 0 || rows <= 0) return;
-    const ops_isa* isa = ops_isa_active();
+    const isa::backend& be = isa::active();
     auto body = [&](int ith, int nth) {
         int64_t b, e;
         split_range(rows, ith, nth, &b, &e);
-        for (int64_t r = b; r < e; r++) isa->softmax_row(x + r * n, n, scale, mask);
+        for (int64_t r = b; r < e; r++) be.softmax_row(x + r * n, n, scale, mask);
     };
     if (rows == 1) body(0, 1); else pool_for(p, body);
 }
 
 // ---------------------------------------------------------------- elementwise
 void gelu(float* x, int64_t n) {
-    if (n > 0) ops_isa_active()->gelu(x, n);
+    if (n > 0) isa::active().gelu(x, n);
 }
 void gelu_scalar(float* x, int64_t n) {
-    if (n > 0) gelu_row_scalar(x, n);
+    if (n > 0) isa::be_scalar.gelu(x, n);
 }
 void silu(float* x, int64_t n) {
-    if (n > 0) ops_isa_active()->silu(x, n);
+    if (n > 0) isa::active().silu(x, n);
 }
 void leaky_relu(float* x, int64_t n, float slope) {
     for (int64_t i = 0; i < n; i++) x[i] = x[i] >= 0.0f ? x[i] : x[i] * slope;
@@ -204,7 +92,7 @@ int64_t conv1d_out_len(int64_t L_in, int64_t K, int64_t stride, int64_t pad) {
 // bias + the chunk partial sums in a fixed order, whatever the thread count.
 constexpr int64_t CONV_CHUNK = 512;  // taps x input channels per packed chunk
 
-void conv1d_with(const ops_isa* isa, pool* p, const float* x, int64_t L_in, int64_t C_in, const float* W,
+void isa::conv1d_with(const backend& be, pool* p, const float* x, int64_t L_in, int64_t C_in, const float* W,
                  const float* bias, int64_t C_out, int64_t K, int64_t stride, int64_t pad, float* y) {
     const int64_t L_out = conv1d_out_len(L_in, K, stride, pad);
     if (L_out <= 0 || C_in <= 0 || C_out <= 0) return;
@@ -240,7 +128,7 @@ void conv1d_with(const ops_isa* isa, pool* p, const float* x, int64_t L_in, int6
                                 const int64_t row = (t0 + t) * stride + k0 + k - pad;
                                 xr[t * nk + k] = (row >= 0 && row < L_in) ? x + row * C_in + i0 : zero;
                             }
-                        isa->conv_tile(Wp, nk, cc, xr, nt, acc);
+                        be.conv_tile(Wp, nk, cc, xr, nt, acc);
                         for (int t = 0; t < nt; t++)
                             for (int64_t j = 0; j < no; j++) y[(t0 + t) * C_out + o0 + j] += acc[t * CONV_OB + j];
                     }
@@ -253,7 +141,7 @@ void conv1d_with(const ops_isa* isa, pool* p, const float* x, int64_t L_in, int6
 
 void conv1d(pool* p, const float* x, int64_t L_in, int64_t C_in, const float* W, const float* bias, int64_t C_out,
             int64_t K, int64_t stride, int64_t pad, float* y) {
-    conv1d_with(ops_isa_active(), p, x, L_in, C_in, W, bias, C_out, K, stride, pad, y);
+    isa::conv1d_with(isa::active(), p, x, L_in, C_in, W, bias, C_out, K, stride, pad, y);
 }
 
 // ---------------------------------------------------------------- GRU

@@ -1,17 +1,13 @@
-// ops_vec.h — the SIMD row kernels of ops, written once over a vector traits
-// type V and instantiated by ops_avx2.cpp / ops_avx512.cpp / ops_neon.cpp.
-// Include only from those files (they are compiled with the ISA flags).
-//
-// V provides: f (vector), m (lane mask), W (lanes), zero/set1/load/store,
-// load_n/store_n (first n lanes, rest zero), first_n(n), add/sub/mul/div/fma
-// (a*b+c)/max/min/abs, lt/gt/ge, sel(m, a, b) = m ? a : b, rint (nearest
-// even), pow2i(n) = 2^n for integral n in [-126, 127], keys(8-bit mask bytes of
-// W lanes) = lanes whose byte is non-zero, hsum/hmax (fixed lane order).
+// vec_rows.h — the SIMD row kernels (softmax, layer norm, gelu, silu, the
+// conv1d tile) and dot_f32, written once over a vector traits type V (vec.h)
+// and instantiated by each isa_<isa>.cpp. Include only from those files.
 #pragma once
 
-#include "cpu/ops_isa.h"
+#include "cpu/isa.h"
+#include "cpu/vec.h"
 
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 namespace multiact {
@@ -162,25 +158,25 @@ template <class V> void layer_norm_row(const float* x, int64_t n, const float* g
     }
 }
 
-// conv1d tile (see conv_tile_fn): NT output steps x CONV_OB channels held in
+// conv1d tile (see backend::conv_tile): NT output steps x isa::CONV_OB channels held in
 // registers; each lane sums k then i with fma.
 template <class V, int NT> inline void conv_tile_n(const float* Wp, int64_t nk, int64_t cc, const float* const* xr,
                                                    float* acc) {
     using f = typename V::f;
-    constexpr int NV = CONV_OB / V::W;
+    constexpr int NV = isa::CONV_OB / V::W;
     f a[NT][NV];
 #pragma GCC unroll 8
     for (int t = 0; t < NT; t++)
         for (int v = 0; v < NV; v++) a[t][v] = V::zero();
     for (int64_t k = 0; k < nk; k++) {
-        const float* w = Wp + k * cc * CONV_OB;
+        const float* w = Wp + k * cc * isa::CONV_OB;
         const float* xs[NT];
 #pragma GCC unroll 8
         for (int t = 0; t < NT; t++) xs[t] = xr[t * nk + k];
         for (int64_t i = 0; i < cc; i++) {
             f wv[NV];
 #pragma GCC unroll 8
-            for (int v = 0; v < NV; v++) wv[v] = V::load(w + i * CONV_OB + v * V::W);
+            for (int v = 0; v < NV; v++) wv[v] = V::load(w + i * isa::CONV_OB + v * V::W);
 #pragma GCC unroll 8
             for (int t = 0; t < NT; t++) {
                 const f xb = V::set1(xs[t][i]);
@@ -190,22 +186,18 @@ template <class V, int NT> inline void conv_tile_n(const float* Wp, int64_t nk, 
         }
     }
     for (int t = 0; t < NT; t++)
-        for (int v = 0; v < NV; v++) V::store(acc + t * CONV_OB + v * V::W, a[t][v]);
+        for (int v = 0; v < NV; v++) V::store(acc + t * isa::CONV_OB + v * V::W, a[t][v]);
 }
 
 template <class V> void conv_tile(const float* Wp, int64_t nk, int64_t cc, const float* const* xr, int nt,
                                   float* acc) {
-    static_assert(CONV_OB % V::W == 0 && CONV_TB == 4, "tile shape");
+    static_assert(isa::CONV_OB % V::W == 0 && isa::CONV_TB == 4, "tile shape");
     switch (nt) {
         case 4: conv_tile_n<V, 4>(Wp, nk, cc, xr, acc); break;
         case 3: conv_tile_n<V, 3>(Wp, nk, cc, xr, acc); break;
         case 2: conv_tile_n<V, 2>(Wp, nk, cc, xr, acc); break;
         default: conv_tile_n<V, 1>(Wp, nk, cc, xr, acc); break;
     }
-}
-
-template <class V> constexpr ops_isa make_table(const char* name) {
-    return ops_isa{name, softmax_row<V>, layer_norm_row<V>, gelu_row<V>, silu_row<V>, conv_tile<V>};
 }
 
 }  // namespace vec

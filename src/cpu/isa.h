@@ -1,0 +1,132 @@
+// isa.h — internal: the CPU backends behind kernels.h and ops.h, and the one
+// decision that picks the backend in use (isa.cpp).
+//
+// A backend carries both the matrix kernels and the row kernels, so the two
+// can never come from different ISAs. Backends: scalar (always; the oracle),
+// avx2 (AVX2+FMA+F16C), avx512 (F/BW/VL/DQ), avx512-vnni (int8 GEMM with
+// VPDPBUSD), neon or neon-dotprod (aarch64). Compiled by the target flags
+// (-march=native), or with MULTIACT_DISPATCH=1 every x86 backend is compiled
+// (the Makefile gives isa_avx2.cpp / isa_avx512.cpp their -m flags) and the
+// CPU is asked at run time. Both ways the CPU is asked once, and a backend is
+// used only if the CPU (and OS) supports it. MULTIACT_KERNELS=<name> picks a
+// lower usable backend (for tests); other values are ignored.
+//
+// Canonical arithmetic of the matrix kernels (the determinism contract; every
+// backend follows it exactly, so results are bit-identical across thread
+// counts, tile positions and backends):
+//   f32/f16/bf16: acc = 0; for k = 0..K-1: acc = fma(x[k], float(w[k]), acc)
+//                 linear: y = acc + bias;  gemm_nt: c = alpha * acc;
+//                 gemm_nn: c = accumulate ? c + acc : acc
+//   q8_0:         acc = 0; for block b in order: isum = sum of int8 products (exact int32),
+//                 acc = fma(float(isum), d_x[b] * d_w[b], acc);  y = acc + bias
+// A SIMD kernel vectorizes across output elements, never across k. The row
+// kernels (softmax, layer norm, gelu, silu) are not bit-identical to the
+// scalar oracle; each backend's are deterministic and tested within tolerances.
+#pragma once
+
+#include "core/common.h"
+#include "core/pool.h"
+
+#if defined(__x86_64__) || defined(__i386__)
+#define MULTIACT_X86 1
+#if MULTIACT_DISPATCH
+#define MULTIACT_BUILD_AVX2 1
+#define MULTIACT_BUILD_AVX512 1
+#else
+#if defined(__AVX2__) && defined(__FMA__) && defined(__F16C__)
+#define MULTIACT_BUILD_AVX2 1
+#if defined(__AVX512F__) && defined(__AVX512BW__) && defined(__AVX512VL__) && defined(__AVX512DQ__)
+#define MULTIACT_BUILD_AVX512 1
+#endif
+#endif
+#endif
+#elif defined(__aarch64__) && defined(__ARM_NEON)
+#define MULTIACT_BUILD_NEON 1
+#endif
+
+namespace multiact {
+namespace isa {
+
+// Output channels per conv1d tile and output steps per tile call.
+constexpr int CONV_OB = 16;
+constexpr int CONV_TB = 4;
+
+struct backend {
+    const char* name;
+    // ---- matrix kernels (canonical arithmetic)
+    // y[0:M, n0:n1] of a linear layer with f32, f16 or bf16 weights.
+    void (*linear_fp)(const weight& W, const float* bias, const float* x, int64_t ldx, int64_t M, float* y,
+                      int64_t ldy, int64_t n0, int64_t n1);
+    // Q8_0: activations quantized once into a backend-specific layout.
+    size_t (*q8_x_bytes)(int64_t M, int64_t K);
+    void (*q8_prepare)(const float* x, int64_t ldx, int64_t K, int64_t m0, int64_t m1, int64_t M, void* xq);
+    void (*linear_q8)(const weight& W, const float* bias, const void* xq, int64_t M, float* y, int64_t ldy,
+                      int64_t n0, int64_t n1);
+    // Rectangles [m0, m1) x [n0, n1) of the attention products.
+    void (*gemm_nt)(int64_t m0, int64_t m1, int64_t n0, int64_t n1, int64_t K, float alpha, const float* A,
+                    int64_t lda, const float* B, int64_t ldb, float* C, int64_t ldc);
+    void (*gemm_nn)(int64_t m0, int64_t m1, int64_t n0, int64_t n1, int64_t K, const float* A, int64_t lda,
+                    const float* B, int64_t ldb, float* C, int64_t ldc, bool accumulate);
+    float (*dot_f32)(int64_t n, const float* x, const float* y);
+    float (*dot_q8_0)(int64_t n, const block_q8_0* x, const block_q8_0* y);
+    void (*quantize_row_q8_0)(const float* x, block_q8_0* y, int64_t n);
+    // ---- row kernels, one row of n each
+    void (*softmax_row)(float* x, int64_t n, float scale, const uint8_t* mask);
+    void (*layer_norm_row)(const float* x, int64_t n, const float* gamma, const float* beta, float eps, float* y);
+    void (*gelu)(float* x, int64_t n);
+    void (*silu)(float* x, int64_t n);
+    // acc[t][j] = sum_{k < nk} sum_{i < cc} Wp[(k * cc + i) * CONV_OB + j] * xr[t * nk + k][i]
+    // for t < nt (1..CONV_TB), j < CONV_OB; each lane sums in the order k, then i.
+    void (*conv_tile)(const float* Wp, int64_t nk, int64_t cc, const float* const* xr, int nt, float* acc);
+};
+
+// What this CPU (and its OS) can run; detected once.
+struct features {
+    bool avx2;        // AVX2 + FMA + F16C, YMM state saved
+    bool avx512;      // AVX-512 F/BW/VL/DQ (+ the above), ZMM state saved
+    bool avx512vnni;  // + AVX512-VNNI
+    bool neon, dotprod;
+};
+const features& cpu_features();
+
+// The backend in use (chosen at the first call) and every usable one, scalar
+// first, in order of preference; returns the count (<= kMaxBackends).
+constexpr int kMaxBackends = 6;
+const backend& active();
+int usable_backends(const backend* out[kMaxBackends]);
+// The choice for a MULTIACT_KERNELS value (null: none): that usable backend, else the best one.
+const backend& pick(const char* want);
+
+extern const backend be_scalar;
+#if MULTIACT_BUILD_AVX2
+extern const backend be_avx2;
+#endif
+#if MULTIACT_BUILD_AVX512
+extern const backend be_avx512;
+extern const backend be_avx512_vnni;
+#endif
+#if MULTIACT_BUILD_NEON
+extern const backend be_neon;  // "neon-dotprod" when compiled with the dot-product extension
+#endif
+
+// conv1d (ops.h) driven by a chosen backend's tile; the public conv1d uses active().
+void conv1d_with(const backend& b, pool* p, const float* x, int64_t L_in, int64_t C_in, const float* W,
+                 const float* bias, int64_t C_out, int64_t K, int64_t stride, int64_t pad, float* y);
+
+// Scalar entries that SIMD backends reuse.
+size_t q8_x_bytes_scalar(int64_t M, int64_t K);
+void linear_q8_scalar(const weight& W, const float* bias, const void* xq, int64_t M, float* y, int64_t ldy,
+                      int64_t n0, int64_t n1);
+
+#if MULTIACT_BUILD_AVX2
+// AVX2 Q8_0 pieces (block_q8_0 rows + f32 scales), shared with the AVX-512 backend without VNNI.
+void quantize_row_q8_0_avx2(const float* x, block_q8_0* y, int64_t n);
+size_t q8_x_bytes_avx2(int64_t M, int64_t K);
+void q8_prepare_avx2(const float* x, int64_t ldx, int64_t K, int64_t m0, int64_t m1, int64_t M, void* xq);
+float dot_q8_0_avx2(int64_t n, const block_q8_0* x, const block_q8_0* y);
+void linear_q8_avx2(const weight& W, const float* bias, const void* xq, int64_t M, float* y, int64_t ldy,
+                    int64_t n0, int64_t n1);
+#endif
+
+}  // namespace isa
+}  // namespace multiact

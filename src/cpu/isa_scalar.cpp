@@ -1,0 +1,166 @@
+// isa_scalar.cpp — the scalar backend: plain C++ oracles of every kernel,
+// always compiled; the SIMD backends are tested against it.
+#include <cmath>
+#include <limits>
+
+#include "cpu/isa.h"
+#include "cpu/kernels.h"
+
+namespace multiact {
+
+// ================================================================ matrix kernels
+
+static inline float weight_at(const weight& W, int64_t r, int64_t k) {
+    switch (W.typ) {
+        case TYPE_F16: return f16_to_f32(static_cast<const uint16_t*>(W.data)[r * W.cols + k]);
+        case TYPE_BF16: return bf16_to_f32(static_cast<const uint16_t*>(W.data)[r * W.cols + k]);
+        default: return static_cast<const float*>(W.data)[r * W.cols + k];
+    }
+}
+
+static inline int32_t isum_q8(const int8_t* a, const int8_t* b) {
+    int32_t s = 0;
+    for (int i = 0; i < QK8_0; i++) s += (int32_t)a[i] * (int32_t)b[i];
+    return s;
+}
+
+float dot_q8_0_scalar(int64_t n, const block_q8_0* x, const block_q8_0* y) {
+    float acc = 0.0f;
+    for (int64_t b = 0; b < n / QK8_0; b++) {
+        const float s = f16_to_f32(x[b].d) * f16_to_f32(y[b].d);
+        acc = std::fma((float)isum_q8(x[b].qs, y[b].qs), s, acc);
+    }
+    return acc;
+}
+
+float dot_f32_scalar(int64_t n, const float* x, const float* y) {
+    float acc = 0.0f;
+    for (int64_t i = 0; i < n; i++) acc = std::fma(x[i], y[i], acc);
+    return acc;
+}
+
+namespace isa {
+namespace {
+
+void linear_fp_scalar(const weight& W, const float* bias, const float* x, int64_t ldx, int64_t M, float* y,
+                      int64_t ldy, int64_t n0, int64_t n1) {
+    const int64_t K = W.cols;
+    for (int64_t m = 0; m < M; m++) {
+        const float* xm = x + m * ldx;
+        for (int64_t n = n0; n < n1; n++) {
+            float acc = 0.0f;
+            for (int64_t k = 0; k < K; k++) acc = std::fma(xm[k], weight_at(W, n, k), acc);
+            y[m * ldy + n] = bias ? acc + bias[n] : acc;
+        }
+    }
+}
+
+void q8_prepare_scalar(const float* x, int64_t ldx, int64_t K, int64_t m0, int64_t m1, int64_t, void* xq) {
+    block_q8_0* q = static_cast<block_q8_0*>(xq);
+    for (int64_t m = m0; m < m1; m++) quantize_row_q8_0_ref(x + m * ldx, q + m * (K / QK8_0), K);
+}
+
+void gemm_nt_rect_scalar(int64_t m0, int64_t m1, int64_t n0, int64_t n1, int64_t K, float alpha, const float* A,
+                         int64_t lda, const float* B, int64_t ldb, float* C, int64_t ldc) {
+    for (int64_t i = m0; i < m1; i++)
+        for (int64_t j = n0; j < n1; j++) C[i * ldc + j] = alpha * dot_f32_scalar(K, A + i * lda, B + j * ldb);
+}
+
+void gemm_nn_rect_scalar(int64_t m0, int64_t m1, int64_t n0, int64_t n1, int64_t K, const float* A, int64_t lda,
+                         const float* B, int64_t ldb, float* C, int64_t ldc, bool accumulate) {
+    for (int64_t i = m0; i < m1; i++)
+        for (int64_t j = n0; j < n1; j++) {
+            float acc = 0.0f;
+            for (int64_t k = 0; k < K; k++) acc = std::fma(A[i * lda + k], B[k * ldb + j], acc);
+            C[i * ldc + j] = accumulate ? C[i * ldc + j] + acc : acc;
+        }
+}
+
+// ================================================================ row kernels
+
+void softmax_row_scalar(float* x, int64_t n, float scale, const uint8_t* mask) {
+    const float ninf = -std::numeric_limits<float>::infinity();
+    float mx = ninf;
+    for (int64_t k = 0; k < n; k++) {
+        const float v = (mask && mask[k]) ? ninf : x[k] * scale;
+        x[k] = v;
+        if (v > mx) mx = v;
+    }
+    if (!(mx > ninf)) {  // every key masked (or -inf): zeros, never NaN
+        for (int64_t k = 0; k < n; k++) x[k] = 0.0f;
+        return;
+    }
+    float sum = 0.0f;
+    for (int64_t k = 0; k < n; k++) {
+        const float e = std::exp(x[k] - mx);
+        x[k] = e;
+        sum += e;
+    }
+    const float inv = 1.0f / sum;
+    for (int64_t k = 0; k < n; k++) x[k] *= inv;
+}
+
+void layer_norm_row_scalar(const float* x, int64_t n, const float* gamma, const float* beta, float eps, float* y) {
+    float s = 0.0f;
+    for (int64_t i = 0; i < n; i++) s += x[i];
+    const float mean = s / (float)n;
+    float v = 0.0f;
+    for (int64_t i = 0; i < n; i++) {
+        const float d = x[i] - mean;
+        v += d * d;
+    }
+    const float rstd = 1.0f / std::sqrt(v / (float)n + eps);
+    for (int64_t i = 0; i < n; i++) {
+        float t = (x[i] - mean) * rstd;
+        if (gamma) t *= gamma[i];
+        if (beta) t += beta[i];
+        y[i] = t;
+    }
+}
+
+void gelu_row_scalar(float* x, int64_t n) {
+    for (int64_t i = 0; i < n; i++) x[i] = 0.5f * x[i] * (1.0f + std::erf(x[i] * 0.70710678118654752f));
+}
+
+void silu_row_scalar(float* x, int64_t n) {
+    for (int64_t i = 0; i < n; i++) x[i] = x[i] / (1.0f + std::exp(-x[i]));
+}
+
+void conv_tile_scalar(const float* Wp, int64_t nk, int64_t cc, const float* const* xr, int nt, float* acc) {
+    for (int t = 0; t < nt; t++) {
+        float a[CONV_OB] = {};
+        for (int64_t k = 0; k < nk; k++) {
+            const float* xv = xr[t * nk + k];
+            const float* w = Wp + k * cc * CONV_OB;
+            for (int64_t i = 0; i < cc; i++)
+                for (int j = 0; j < CONV_OB; j++) a[j] += w[i * CONV_OB + j] * xv[i];
+        }
+        for (int j = 0; j < CONV_OB; j++) acc[t * CONV_OB + j] = a[j];
+    }
+}
+
+}  // namespace
+
+size_t q8_x_bytes_scalar(int64_t M, int64_t K) { return (size_t)(M * (K / QK8_0)) * sizeof(block_q8_0); }
+
+void linear_q8_scalar(const weight& W, const float* bias, const void* xq, int64_t M, float* y, int64_t ldy,
+                      int64_t n0, int64_t n1) {
+    const int64_t nb = W.cols / QK8_0;
+    const block_q8_0* xb = static_cast<const block_q8_0*>(xq);
+    const block_q8_0* wb = static_cast<const block_q8_0*>(W.data);
+    for (int64_t m = 0; m < M; m++) {
+        for (int64_t n = n0; n < n1; n++) {
+            const float acc = dot_q8_0_scalar(W.cols, xb + m * nb, wb + n * nb);
+            y[m * ldy + n] = bias ? acc + bias[n] : acc;
+        }
+    }
+}
+
+const backend be_scalar = {
+    "scalar",           linear_fp_scalar,      q8_x_bytes_scalar, q8_prepare_scalar, linear_q8_scalar,
+    gemm_nt_rect_scalar, gemm_nn_rect_scalar,  dot_f32_scalar,    dot_q8_0_scalar,   quantize_row_q8_0_ref,
+    softmax_row_scalar, layer_norm_row_scalar, gelu_row_scalar,   silu_row_scalar,   conv_tile_scalar,
+};
+
+}  // namespace isa
+}  // namespace multiact
