@@ -1,9 +1,9 @@
 // kernels.h — the matrix kernels every model runs on. Each has a _scalar
 // version, always compiled, which is the test oracle for the SIMD versions
-// (AVX2+FMA, AVX-512, NEON) selected at compile time (or at run time with
-// MULTIACT_DISPATCH=1). Determinism rule: the value of every output element is
-// computed by one fixed sequence of operations that does not depend on which
-// thread or tile produced it, so any thread count gives identical bits.
+// (AVX2+FMA, AVX-512, NEON) of the backend that cpu/isa.h picks. Determinism
+// rule: the value of every output element is computed by one fixed sequence
+// of operations that does not depend on which thread or tile produced it, so
+// any thread count gives identical bits.
 #pragma once
 
 #include "core/common.h"
