@@ -39,21 +39,33 @@ template <class V, int NV, int MR, int KC> struct gemm {
         return T == TYPE_F16 ? f16_to_f32(h) : bf16_to_f32(h);
     }
 
+    static MULTIACT_INLINE void transpose_store(f r[W], float* dst) {
+        V::transpose(r);
+        #pragma GCC unroll 16
+        for (int e = 0; e < W; e++) V::store(dst + e * NR, r[e]);
+    }
+
     // buf[k][j] = W[n + j][k0 + k] for j < NR, k < kc; rows j >= nv are zero.
     template <type T>
     static void pack_panel(const uint8_t* Wt, int64_t rs, int64_t n, int64_t nv, int64_t k0, int64_t kc, float* buf) {
         #pragma GCC unroll 16
         for (int g = 0; g < NV; g++) {
+            const uint8_t* row0 = Wt + (n + g * W) * rs;
+            const int64_t rows = nv - g * W;  // valid rows of this group
             int64_t kk = 0;
-            if (nv > g * W) {
+            if (rows >= W) {
                 for (; kk + W <= kc; kk += W) {
                     f r[W];
                     #pragma GCC unroll 16
-                    for (int i = 0; i < W; i++)
-                        r[i] = g * W + i < nv ? load_w<T>(Wt + (n + g * W + i) * rs, k0 + kk) : V::zero();
-                    V::transpose(r);
+                    for (int i = 0; i < W; i++) r[i] = load_w<T>(row0 + i * rs, k0 + kk);
+                    transpose_store(r, buf + kk * NR + g * W);
+                }
+            } else if (rows > 0) {
+                for (; kk + W <= kc; kk += W) {
+                    f r[W];
                     #pragma GCC unroll 16
-                    for (int e = 0; e < W; e++) V::store(buf + (kk + e) * NR + g * W, r[e]);
+                    for (int i = 0; i < W; i++) r[i] = i < rows ? load_w<T>(row0 + i * rs, k0 + kk) : V::zero();
+                    transpose_store(r, buf + kk * NR + g * W);
                 }
             }
             for (; kk < kc; kk++)
