@@ -5,6 +5,7 @@
 #include <cstdlib>
 
 #include "model/motion.h"
+#include "core/util.h"
 #include "io/npy.h"
 
 namespace multiact {

@@ -7,6 +7,8 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "core/util.h"
+
 namespace multiact {
 
 // ---------------------------------------------------------------- atomic file
@@ -88,31 +90,6 @@ multiact_status write_file_atomic(const char* path, const void* data, size_t n, 
     if (st == MULTIACT_OK) st = f.write(data, n, err);
     if (st == MULTIACT_OK) st = f.commit(err);
     return st;
-}
-
-// ---------------------------------------------------------------- utf-8
-bool utf8_valid(const char* str, size_t n) {
-    const uint8_t* s = reinterpret_cast<const uint8_t*>(str);
-    size_t i = 0;
-    while (i < n) {
-        const uint8_t c = s[i];
-        if (c < 0x80) { i++; continue; }
-        int len;
-        uint32_t cp;
-        if ((c & 0xe0) == 0xc0) { len = 2; cp = c & 0x1f; }
-        else if ((c & 0xf0) == 0xe0) { len = 3; cp = c & 0x0f; }
-        else if ((c & 0xf8) == 0xf0) { len = 4; cp = c & 0x07; }
-        else return false;
-        if (i + (size_t)len > n) return false;
-        for (int k = 1; k < len; k++) {
-            if ((s[i + k] & 0xc0) != 0x80) return false;
-            cp = (cp << 6) | (s[i + k] & 0x3f);
-        }
-        static const uint32_t min_cp[5] = {0, 0, 0x80, 0x800, 0x10000};
-        if (cp < min_cp[len] || cp > 0x10ffff || (cp >= 0xd800 && cp <= 0xdfff)) return false;
-        i += (size_t)len;
-    }
-    return true;
 }
 
 // ---------------------------------------------------------------- .npy

@@ -30,9 +30,6 @@ private:
 
 multiact_status write_file_atomic(const char* path, const void* data, size_t n, multiact_error* err);
 
-// Whole-string UTF-8 check (no overlongs, surrogates or code points > U+10FFFF).
-bool utf8_valid(const char* s, size_t n);
-
 // .npy v1.0 preamble (magic, version, header padded to a multiple of 64).
 // descr is a numpy type string such as "<f4", "<i8" or "|O".
 std::string npy_preamble(const char* descr, const int64_t* shape, int ndim);

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cstring>
 
+#include "core/util.h"
 #include "text/unicode_data.h"
 
 namespace multiact {
@@ -16,60 +17,11 @@ namespace multiact {
 namespace {
 
 constexpr int      kMaxWordChars = 100;  // WordPiece max_input_chars_per_word
-constexpr uint64_t kFnvBasis = 1469598103934665603ull;
-constexpr uint64_t kFnvPrime = 1099511628211ull;
-
-uint64_t fnv(uint64_t h, const char* s, size_t n) {
-    for (size_t i = 0; i < n; i++) h = (h ^ (uint8_t)s[i]) * kFnvPrime;
-    return h;
-}
-
 uint64_t piece_hash(const char* s, size_t n, bool continuation) {
-    uint64_t h = kFnvBasis;
-    if (continuation) h = fnv(h, "##", 2);
-    h = fnv(h, s, n);
+    uint64_t h = FNV1A64_BASIS;
+    if (continuation) h = fnv1a64(h, "##", 2);
+    h = fnv1a64(h, s, n);
     return h ^ (h >> 29);
-}
-
-// Strict UTF-8 (as Rust's str): no overlongs, no surrogates, nothing above U+10FFFF.
-// Returns the sequence length at s[i] (1..4) and its scalar value, or 0 if invalid.
-int utf8_next(const unsigned char* s, size_t n, size_t i, uint32_t* cp) {
-    const unsigned char b = s[i];
-    if (b < 0x80) { *cp = b; return 1; }
-    int len;
-    uint32_t c, min;
-    if (b >= 0xC2 && b <= 0xDF) { len = 2; c = b & 0x1Fu; min = 0x80; }
-    else if (b >= 0xE0 && b <= 0xEF) { len = 3; c = b & 0x0Fu; min = 0x800; }
-    else if (b >= 0xF0 && b <= 0xF4) { len = 4; c = b & 0x07u; min = 0x10000; }
-    else return 0;
-    if (n - i < (size_t)len) return 0;
-    for (int k = 1; k < len; k++) {
-        if ((s[i + k] & 0xC0) != 0x80) return 0;
-        c = (c << 6) | (s[i + k] & 0x3Fu);
-    }
-    if (c < min || c > 0x10FFFF || (c >= 0xD800 && c <= 0xDFFF)) return 0;
-    *cp = c;
-    return len;
-}
-
-int utf8_put(uint32_t c, char* out) {
-    if (c < 0x80) { out[0] = (char)c; return 1; }
-    if (c < 0x800) {
-        out[0] = (char)(0xC0 | (c >> 6));
-        out[1] = (char)(0x80 | (c & 0x3F));
-        return 2;
-    }
-    if (c < 0x10000) {
-        out[0] = (char)(0xE0 | (c >> 12));
-        out[1] = (char)(0x80 | ((c >> 6) & 0x3F));
-        out[2] = (char)(0x80 | (c & 0x3F));
-        return 3;
-    }
-    out[0] = (char)(0xF0 | (c >> 18));
-    out[1] = (char)(0x80 | ((c >> 12) & 0x3F));
-    out[2] = (char)(0x80 | ((c >> 6) & 0x3F));
-    out[3] = (char)(0x80 | (c & 0x3F));
-    return 4;
 }
 
 // Where ids go: a caller buffer of `cap` entries, or vectors. Counts past cap.
@@ -108,7 +60,7 @@ struct tokenizer_impl {
         char   buf[kMaxWordChars * 4];
         size_t off[kMaxWordChars + 1];
         off[0] = 0;
-        for (size_t i = 0; i < n; i++) off[i + 1] = off[i] + (size_t)utf8_put(w[i], buf + off[i]);
+        for (size_t i = 0; i < n; i++) off[i + 1] = off[i] + (size_t)utf8_encode(w[i], buf + off[i]);
         int32_t pieces[kMaxWordChars];
         int     np = 0;
         size_t  start = 0;
@@ -132,7 +84,7 @@ struct tokenizer_impl {
         uint32_t d[uni::kMaxDecomp];
         for (size_t i = 0; i < n;) {
             uint32_t c = 0;
-            i += (size_t)utf8_next(s, n, i, &c);  // validated by the caller
+            i += (size_t)utf8_decode(s, n, i, &c);  // validated by the caller
             if (uni::is_drop(c)) continue;
             if (uni::is_space(c)) { norm.push_back(' '); continue; }
             const bool cjk = uni::is_cjk(c);
@@ -208,7 +160,7 @@ struct tokenizer_impl {
         const unsigned char* s = (const unsigned char*)text;
         for (size_t i = 0; i < n;) {
             uint32_t c;
-            const int k = utf8_next(s, n, i, &c);
+            const int k = utf8_decode(s, n, i, &c);
             if (k == 0) return fail(err, MULTIACT_ERR_TEXT, "prompt is not valid UTF-8: bad byte 0x%02X at offset %zu", s[i], i);
             i += (size_t)k;
         }
