@@ -1,9 +1,11 @@
 // test_core_util.cpp — FNV-1a 64 and splitmix64 against their published
-// vectors; the strict UTF-8 decoder and validator on hand-made sequences.
+// vectors; the strict UTF-8 decoder and validator, the type traits and
+// dequantize_row on hand-made data.
 #include <doctest/doctest.h>
 
 #include <cstring>
 
+#include "core/common.h"
 #include "core/util.h"
 
 using namespace multiact;
@@ -52,4 +54,39 @@ TEST_CASE("util: UTF-8 decode / encode / validate, strict") {
     CHECK(utf8_valid(with_nul, 3));
     CHECK_FALSE(utf8_valid(with_nul, 3, false));
     CHECK(utf8_valid("", 0, false));
+}
+
+TEST_CASE("types: the traits table and dequantize_row on hand-made rows") {
+    CHECK(std::strcmp(type_info(TYPE_BF16).name, "bf16") == 0);
+    CHECK(type_block_size(TYPE_Q8_0) == 32);
+    CHECK(type_block_bytes(TYPE_Q8_0) == 34);
+    CHECK(row_bytes(TYPE_F16, 6) == 12);
+    const bool unknown_has_no_fn = type_info(TYPE_COUNT).to_f32 == nullptr;
+    CHECK(unknown_has_no_fn);
+    CHECK(std::strcmp(type_name((type)99), "?") == 0);
+
+    float y[33];
+    const float f[2] = {1.5f, -2.25f};
+    dequantize_row(TYPE_F32, f, y, 2);
+    CHECK(y[0] == 1.5f);
+    CHECK(y[1] == -2.25f);
+    // f16 1.0, -2.0, 2^-24 (subnormal) and bf16 1.0, -0.5, stored at an odd address.
+    const uint8_t h[7] = {0, 0x00, 0x3C, 0x00, 0xC0, 0x01, 0x00};
+    dequantize_row(TYPE_F16, h + 1, y, 3);
+    CHECK(y[0] == 1.0f);
+    CHECK(y[1] == -2.0f);
+    CHECK(y[2] == 5.9604644775390625e-08f);
+    const uint8_t b[5] = {0, 0x80, 0x3F, 0x00, 0xBF};
+    dequantize_row(TYPE_BF16, b + 1, y, 2);
+    CHECK(y[0] == 1.0f);
+    CHECK(y[1] == -0.5f);
+    block_q8_0 q;
+    q.d = 0x3800;  // f16 0.5
+    for (int i = 0; i < QK8_0; i++) q.qs[i] = (int8_t)(i - 16);
+    y[32] = 7.0f;
+    dequantize_row(TYPE_Q8_0, &q, y, 32);
+    for (int i = 0; i < QK8_0; i++) CHECK(y[i] == 0.5f * (float)(i - 16));
+    CHECK(y[32] == 7.0f);  // one block written, no more
+    dequantize_row(TYPE_COUNT, f, y, 1);  // unknown type: nothing written
+    CHECK(y[0] == -8.0f);
 }

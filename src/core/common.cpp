@@ -16,28 +16,33 @@ multiact_status fail(multiact_error* err, multiact_status st, const char* fmt, .
     return st;
 }
 
-const char* type_name(type t) {
-    switch (t) {
-        case TYPE_F32: return "f32";
-        case TYPE_F16: return "f16";
-        case TYPE_BF16: return "bf16";
-        case TYPE_Q8_0: return "q8_0";
-        case TYPE_COUNT: break;
+namespace {
+void f32_row(const void* row, float* y, int64_t n) { std::memcpy(y, row, sizeof(float) * (size_t)n); }
+template <float (*cvt)(uint16_t)>
+void half_row(const void* row, float* y, int64_t n) {
+    const uint8_t* b = static_cast<const uint8_t*>(row);
+    for (int64_t j = 0; j < n; j++) {
+        uint16_t h;
+        std::memcpy(&h, b + 2 * j, 2);
+        y[j] = cvt(h);
     }
-    return "?";
 }
+void q8_0_row(const void* row, float* y, int64_t n) { dequantize_row_q8_0(static_cast<const block_q8_0*>(row), y, n); }
 
-int64_t type_block_size(type t) { return t == TYPE_Q8_0 ? QK8_0 : 1; }
+const type_traits kTraits[TYPE_COUNT] = {
+    {"f32", 1, 4, f32_row},
+    {"f16", 1, 2, half_row<f16_to_f32>},
+    {"bf16", 1, 2, half_row<bf16_to_f32>},
+    {"q8_0", QK8_0, (int64_t)sizeof(block_q8_0), q8_0_row},
+};
+const type_traits kUnknown = {"?", 1, 0, nullptr};
+}  // namespace
 
-int64_t type_block_bytes(type t) {
-    switch (t) {
-        case TYPE_F32: return 4;
-        case TYPE_F16: return 2;
-        case TYPE_BF16: return 2;
-        case TYPE_Q8_0: return (int64_t)sizeof(block_q8_0);
-        case TYPE_COUNT: break;
-    }
-    return 0;
+const type_traits& type_info(type t) { return (uint32_t)t < TYPE_COUNT ? kTraits[t] : kUnknown; }
+
+void dequantize_row(type t, const void* row, float* y, int64_t n) {
+    const type_traits& tt = type_info(t);
+    if (tt.to_f32) tt.to_f32(row, y, n);
 }
 
 void quantize_row_q8_0_ref(const float* x, block_q8_0* y, int64_t n) {

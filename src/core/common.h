@@ -51,12 +51,6 @@ struct block_q8_0 {
 };
 static_assert(sizeof(block_q8_0) == 34, "Q8_0 block must be 34 bytes");
 
-const char* type_name(type t);
-// Elements per block (1 for plain types) and bytes per block.
-int64_t type_block_size(type t);
-int64_t type_block_bytes(type t);
-// Bytes of a row of n elements; n must be a multiple of the block size.
-inline int64_t row_bytes(type t, int64_t n) { return n / type_block_size(t) * type_block_bytes(t); }
 
 // IEEE half / bfloat16 <-> float by bit manipulation (no tables, no globals).
 inline float f16_to_f32(uint16_t h) {
@@ -124,6 +118,26 @@ inline uint16_t f32_to_bf16(float f) {
 // q = round(x/d). The converter implements the same rule in numpy.
 void quantize_row_q8_0_ref(const float* x, block_q8_0* y, int64_t n);
 void dequantize_row_q8_0(const block_q8_0* x, float* y, int64_t n);
+
+// ---------------------------------------------------------------- type traits
+// One row per storage type: its name in files and messages, elements and bytes
+// per block, and the dequantization of a row of n elements (n a multiple of
+// block_size) to f32. An unknown type gets {"?", 1, 0, nullptr}.
+struct type_traits {
+    const char* name;
+    int64_t     block_size;
+    int64_t     block_bytes;
+    void (*to_f32)(const void* row, float* y, int64_t n);
+};
+const type_traits& type_info(type t);
+
+inline const char* type_name(type t) { return type_info(t).name; }
+inline int64_t type_block_size(type t) { return type_info(t).block_size; }
+inline int64_t type_block_bytes(type t) { return type_info(t).block_bytes; }
+// Bytes of a row of n elements; n must be a multiple of the block size.
+inline int64_t row_bytes(type t, int64_t n) { return n / type_block_size(t) * type_block_bytes(t); }
+// y[0, n) = the f32 values of a row stored as t (row may be unaligned); no-op for an unknown type.
+void dequantize_row(type t, const void* row, float* y, int64_t n);
 
 // ---------------------------------------------------------------- weights
 // A 2-D weight matrix as stored in a container, PyTorch layout [rows = out, cols = in],

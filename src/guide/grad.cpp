@@ -253,21 +253,7 @@ void linear_backward_input(pool* p, const weight& W, const float* dy, int64_t ld
     const uint8_t* base = static_cast<const uint8_t*>(W.data);
     for (int64_t r0 = 0; r0 < W.rows; r0 += LINBW_TILE) {
         const int64_t nr = W.rows - r0 < LINBW_TILE ? W.rows - r0 : LINBW_TILE;
-        for (int64_t r = 0; r < nr; r++) {
-            const uint8_t* row = base + (r0 + r) * rb;
-            float* out = scratch + r * W.cols;
-            switch (W.typ) {
-                case TYPE_F16:
-                    for (int64_t k = 0; k < W.cols; k++) out[k] = f16_to_f32(reinterpret_cast<const uint16_t*>(row)[k]);
-                    break;
-                case TYPE_BF16:
-                    for (int64_t k = 0; k < W.cols; k++) out[k] = bf16_to_f32(reinterpret_cast<const uint16_t*>(row)[k]);
-                    break;
-                case TYPE_Q8_0: dequantize_row_q8_0(reinterpret_cast<const block_q8_0*>(row), out, W.cols); break;
-                case TYPE_F32:
-                case TYPE_COUNT: break;
-            }
-        }
+        for (int64_t r = 0; r < nr; r++) dequantize_row(W.typ, base + (r0 + r) * rb, scratch + r * W.cols, W.cols);
         gemm_nn_f32(p, M, W.cols, nr, dy + r0, lddy, scratch, W.cols, dx, lddx, accumulate || r0 > 0);
     }
 }

@@ -130,23 +130,7 @@ static void gather_rows(const weight& table, const int32_t* ids, int64_t count, 
     const int64_t D = table.cols;
     const uint8_t* base = static_cast<const uint8_t*>(table.data);
     const int64_t rb = row_bytes(table.typ, D);
-    for (int64_t i = 0; i < count; i++) {
-        const uint8_t* row = base + (int64_t)ids[i] * rb;
-        float* y = out + i * D;
-        switch (table.typ) {
-            case TYPE_F32: std::memcpy(y, row, (size_t)D * sizeof(float)); break;
-            case TYPE_F16:
-            case TYPE_BF16:
-                for (int64_t j = 0; j < D; j++) {
-                    uint16_t h;
-                    std::memcpy(&h, row + 2 * j, 2);
-                    y[j] = table.typ == TYPE_F16 ? f16_to_f32(h) : bf16_to_f32(h);
-                }
-                break;
-            case TYPE_Q8_0: dequantize_row_q8_0(reinterpret_cast<const block_q8_0*>(row), y, D); break;
-            case TYPE_COUNT: break;
-        }
-    }
+    for (int64_t i = 0; i < count; i++) dequantize_row(table.typ, base + (int64_t)ids[i] * rb, out + i * D, D);
 }
 
 namespace {
