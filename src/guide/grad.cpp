@@ -12,6 +12,7 @@
 
 #include "cpu/kernels.h"
 #include "cpu/ops.h"
+#include "model/attention.h"
 
 namespace multiact {
 
@@ -186,16 +187,27 @@ static inline const float* v_ptr(const attn_args& a, int h, int64_t* ld) {
     return a.v_const + (int64_t)h * a.head_dim;
 }
 
-// P[h] = softmax(scale · Q_h K_hᵀ) for every head, into probs [H][rows][n_keys].
-static void attention_probs_fwd(pool* p, const gvar* q, const attn_args& a, float* probs) {
-    const int64_t N = q->rows, S = a.n_keys;
-    for (int h = 0; h < a.n_heads; h++) {
-        int64_t ldk;
-        const float* K = k_ptr(a, h, &ldk);
-        float* P = probs + (int64_t)h * N * S;
-        gemm_nt_f32(p, N, S, a.head_dim, a.scale, q->val + a.q_col + (int64_t)h * a.head_dim, q->ld, K, ldk, P, S);
-        softmax_rows(p, P, N, S, 1.0f, a.key_mask);
+// The forward of both attention nodes: every head's probabilities kept in
+// probs [H][rows][n_keys] for the backward, and the output y if asked for.
+static void attention_fwd(pool* p, const gvar* q, const attn_args& a, float* probs, gvar* y) {
+    attention_args f;
+    f.heads = a.n_heads;
+    f.head_dim = a.head_dim;
+    f.Tq = q->rows;
+    f.Tk = a.n_keys;
+    f.q = q->val + a.q_col;
+    f.ldq = q->ld;
+    f.k = k_ptr(a, 0, &f.ldk);
+    if (y) {
+        f.v = v_ptr(a, 0, &f.ldv);
+        f.o = y->val;
+        f.ldo = y->ld;
     }
+    f.mask = a.key_mask;
+    f.scale = a.scale;
+    f.scores = probs;
+    f.keep = true;
+    attention(p, f);
 }
 
 gvar* tape::attention(gvar* q, const attn_args& args, gvar** probs_out) {
@@ -205,13 +217,7 @@ gvar* tape::attention(gvar* q, const attn_args& args, gvar** probs_out) {
     gvar* y = new_var(N, D, rg);
     float* probs = a_->alloc_n<float>((size_t)(args.n_heads * N * S));
     if (!y || !probs) { oom_ = true; return nullptr; }
-    attention_probs_fwd(p_, q, args, probs);
-    for (int h = 0; h < args.n_heads; h++) {
-        int64_t ldv;
-        const float* V = v_ptr(args, h, &ldv);
-        gemm_nn_f32(p_, N, args.head_dim, S, probs + (int64_t)h * N * S, S, V, ldv, y->val + (int64_t)h * args.head_dim,
-                    y->ld, false);
-    }
+    attention_fwd(p_, q, args, probs, y);
     gnode* n = push(GOP_ATTENTION, y);
     if (!n) return nullptr;
     n->in0 = q;
@@ -233,7 +239,7 @@ gvar* tape::attn_probs(gvar* q, const attn_args& args) {
     const int64_t N = q->rows, S = args.n_keys;
     gvar* y = new_var((int64_t)args.n_heads * N, S, rg);
     if (!y) return nullptr;
-    attention_probs_fwd(p_, q, args, y->val);
+    attention_fwd(p_, q, args, y->val, nullptr);
     gnode* n = push(GOP_ATTN_PROBS, y);
     if (!n) return nullptr;
     n->in0 = q;
