@@ -8,43 +8,69 @@
 
 #include "cpu/kernels.h"
 #include "cpu/ops.h"
+#include "io/tensor_table.h"
 
 namespace multiact {
 
 namespace {
 
-multiact_status get_dim(const mact_file& f, const char* key, int64_t* v, multiact_error* err) {
-    uint32_t u = 0;
-    const multiact_status st = f.get_u32(key, &u, err);
-    if (st != MULTIACT_OK) return st;
-    if (u == 0 || u > (1u << 20)) return fail(err, MULTIACT_ERR_MODEL, "metadata %s = %u is out of range", key, u);
-    *v = u;
-    return MULTIACT_OK;
-}
-
-multiact_status load_gru(const mact_file& f, const std::string& pre, int64_t in, int64_t H, gru_weights* g, multiact_error* err) {
+// The tensors of one bidirectional GRU ("<pre>gru.*_l0[_reverse]", "<pre>hidden").
+void gru_table(int64_t in, int64_t H, gru_weights* g, tensor_entry* t) {
     g->in = in;
     g->H = H;
-    multiact_status st;
-    for (int d = 0; d < 2; d++) {
-        const std::string s = d ? "_reverse" : "";
-        if ((st = f.expect_weight((pre + "gru.weight_ih_l0" + s).c_str(), 3 * H, in, &g->w_ih[d], err)) != MULTIACT_OK) return st;
-        if ((st = f.expect_weight((pre + "gru.weight_hh_l0" + s).c_str(), 3 * H, H, &g->w_hh[d], err)) != MULTIACT_OK) return st;
-        if ((st = f.expect_f32((pre + "gru.bias_ih_l0" + s).c_str(), {3 * H}, &g->b_ih[d], err)) != MULTIACT_OK) return st;
-        if ((st = f.expect_f32((pre + "gru.bias_hh_l0" + s).c_str(), {3 * H}, &g->b_hh[d], err)) != MULTIACT_OK) return st;
-    }
-    return f.expect_f32((pre + "hidden").c_str(), {2, 1, H}, &g->h0, err);
+    *t++ = tensor_weight("gru.weight_ih_l0", 3 * H, in, &g->w_ih[0]);
+    *t++ = tensor_weight("gru.weight_hh_l0", 3 * H, H, &g->w_hh[0]);
+    *t++ = tensor_f32("gru.bias_ih_l0", {3 * H}, &g->b_ih[0]);
+    *t++ = tensor_f32("gru.bias_hh_l0", {3 * H}, &g->b_hh[0]);
+    *t++ = tensor_weight("gru.weight_ih_l0_reverse", 3 * H, in, &g->w_ih[1]);
+    *t++ = tensor_weight("gru.weight_hh_l0_reverse", 3 * H, H, &g->w_hh[1]);
+    *t++ = tensor_f32("gru.bias_ih_l0_reverse", {3 * H}, &g->b_ih[1]);
+    *t++ = tensor_f32("gru.bias_hh_l0_reverse", {3 * H}, &g->b_hh[1]);
+    *t = tensor_f32("hidden", {2, 1, H}, &g->h0);
 }
+constexpr size_t GRU_TENSORS = 9;
 
-multiact_status load_head(const mact_file& f, const std::string& pre, int64_t in, int64_t mid, int64_t out, head_weights* h,
-                    multiact_error* err) {
-    multiact_status st;
-    if ((st = f.expect_weight((pre + "output_net.0.weight").c_str(), mid, in, &h->w0, err)) != MULTIACT_OK) return st;
-    if ((st = f.expect_f32((pre + "output_net.0.bias").c_str(), {mid}, &h->b0, err)) != MULTIACT_OK) return st;
-    if ((st = f.expect_f32((pre + "output_net.1.weight").c_str(), {mid}, &h->ln_g, err)) != MULTIACT_OK) return st;
-    if ((st = f.expect_f32((pre + "output_net.1.bias").c_str(), {mid}, &h->ln_b, err)) != MULTIACT_OK) return st;
-    if ((st = f.expect_weight((pre + "output_net.3.weight").c_str(), out, mid, &h->w3, err)) != MULTIACT_OK) return st;
-    return f.expect_f32((pre + "output_net.3.bias").c_str(), {out}, &h->b3, err);
+// output_net: Linear(in, mid) -> LayerNorm(mid) -> LeakyReLU -> Linear(mid, out).
+void head_table(int64_t in, int64_t mid, int64_t out, head_weights* h, tensor_entry* t) {
+    *t++ = tensor_weight("output_net.0.weight", mid, in, &h->w0);
+    *t++ = tensor_f32("output_net.0.bias", {mid}, &h->b0);
+    *t++ = tensor_f32("output_net.1.weight", {mid}, &h->ln_g);
+    *t++ = tensor_f32("output_net.1.bias", {mid}, &h->ln_b);
+    *t++ = tensor_weight("output_net.3.weight", out, mid, &h->w3);
+    *t = tensor_f32("output_net.3.bias", {out}, &h->b3);
+}
+constexpr size_t HEAD_TENSORS = 6;
+
+// Every network tensor of the three encoders, once the sizes are known.
+multiact_status load_networks(evaluator* ev, multiact_error* err) {
+    const mact_file& f = ev->file;
+    const int64_t Pin = ev->dim_pose - 4;
+    const tensor_entry movement[] = {
+        tensor_f32("main.0.weight", {ev->mov_hidden, Pin, 4}, &ev->conv0_w),
+        tensor_f32("main.0.bias", {ev->mov_hidden}, &ev->conv0_b),
+        tensor_f32("main.3.weight", {ev->mov_latent, ev->mov_hidden, 4}, &ev->conv1_w),
+        tensor_f32("main.3.bias", {ev->mov_latent}, &ev->conv1_b),
+        tensor_weight("out_net.weight", ev->mov_latent, ev->mov_latent, &ev->mov_out),
+        tensor_f32("out_net.bias", {ev->mov_latent}, &ev->mov_out_b),
+    };
+    multiact_status st = load_tensors(f, "t2m.movement_encoder.", movement, err);
+    if (st != MULTIACT_OK) return st;
+    tensor_entry text[4 + GRU_TENSORS + HEAD_TENSORS] = {
+        tensor_weight("pos_emb.weight", ev->dim_word, ev->dim_pos, &ev->pos_emb),
+        tensor_f32("pos_emb.bias", {ev->dim_word}, &ev->pos_emb_b),
+        tensor_weight("input_emb.weight", ev->text_hidden, ev->dim_word, &ev->text_in),
+        tensor_f32("input_emb.bias", {ev->text_hidden}, &ev->text_in_b),
+    };
+    gru_table(ev->text_hidden, ev->text_hidden, &ev->text_gru, text + 4);
+    head_table(2 * ev->text_hidden, ev->coemb, ev->coemb, &ev->text_head, text + 4 + GRU_TENSORS);
+    if ((st = load_tensors(f, "t2m.text_encoder.", text, err)) != MULTIACT_OK) return st;
+    tensor_entry motion[2 + GRU_TENSORS + HEAD_TENSORS] = {
+        tensor_weight("input_emb.weight", ev->motion_hidden, ev->mov_latent, &ev->motion_in),
+        tensor_f32("input_emb.bias", {ev->motion_hidden}, &ev->motion_in_b),
+    };
+    gru_table(ev->motion_hidden, ev->motion_hidden, &ev->motion_gru, motion + 2);
+    head_table(2 * ev->motion_hidden, ev->motion_hidden, ev->coemb, &ev->motion_head, motion + 2 + GRU_TENSORS);
+    return load_tensors(f, "t2m.motion_encoder.", motion, err);
 }
 
 size_t lin_scratch(const weight& W, int64_t M) { return linear_scratch_bytes(W, M); }
@@ -108,13 +134,17 @@ multiact_status evaluator_load(evaluator* ev, const char* path, bool use_mmap, b
     if (f.get_str("general.architecture", &arch, nullptr) != MULTIACT_OK || arch != "t2m_evaluator")
         return fail(err, MULTIACT_ERR_MODEL, "%s is not a T2M evaluator container (general.architecture \"%s\", expected "
                     "\"t2m_evaluator\"; write one with weights_converter/convert.py t2m)", path, arch.c_str());
-    const struct { const char* k; int64_t* v; } dims[] = {
-        {"t2m.dim_word", &ev->dim_word}, {"t2m.dim_pos_ohot", &ev->dim_pos}, {"t2m.dim_text_hidden", &ev->text_hidden},
-        {"t2m.dim_motion_hidden", &ev->motion_hidden}, {"t2m.dim_coemb_hidden", &ev->coemb},
-        {"t2m.dim_movement_enc_hidden", &ev->mov_hidden}, {"t2m.dim_movement_latent", &ev->mov_latent},
-        {"t2m.dim_pose", &ev->dim_pose}, {"t2m.max_text_len", &ev->max_text_len},
-        {"t2m.max_motion_length", &ev->max_frames}, {"t2m.unit_length", &ev->unit}};
-    for (const auto& d : dims) if ((st = get_dim(f, d.k, d.v, err)) != MULTIACT_OK) return st;
+    const meta_entry dims[] = {
+        {"dim_word", 1, 1u << 20, nullptr, &ev->dim_word}, {"dim_pos_ohot", 1, 1u << 20, nullptr, &ev->dim_pos},
+        {"dim_text_hidden", 1, 1u << 20, nullptr, &ev->text_hidden},
+        {"dim_motion_hidden", 1, 1u << 20, nullptr, &ev->motion_hidden},
+        {"dim_coemb_hidden", 1, 1u << 20, nullptr, &ev->coemb},
+        {"dim_movement_enc_hidden", 1, 1u << 20, nullptr, &ev->mov_hidden},
+        {"dim_movement_latent", 1, 1u << 20, nullptr, &ev->mov_latent},
+        {"dim_pose", 1, 1u << 20, nullptr, &ev->dim_pose}, {"max_text_len", 1, 1u << 20, nullptr, &ev->max_text_len},
+        {"max_motion_length", 1, 1u << 20, nullptr, &ev->max_frames}, {"unit_length", 1, 1u << 20, nullptr, &ev->unit},
+    };
+    if ((st = load_meta(f, "t2m.", dims, err)) != MULTIACT_OK) return st;
     if (ev->dim_pos != SLOT_COUNT) return fail(err, MULTIACT_ERR_MODEL, "t2m.dim_pos_ohot is %lld, expected %d", (long long)ev->dim_pos, SLOT_COUNT);
     if (ev->dim_pose != MULTIACT_N_FEATURES) return fail(err, MULTIACT_ERR_MODEL, "t2m.dim_pose is %lld, expected %d", (long long)ev->dim_pose, MULTIACT_N_FEATURES);
     if (ev->max_text_len != 20 || ev->max_frames != MULTIACT_MAX_FRAMES || ev->unit != 4)
@@ -122,24 +152,8 @@ multiact_status evaluator_load(evaluator* ev, const char* path, bool use_mmap, b
     if (ev->coemb > MULTIACT_EMBED_DIM) return fail(err, MULTIACT_ERR_MODEL, "t2m.dim_coemb_hidden %lld exceeds MULTIACT_EMBED_DIM", (long long)ev->coemb);
     f.get_f32("t2m.ln_eps", &ev->ln_eps, nullptr);
     f.get_f32("t2m.leaky_relu_slope", &ev->slope, nullptr);
-    const int64_t P = ev->dim_pose, Pin = P - 4;
-    if ((st = f.expect_f32("t2m.movement_encoder.main.0.weight", {ev->mov_hidden, Pin, 4}, &ev->conv0_w, err)) != MULTIACT_OK) return st;
-    if ((st = f.expect_f32("t2m.movement_encoder.main.0.bias", {ev->mov_hidden}, &ev->conv0_b, err)) != MULTIACT_OK) return st;
-    if ((st = f.expect_f32("t2m.movement_encoder.main.3.weight", {ev->mov_latent, ev->mov_hidden, 4}, &ev->conv1_w, err)) != MULTIACT_OK) return st;
-    if ((st = f.expect_f32("t2m.movement_encoder.main.3.bias", {ev->mov_latent}, &ev->conv1_b, err)) != MULTIACT_OK) return st;
-    if ((st = f.expect_weight("t2m.movement_encoder.out_net.weight", ev->mov_latent, ev->mov_latent, &ev->mov_out, err)) != MULTIACT_OK) return st;
-    if ((st = f.expect_f32("t2m.movement_encoder.out_net.bias", {ev->mov_latent}, &ev->mov_out_b, err)) != MULTIACT_OK) return st;
-    const std::string te = "t2m.text_encoder.", me = "t2m.motion_encoder.";
-    if ((st = f.expect_weight((te + "pos_emb.weight").c_str(), ev->dim_word, ev->dim_pos, &ev->pos_emb, err)) != MULTIACT_OK) return st;
-    if ((st = f.expect_f32((te + "pos_emb.bias").c_str(), {ev->dim_word}, &ev->pos_emb_b, err)) != MULTIACT_OK) return st;
-    if ((st = f.expect_weight((te + "input_emb.weight").c_str(), ev->text_hidden, ev->dim_word, &ev->text_in, err)) != MULTIACT_OK) return st;
-    if ((st = f.expect_f32((te + "input_emb.bias").c_str(), {ev->text_hidden}, &ev->text_in_b, err)) != MULTIACT_OK) return st;
-    if ((st = load_gru(f, te, ev->text_hidden, ev->text_hidden, &ev->text_gru, err)) != MULTIACT_OK) return st;
-    if ((st = load_head(f, te, 2 * ev->text_hidden, ev->coemb, ev->coemb, &ev->text_head, err)) != MULTIACT_OK) return st;
-    if ((st = f.expect_weight((me + "input_emb.weight").c_str(), ev->motion_hidden, ev->mov_latent, &ev->motion_in, err)) != MULTIACT_OK) return st;
-    if ((st = f.expect_f32((me + "input_emb.bias").c_str(), {ev->motion_hidden}, &ev->motion_in_b, err)) != MULTIACT_OK) return st;
-    if ((st = load_gru(f, me, ev->motion_hidden, ev->motion_hidden, &ev->motion_gru, err)) != MULTIACT_OK) return st;
-    if ((st = load_head(f, me, 2 * ev->motion_hidden, ev->motion_hidden, ev->coemb, &ev->motion_head, err)) != MULTIACT_OK) return st;
+    if ((st = load_networks(ev, err)) != MULTIACT_OK) return st;
+    const int64_t P = ev->dim_pose;
     // GloVe table and vocabulary.
     std::vector<std::string> words;
     if ((st = f.get_str_array("t2m.glove.words", &words, err)) != MULTIACT_OK) return st;

@@ -6,17 +6,12 @@
 
 #include "cpu/kernels.h"
 #include "cpu/ops.h"
+#include "io/tensor_table.h"
+#include "model/attention.h"
 
 namespace multiact {
 
 namespace {
-
-struct namer {
-    std::string prefix;
-    std::string buf;
-    const char* operator()(const char* s) { buf = prefix + s; return buf.c_str(); }
-    const char* layer(int l, const char* s) { buf = prefix + "seqTransDecoder.layers." + std::to_string(l) + "." + s; return buf.c_str(); }
-};
 
 // Rows [r0, r1) of W as a weight of its own (rows are contiguous in every storage type).
 weight row_slice(const weight& W, int64_t r0, int64_t r1) {
@@ -24,16 +19,6 @@ weight row_slice(const weight& W, int64_t r0, int64_t r1) {
     s.rows = r1 - r0;
     s.data = static_cast<const uint8_t*>(W.data) + r0 * row_bytes(W.typ, W.cols);
     return s;
-}
-
-multiact_status read_u32(const mact_file& f, const std::string& key, int32_t lo, int32_t hi, int32_t* out, multiact_error* err) {
-    uint32_t v = 0;
-    multiact_status st = f.get_u32(key.c_str(), &v, err);
-    if (st != MULTIACT_OK) return st;
-    if (v < (uint32_t)lo || v > (uint32_t)hi)
-        return fail(err, MULTIACT_ERR_MODEL, "metadata '%s' = %u outside %d..%d", key.c_str(), v, (int)lo, (int)hi);
-    *out = (int32_t)v;
-    return MULTIACT_OK;
 }
 
 // Elementwise helpers split over the pool (values never depend on the split).
@@ -86,14 +71,14 @@ multiact_status mdm_load(const mact_file& f, const char* prefix, mdm_model* m, m
     *m = mdm_model{};
     mdm_hparams& hp = m->hp;
     const std::string pre = prefix ? prefix : "";
-    multiact_status st;
-    if ((st = read_u32(f, pre + "latent_dim", 8, 8192, &hp.latent_dim, err)) != MULTIACT_OK) return st;
-    if ((st = read_u32(f, pre + "layers", 1, MDM_MAX_LAYERS, &hp.n_layers, err)) != MULTIACT_OK) return st;
-    if ((st = read_u32(f, pre + "heads", 1, 256, &hp.n_heads, err)) != MULTIACT_OK) return st;
-    if ((st = read_u32(f, pre + "ff_size", 1, 65536, &hp.ff_size, err)) != MULTIACT_OK) return st;
-    if ((st = read_u32(f, pre + "n_features", 1, 65536, &hp.n_features, err)) != MULTIACT_OK) return st;
-    if ((st = read_u32(f, pre + "text_dim", 1, 65536, &hp.text_dim, err)) != MULTIACT_OK) return st;
-    if ((st = read_u32(f, pre + "diffusion_steps", 1, 1000, &hp.diffusion_steps, err)) != MULTIACT_OK) return st;
+    const meta_entry meta[] = {
+        {"latent_dim", 8, 8192, &hp.latent_dim, nullptr},    {"layers", 1, MDM_MAX_LAYERS, &hp.n_layers, nullptr},
+        {"heads", 1, 256, &hp.n_heads, nullptr},              {"ff_size", 1, 65536, &hp.ff_size, nullptr},
+        {"n_features", 1, 65536, &hp.n_features, nullptr},    {"text_dim", 1, 65536, &hp.text_dim, nullptr},
+        {"diffusion_steps", 1, 1000, &hp.diffusion_steps, nullptr},
+    };
+    multiact_status st = load_meta(f, pre, meta, err);
+    if (st != MULTIACT_OK) return st;
     if (f.find_kv((pre + "ln_eps").c_str()) && (st = f.get_f32((pre + "ln_eps").c_str(), &hp.ln_eps, err)) != MULTIACT_OK)
         return st;
     if (f.find_kv((pre + "guidance_scale").c_str()) &&
@@ -113,48 +98,49 @@ multiact_status mdm_load(const mact_file& f, const char* prefix, mdm_model* m, m
         return fail(err, MULTIACT_ERR_MODEL, "latent_dim %d is not a multiple of heads %d", (int)hp.latent_dim, (int)hp.n_heads);
 
     const int64_t D = hp.latent_dim, F = hp.n_features, FF = hp.ff_size, TD = hp.text_dim;
-    namer nm{pre, {}};
-    if ((st = f.expect_weight(nm("input_process.poseEmbedding.weight"), D, F, &m->input, err)) != MULTIACT_OK) return st;
-    if ((st = f.expect_f32(nm("input_process.poseEmbedding.bias"), {D}, &m->input_b, err)) != MULTIACT_OK) return st;
-    const mact_tensor* pe = f.find(nm("sequence_pos_encoder.pe"));
-    if (!pe) return fail(err, MULTIACT_ERR_MODEL, "tensor '%s' missing", nm("sequence_pos_encoder.pe"));
-    const int64_t P = pe->shape[0];
-    if ((st = f.expect_f32(nm("sequence_pos_encoder.pe"), {P, 1, D}, &m->pe, err)) != MULTIACT_OK) return st;
+    const std::string pe_name = pre + "sequence_pos_encoder.pe";
+    const mact_tensor* pe = f.find(pe_name.c_str());
+    const int64_t P = pe ? pe->shape[0] : 0;  // the table reports a missing table
+    const tensor_entry top[] = {
+        tensor_weight("input_process.poseEmbedding.weight", D, F, &m->input),
+        tensor_f32("input_process.poseEmbedding.bias", {D}, &m->input_b),
+        tensor_f32("sequence_pos_encoder.pe", {P, 1, D}, &m->pe),
+        tensor_weight("embed_timestep.time_embed.0.weight", D, D, &m->te0),
+        tensor_f32("embed_timestep.time_embed.0.bias", {D}, &m->te0_b),
+        tensor_weight("embed_timestep.time_embed.2.weight", D, D, &m->te2),
+        tensor_f32("embed_timestep.time_embed.2.bias", {D}, &m->te2_b),
+        tensor_weight("embed_text.weight", D, TD, &m->embed_text),
+        tensor_f32("embed_text.bias", {D}, &m->embed_text_b),
+        tensor_weight("output_process.poseFinal.weight", F, D, &m->output),
+        tensor_f32("output_process.poseFinal.bias", {F}, &m->output_b),
+    };
+    if ((st = load_tensors(f, pre, top, err)) != MULTIACT_OK) return st;
     if (P < MULTIACT_MAX_FRAMES || P < hp.diffusion_steps)
         return fail(err, MULTIACT_ERR_MODEL, "tensor '%s' has %lld rows, needs >= %d frames and >= %d steps",
-                    nm("sequence_pos_encoder.pe"), (long long)P, MULTIACT_MAX_FRAMES, (int)hp.diffusion_steps);
+                    pe_name.c_str(), (long long)P, MULTIACT_MAX_FRAMES, (int)hp.diffusion_steps);
     hp.pe_rows = (int32_t)P;
-    if ((st = f.expect_weight(nm("embed_timestep.time_embed.0.weight"), D, D, &m->te0, err)) != MULTIACT_OK) return st;
-    if ((st = f.expect_f32(nm("embed_timestep.time_embed.0.bias"), {D}, &m->te0_b, err)) != MULTIACT_OK) return st;
-    if ((st = f.expect_weight(nm("embed_timestep.time_embed.2.weight"), D, D, &m->te2, err)) != MULTIACT_OK) return st;
-    if ((st = f.expect_f32(nm("embed_timestep.time_embed.2.bias"), {D}, &m->te2_b, err)) != MULTIACT_OK) return st;
-    if ((st = f.expect_weight(nm("embed_text.weight"), D, TD, &m->embed_text, err)) != MULTIACT_OK) return st;
-    if ((st = f.expect_f32(nm("embed_text.bias"), {D}, &m->embed_text_b, err)) != MULTIACT_OK) return st;
-    if ((st = f.expect_weight(nm("output_process.poseFinal.weight"), F, D, &m->output, err)) != MULTIACT_OK) return st;
-    if ((st = f.expect_f32(nm("output_process.poseFinal.bias"), {F}, &m->output_b, err)) != MULTIACT_OK) return st;
 
     for (int l = 0; l < hp.n_layers; l++) {
         mdm_layer& L = m->layers[l];
         weight ca_in;
         const float* ca_in_b = nullptr;
-        if ((st = f.expect_weight(nm.layer(l, "self_attn.in_proj_weight"), 3 * D, D, &L.sa_qkv, err)) != MULTIACT_OK) return st;
-        if ((st = f.expect_f32(nm.layer(l, "self_attn.in_proj_bias"), {3 * D}, &L.sa_qkv_b, err)) != MULTIACT_OK) return st;
-        if ((st = f.expect_weight(nm.layer(l, "self_attn.out_proj.weight"), D, D, &L.sa_out, err)) != MULTIACT_OK) return st;
-        if ((st = f.expect_f32(nm.layer(l, "self_attn.out_proj.bias"), {D}, &L.sa_out_b, err)) != MULTIACT_OK) return st;
-        if ((st = f.expect_weight(nm.layer(l, "multihead_attn.in_proj_weight"), 3 * D, D, &ca_in, err)) != MULTIACT_OK) return st;
-        if ((st = f.expect_f32(nm.layer(l, "multihead_attn.in_proj_bias"), {3 * D}, &ca_in_b, err)) != MULTIACT_OK) return st;
-        if ((st = f.expect_weight(nm.layer(l, "multihead_attn.out_proj.weight"), D, D, &L.ca_out, err)) != MULTIACT_OK) return st;
-        if ((st = f.expect_f32(nm.layer(l, "multihead_attn.out_proj.bias"), {D}, &L.ca_out_b, err)) != MULTIACT_OK) return st;
-        if ((st = f.expect_weight(nm.layer(l, "linear1.weight"), FF, D, &L.lin1, err)) != MULTIACT_OK) return st;
-        if ((st = f.expect_f32(nm.layer(l, "linear1.bias"), {FF}, &L.lin1_b, err)) != MULTIACT_OK) return st;
-        if ((st = f.expect_weight(nm.layer(l, "linear2.weight"), D, FF, &L.lin2, err)) != MULTIACT_OK) return st;
-        if ((st = f.expect_f32(nm.layer(l, "linear2.bias"), {D}, &L.lin2_b, err)) != MULTIACT_OK) return st;
-        if ((st = f.expect_f32(nm.layer(l, "norm1.weight"), {D}, &L.n1_w, err)) != MULTIACT_OK) return st;
-        if ((st = f.expect_f32(nm.layer(l, "norm1.bias"), {D}, &L.n1_b, err)) != MULTIACT_OK) return st;
-        if ((st = f.expect_f32(nm.layer(l, "norm2.weight"), {D}, &L.n2_w, err)) != MULTIACT_OK) return st;
-        if ((st = f.expect_f32(nm.layer(l, "norm2.bias"), {D}, &L.n2_b, err)) != MULTIACT_OK) return st;
-        if ((st = f.expect_f32(nm.layer(l, "norm3.weight"), {D}, &L.n3_w, err)) != MULTIACT_OK) return st;
-        if ((st = f.expect_f32(nm.layer(l, "norm3.bias"), {D}, &L.n3_b, err)) != MULTIACT_OK) return st;
+        const tensor_entry layer[] = {
+            tensor_weight("self_attn.in_proj_weight", 3 * D, D, &L.sa_qkv),
+            tensor_f32("self_attn.in_proj_bias", {3 * D}, &L.sa_qkv_b),
+            tensor_weight("self_attn.out_proj.weight", D, D, &L.sa_out),
+            tensor_f32("self_attn.out_proj.bias", {D}, &L.sa_out_b),
+            tensor_weight("multihead_attn.in_proj_weight", 3 * D, D, &ca_in),
+            tensor_f32("multihead_attn.in_proj_bias", {3 * D}, &ca_in_b),
+            tensor_weight("multihead_attn.out_proj.weight", D, D, &L.ca_out),
+            tensor_f32("multihead_attn.out_proj.bias", {D}, &L.ca_out_b),
+            tensor_weight("linear1.weight", FF, D, &L.lin1),   tensor_f32("linear1.bias", {FF}, &L.lin1_b),
+            tensor_weight("linear2.weight", D, FF, &L.lin2),   tensor_f32("linear2.bias", {D}, &L.lin2_b),
+            tensor_f32("norm1.weight", {D}, &L.n1_w),          tensor_f32("norm1.bias", {D}, &L.n1_b),
+            tensor_f32("norm2.weight", {D}, &L.n2_w),          tensor_f32("norm2.bias", {D}, &L.n2_b),
+            tensor_f32("norm3.weight", {D}, &L.n3_w),          tensor_f32("norm3.bias", {D}, &L.n3_b),
+        };
+        if ((st = load_tensors(f, pre + "seqTransDecoder.layers." + std::to_string(l) + ".", layer, err)) != MULTIACT_OK)
+            return st;
         L.ca_q = row_slice(ca_in, 0, D);
         L.ca_kv = row_slice(ca_in, D, 3 * D);
         L.ca_v = row_slice(ca_in, 2 * D, 3 * D);
@@ -258,65 +244,6 @@ multiact_status mdm_timestep_embedding(const mdm_model& m, pool* p, arena* scrat
     return MULTIACT_OK;
 }
 
-namespace {
-
-// One attention over heads of a batch of sequences, jobs = (sequence, head),
-// split in contiguous ranges over the threads; each job is computed whole by
-// one thread with its own score buffer, so results do not depend on the split.
-struct attn_job {
-    int64_t n_seq = 0, heads = 0, hd = 0, Tq = 0, Tk = 0;
-    const float* q = nullptr; int64_t ldq = 0, q_seq = 0;   // Q of sequence s: q + s*q_seq
-    const float* k = nullptr; int64_t ldk = 0, k_seq = 0;
-    const float* v = nullptr; int64_t ldv = 0, v_seq = 0;
-    float* o = nullptr; int64_t ldo = 0, o_seq = 0;
-    const uint8_t* mask = nullptr; int64_t mask_seq = 0;     // per sequence, non-zero = excluded key
-    float* scores = nullptr; int64_t scores_per_thread = 0;
-    float scale = 1.0f;
-    float* avg = nullptr;  // optional head average [n_seq][Tq][Tk]
-};
-
-void run_attention(pool* p, const attn_job& a) {
-    auto job = [&](int ith, int nth) {
-        int64_t b, e;
-        split_range(a.n_seq * a.heads, ith, nth, &b, &e);
-        float* S = a.scores + (size_t)ith * a.scores_per_thread;
-        for (int64_t j = b; j < e; j++) {
-            const int64_t s = j / a.heads, h = j % a.heads;
-            const float* Q = a.q + s * a.q_seq + h * a.hd;
-            const float* K = a.k + s * a.k_seq + h * a.hd;
-            const float* V = a.v + s * a.v_seq + h * a.hd;
-            float* O = a.o + s * a.o_seq + h * a.hd;
-            gemm_nt_f32(nullptr, a.Tq, a.Tk, a.hd, a.scale, Q, a.ldq, K, a.ldk, S, a.Tk);
-            softmax_rows(nullptr, S, a.Tq, a.Tk, 1.0f, a.mask ? a.mask + s * a.mask_seq : nullptr);
-            gemm_nn_f32(nullptr, a.Tq, a.hd, a.Tk, S, a.Tk, V, a.ldv, O, a.ldo, false);
-        }
-    };
-    pool_for(p, job);
-}
-
-// Head average of the probabilities, recomputed per sequence (only when asked for).
-void attention_average(pool* p, const attn_job& a) {
-    auto job = [&](int ith, int nth) {
-        int64_t b, e;
-        split_range(a.n_seq, ith, nth, &b, &e);
-        float* S = a.scores + (size_t)ith * a.scores_per_thread;
-        for (int64_t s = b; s < e; s++) {
-            float* A = a.avg + s * a.Tq * a.Tk;
-            for (int64_t i = 0; i < a.Tq * a.Tk; i++) A[i] = 0.0f;
-            for (int64_t h = 0; h < a.heads; h++) {
-                gemm_nt_f32(nullptr, a.Tq, a.Tk, a.hd, a.scale, a.q + s * a.q_seq + h * a.hd, a.ldq,
-                            a.k + s * a.k_seq + h * a.hd, a.ldk, S, a.Tk);
-                softmax_rows(nullptr, S, a.Tq, a.Tk, 1.0f, a.mask ? a.mask + s * a.mask_seq : nullptr);
-                add_inplace(A, S, a.Tq * a.Tk);
-            }
-            scale_inplace(A, 1.0f / (float)a.heads, a.Tq * a.Tk);
-        }
-    };
-    pool_for(p, job);
-}
-
-}  // namespace
-
 multiact_status mdm_denoise(const mdm_model& m, pool* p, arena* scratch, const mdm_step& s, multiact_error* err) {
     const mdm_hparams& hp = m.hp;
     const int64_t D = hp.latent_dim, F = hp.n_features, FF = hp.ff_size, H = hp.n_heads, hd = D / H;
@@ -366,14 +293,14 @@ multiact_status mdm_denoise(const mdm_model& m, pool* p, arena* scratch, const m
         // Self-attention. In layer 0 both branches have the same input: compute it once.
         const int64_t Rs = (l == 0) ? BT : R, nseq = (l == 0) ? B : nb * B;
         linear(p, L.sa_qkv, L.sa_qkv_b, h, D, Rs, qkv, 3 * D, ks);
-        attn_job sa;
-        sa.n_seq = nseq; sa.heads = H; sa.hd = hd; sa.Tq = T; sa.Tk = T;
+        attention_args sa;
+        sa.n_seq = nseq; sa.heads = H; sa.head_dim = hd; sa.Tq = T; sa.Tk = T;
         sa.q = qkv; sa.ldq = 3 * D; sa.q_seq = T * 3 * D;
         sa.k = qkv + D; sa.ldk = 3 * D; sa.k_seq = T * 3 * D;
         sa.v = qkv + 2 * D; sa.ldv = 3 * D; sa.v_seq = T * 3 * D;
         sa.o = att; sa.ldo = D; sa.o_seq = T * D;
-        sa.scores = scores; sa.scores_per_thread = T * keys; sa.scale = scale;
-        run_attention(p, sa);
+        sa.scores = scores; sa.n_slots = nth; sa.slot_floats = T * keys; sa.scale = scale;
+        attention(p, sa);
         linear(p, L.sa_out, L.sa_out_b, att, D, Rs, tmp, D, ks);
         add_norm(p, tmp, h, Rs, D, L.n1_w, L.n1_b, hp.ln_eps);
         if (l == 0 && nb == 2) std::memcpy(h + BT * D, h, (size_t)(BT * D) * sizeof(float));
@@ -382,19 +309,16 @@ multiact_status mdm_denoise(const mdm_model& m, pool* p, arena* scratch, const m
         linear(p, L.ca_v, nullptr, te, D, 1, vte, D, ks);
         if (has_c) {
             linear(p, L.ca_q, L.ca_q_b, h + c0 * D, D, BT, qkv, D, ks);
-            attn_job ca;
-            ca.n_seq = B; ca.heads = H; ca.hd = hd; ca.Tq = T; ca.Tk = N;
+            attention_args ca;
+            ca.n_seq = B; ca.heads = H; ca.head_dim = hd; ca.Tq = T; ca.Tk = N;
             ca.q = qkv; ca.ldq = D; ca.q_seq = T * D;
             ca.k = s.text->kv[l]; ca.ldk = 2 * D; ca.k_seq = N * 2 * D;
             ca.v = s.text->kv[l] + D; ca.ldv = 2 * D; ca.v_seq = N * 2 * D;
             ca.o = att; ca.ldo = D; ca.o_seq = T * D;
             ca.mask = s.text->key_mask; ca.mask_seq = N;
-            ca.scores = scores; ca.scores_per_thread = T * keys; ca.scale = scale;
-            run_attention(p, ca);
-            if (s.attn && l == s.attn_layer) {
-                ca.avg = s.attn;
-                attention_average(p, ca);
-            }
+            ca.scores = scores; ca.n_slots = nth; ca.slot_floats = T * keys; ca.scale = scale;
+            ca.avg = s.attn && l == s.attn_layer ? s.attn : nullptr;
+            attention(p, ca);
             add_row_broadcast(att, BT, D, vte);  // P (V_txt + W_v te) = P V_txt + W_v te
             linear(p, L.ca_out, L.ca_out_b, att, D, BT, tmp + c0 * D, D, ks);
         }

@@ -7,20 +7,12 @@
 
 #include "cpu/kernels.h"
 #include "cpu/ops.h"
+#include "io/tensor_table.h"
+#include "model/attention.h"
 
 namespace multiact {
 
 // ---------------------------------------------------------------- loading
-
-static multiact_status read_hp(const mact_file& f, const std::string& pre, const char* key, int32_t* v, multiact_error* err) {
-    uint32_t u = 0;
-    multiact_status st = f.get_u32((pre + key).c_str(), &u, err);
-    if (st != MULTIACT_OK) return st;
-    if (u == 0 || u > (1u << 24))
-        return fail(err, MULTIACT_ERR_MODEL, "metadata '%s%s' = %u is out of range", pre.c_str(), key, u);
-    *v = (int32_t)u;
-    return MULTIACT_OK;
-}
 
 multiact_status bert_load(const mact_file& f, const char* prefix, bert_model* m, multiact_error* err) {
     if (!m) return fail(err, MULTIACT_ERR_INVALID_ARG, "bert_load: null model");
@@ -28,13 +20,14 @@ multiact_status bert_load(const mact_file& f, const char* prefix, bert_model* m,
     const std::string pre = prefix ? prefix : "";
     bert_model r;
     bert_hparams& hp = r.hp;
-    multiact_status st;
-    if ((st = read_hp(f, pre, "dim", &hp.dim, err)) != MULTIACT_OK) return st;
-    if ((st = read_hp(f, pre, "n_layers", &hp.n_layers, err)) != MULTIACT_OK) return st;
-    if ((st = read_hp(f, pre, "n_heads", &hp.n_heads, err)) != MULTIACT_OK) return st;
-    if ((st = read_hp(f, pre, "hidden_dim", &hp.hidden_dim, err)) != MULTIACT_OK) return st;
-    if ((st = read_hp(f, pre, "max_positions", &hp.max_positions, err)) != MULTIACT_OK) return st;
-    if ((st = read_hp(f, pre, "vocab_size", &hp.vocab_size, err)) != MULTIACT_OK) return st;
+    const meta_entry meta[] = {
+        {"dim", 1, 1u << 24, &hp.dim, nullptr},           {"n_layers", 1, 1u << 24, &hp.n_layers, nullptr},
+        {"n_heads", 1, 1u << 24, &hp.n_heads, nullptr},   {"hidden_dim", 1, 1u << 24, &hp.hidden_dim, nullptr},
+        {"max_positions", 1, 1u << 24, &hp.max_positions, nullptr},
+        {"vocab_size", 1, 1u << 24, &hp.vocab_size, nullptr},
+    };
+    multiact_status st = load_meta(f, pre, meta, err);
+    if (st != MULTIACT_OK) return st;
     if ((st = f.get_f32((pre + "ln_eps").c_str(), &hp.ln_eps, err)) != MULTIACT_OK) return st;
     if (!(hp.ln_eps > 0.0f && hp.ln_eps < 1.0f))
         return fail(err, MULTIACT_ERR_MODEL, "metadata '%sln_eps' = %g is out of range", pre.c_str(), (double)hp.ln_eps);
@@ -46,34 +39,27 @@ multiact_status bert_load(const mact_file& f, const char* prefix, bert_model* m,
                     pre.c_str(), hp.n_heads);
 
     const int64_t D = hp.dim, H = hp.hidden_dim;
-    const std::string e = pre + "embeddings.";
-    if ((st = f.expect_weight((e + "word_embeddings.weight").c_str(), hp.vocab_size, D, &r.word_emb, err)) != MULTIACT_OK)
-        return st;
-    if ((st = f.expect_f32((e + "position_embeddings.weight").c_str(), {hp.max_positions, D}, &r.pos_emb, err)) !=
-        MULTIACT_OK)
-        return st;
-    if ((st = f.expect_f32((e + "LayerNorm.weight").c_str(), {D}, &r.emb_ln_w, err)) != MULTIACT_OK) return st;
-    if ((st = f.expect_f32((e + "LayerNorm.bias").c_str(), {D}, &r.emb_ln_b, err)) != MULTIACT_OK) return st;
-
+    const tensor_entry emb[] = {
+        tensor_weight("embeddings.word_embeddings.weight", hp.vocab_size, D, &r.word_emb),
+        tensor_f32("embeddings.position_embeddings.weight", {hp.max_positions, D}, &r.pos_emb),
+        tensor_f32("embeddings.LayerNorm.weight", {D}, &r.emb_ln_w),
+        tensor_f32("embeddings.LayerNorm.bias", {D}, &r.emb_ln_b),
+    };
+    if ((st = load_tensors(f, pre, emb, err)) != MULTIACT_OK) return st;
     for (int i = 0; i < hp.n_layers; i++) {
-        const std::string l = pre + "transformer.layer." + std::to_string(i) + ".";
         bert_layer& L = r.layers[i];
-        struct lin { const char* name; weight* w; const float** b; int64_t out, in; };
-        const lin lins[] = {
-            {"attention.q_lin", &L.q, &L.bq, D, D},     {"attention.k_lin", &L.k, &L.bk, D, D},
-            {"attention.v_lin", &L.v, &L.bv, D, D},     {"attention.out_lin", &L.o, &L.bo, D, D},
-            {"ffn.lin1", &L.lin1, &L.b1, H, D},         {"ffn.lin2", &L.lin2, &L.b2, D, H},
+        const tensor_entry layer[] = {
+            tensor_weight("attention.q_lin.weight", D, D, &L.q),     tensor_f32("attention.q_lin.bias", {D}, &L.bq),
+            tensor_weight("attention.k_lin.weight", D, D, &L.k),     tensor_f32("attention.k_lin.bias", {D}, &L.bk),
+            tensor_weight("attention.v_lin.weight", D, D, &L.v),     tensor_f32("attention.v_lin.bias", {D}, &L.bv),
+            tensor_weight("attention.out_lin.weight", D, D, &L.o),   tensor_f32("attention.out_lin.bias", {D}, &L.bo),
+            tensor_weight("ffn.lin1.weight", H, D, &L.lin1),         tensor_f32("ffn.lin1.bias", {H}, &L.b1),
+            tensor_weight("ffn.lin2.weight", D, H, &L.lin2),         tensor_f32("ffn.lin2.bias", {D}, &L.b2),
+            tensor_f32("sa_layer_norm.weight", {D}, &L.sa_ln_w),     tensor_f32("sa_layer_norm.bias", {D}, &L.sa_ln_b),
+            tensor_f32("output_layer_norm.weight", {D}, &L.out_ln_w), tensor_f32("output_layer_norm.bias", {D}, &L.out_ln_b),
         };
-        for (const lin& x : lins) {
-            if ((st = f.expect_weight((l + x.name + ".weight").c_str(), x.out, x.in, x.w, err)) != MULTIACT_OK) return st;
-            if ((st = f.expect_f32((l + x.name + ".bias").c_str(), {x.out}, x.b, err)) != MULTIACT_OK) return st;
-        }
-        struct norm { const char* name; const float** w; const float** b; };
-        const norm norms[] = {{"sa_layer_norm", &L.sa_ln_w, &L.sa_ln_b}, {"output_layer_norm", &L.out_ln_w, &L.out_ln_b}};
-        for (const norm& x : norms) {
-            if ((st = f.expect_f32((l + x.name + ".weight").c_str(), {D}, x.w, err)) != MULTIACT_OK) return st;
-            if ((st = f.expect_f32((l + x.name + ".bias").c_str(), {D}, x.b, err)) != MULTIACT_OK) return st;
-        }
+        if ((st = load_tensors(f, pre + "transformer.layer." + std::to_string(i) + ".", layer, err)) != MULTIACT_OK)
+            return st;
     }
     *m = r;
     return MULTIACT_OK;
@@ -133,31 +119,6 @@ static void gather_rows(const weight& table, const int32_t* ids, int64_t count, 
     for (int64_t i = 0; i < count; i++) dequantize_row(table.typ, base + (int64_t)ids[i] * rb, out + i * D, D);
 }
 
-namespace {
-struct attn_job {
-    const float *q, *k, *v;   // [n, dim] of one sequence, heads in column blocks
-    float* ctx;               // [n, dim]
-    float* scores;            // [n_heads][n][n]
-    const uint8_t* excl;      // [n], 1 = key excluded
-    int64_t n, dim, hd, heads;
-};
-}  // namespace
-
-// Each head is computed whole by one thread with the single-threaded kernels,
-// so the result does not depend on how heads are distributed.
-static void attn_heads(int ith, int nth, void* c) {
-    const attn_job& j = *static_cast<const attn_job*>(c);
-    int64_t hb, he;
-    split_range(j.heads, ith, nth, &hb, &he);
-    for (int64_t h = hb; h < he; h++) {
-        float* S = j.scores + h * j.n * j.n;
-        const int64_t off = h * j.hd;
-        gemm_nt_f32(nullptr, j.n, j.n, j.hd, 1.0f, j.q + off, j.dim, j.k + off, j.dim, S, j.n);
-        softmax_rows(nullptr, S, j.n, j.n, 1.0f, j.excl);
-        gemm_nn_f32(nullptr, j.n, j.hd, j.n, S, j.n, j.v + off, j.dim, j.ctx + off, j.dim, false);
-    }
-}
-
 multiact_status bert_forward(const bert_model& m, pool* p, arena* scratch, const int32_t* ids, const uint8_t* mask,
                        int32_t B, int32_t n, float* out, multiact_error* err) {
     const bert_hparams& hp = m.hp;
@@ -209,6 +170,14 @@ multiact_status bert_forward(const bert_model& m, pool* p, arena* scratch, const
 
     const int64_t hd = D / hp.n_heads;
     const float inv_sqrt_hd = (float)(1.0 / std::sqrt((double)hd));
+    attention_args at;  // q is scaled before the product, as HF does (below)
+    at.n_seq = B; at.heads = hp.n_heads; at.head_dim = hd; at.Tq = n; at.Tk = n;
+    at.q = q; at.ldq = D; at.q_seq = n * D;
+    at.k = k; at.ldk = D; at.k_seq = n * D;
+    at.v = v; at.ldv = D; at.v_seq = n * D;
+    at.o = ctx; at.ldo = D; at.o_seq = n * D;
+    at.mask = excl; at.mask_seq = n;
+    at.scores = scores; at.n_slots = hp.n_heads;  // one [n][n] buffer per head, as planned
     for (int l = 0; l < hp.n_layers; l++) {
         const bert_layer& L = m.layers[l];
         linear(p, L.q, L.bq, x, D, M, q, D, lin_scratch);
@@ -217,11 +186,7 @@ multiact_status bert_forward(const bert_model& m, pool* p, arena* scratch, const
         // HF divides q by sqrt(head_dim) before q·kᵀ; the product by the reciprocal is the
         // same bits when head_dim is a power of 4 (64 in distilbert-base), ~1 ulp otherwise.
         scale_inplace(q, inv_sqrt_hd, M * D);
-        for (int32_t b = 0; b < B; b++) {
-            const int64_t o = (int64_t)b * n * D;
-            attn_job j{q + o, k + o, v + o, ctx + o, scores, excl + (int64_t)b * n, n, D, hd, hp.n_heads};
-            pool_run(p, attn_heads, &j);
-        }
+        attention(p, at);
         linear(p, L.o, L.bo, ctx, D, M, t, D, lin_scratch);
         add_inplace(t, x, M * D);                                   // sa + x
         layer_norm(p, t, M, D, L.sa_ln_w, L.sa_ln_b, hp.ln_eps, t);  // t = sa block output
