@@ -56,7 +56,7 @@ gvar* tape::new_var(int64_t rows, int64_t cols, bool requires_grad) {
 
 // Nodes are arena records reached through a pointer array that grows in
 // chunks of 64 (the old chunk stays in the arena until the caller rewinds).
-gnode* tape::push(gop op, gvar* out) {
+gnode* tape::push(gop op, gvar* out, gvar* in0, gvar* in1) {
     gnode* slot = a_->alloc_n<gnode>(1);
     if (!slot) { oom_ = true; return nullptr; }
     if (n_ == cap_) {
@@ -70,6 +70,8 @@ gnode* tape::push(gop op, gvar* out) {
     *slot = gnode{};
     slot->op = op;
     slot->out = out;
+    slot->in0 = in0;
+    slot->in1 = in1;
     return slot;
 }
 
@@ -107,9 +109,8 @@ gvar* tape::linear(gvar* x, const weight& W, const float* bias) {
     }
     multiact::linear(p_, W, bias, x->val, x->ld, x->rows, y->val, y->ld, scratch);
     a_->rewind(m);
-    gnode* n = push(GOP_LINEAR, y);
+    gnode* n = push(GOP_LINEAR, y, x);
     if (!n) return nullptr;
-    n->in0 = x;
     n->W = W;
     n->p0 = bias;
     return y;
@@ -121,10 +122,8 @@ gvar* tape::add(gvar* a, gvar* b) {
     if (!y) return nullptr;
     for (int64_t r = 0; r < a->rows; r++)
         for (int64_t c = 0; c < a->cols; c++) y->val[r * y->ld + c] = a->val[r * a->ld + c] + b->val[r * b->ld + c];
-    gnode* n = push(GOP_ADD, y);
+    gnode* n = push(GOP_ADD, y, a, b);
     if (!n) return nullptr;
-    n->in0 = a;
-    n->in1 = b;
     return y;
 }
 
@@ -134,9 +133,8 @@ gvar* tape::add_const(gvar* x, const float* c, int64_t ldc) {
     if (!y) return nullptr;
     for (int64_t r = 0; r < x->rows; r++)
         for (int64_t k = 0; k < x->cols; k++) y->val[r * y->ld + k] = x->val[r * x->ld + k] + c[r * ldc + k];
-    gnode* n = push(GOP_ADD_CONST, y);
+    gnode* n = push(GOP_ADD_CONST, y, x);
     if (!n) return nullptr;
-    n->in0 = x;
     n->p0 = c;
     n->ldc = ldc;
     return y;
@@ -152,9 +150,8 @@ gvar* tape::layer_norm(gvar* x, const float* gamma, const float* beta, float eps
         for (int64_t r = 0; r < x->rows; r++)
             multiact::layer_norm(nullptr, x->val + r * x->ld, 1, x->cols, gamma, beta, eps, y->val + r * y->ld);
     }
-    gnode* n = push(GOP_LAYER_NORM, y);
+    gnode* n = push(GOP_LAYER_NORM, y, x);
     if (!n) return nullptr;
-    n->in0 = x;
     n->p0 = gamma;
     n->p1 = beta;
     n->eps = eps;
@@ -169,10 +166,7 @@ gvar* tape::gelu(gvar* x) {
         std::memcpy(y->val + r * y->ld, x->val + r * x->ld, sizeof(float) * (size_t)x->cols);
         multiact::gelu(y->val + r * y->ld, x->cols);
     }
-    gnode* n = push(GOP_GELU, y);
-    if (!n) return nullptr;
-    n->in0 = x;
-    return y;
+    return push(GOP_GELU, y, x) ? y : nullptr;
 }
 
 // Column blocks of head h.
@@ -218,10 +212,8 @@ gvar* tape::attention(gvar* q, const attn_args& args, gvar** probs_out) {
     float* probs = a_->alloc_n<float>((size_t)(args.n_heads * N * S));
     if (!y || !probs) { oom_ = true; return nullptr; }
     attention_fwd(p_, q, args, probs, y);
-    gnode* n = push(GOP_ATTENTION, y);
+    gnode* n = push(GOP_ATTENTION, y, q, args.kv);
     if (!n) return nullptr;
-    n->in0 = q;
-    n->in1 = args.kv;
     n->at = args;
     n->saved = probs;
     if (probs_out) {
@@ -240,10 +232,8 @@ gvar* tape::attn_probs(gvar* q, const attn_args& args) {
     gvar* y = new_var((int64_t)args.n_heads * N, S, rg);
     if (!y) return nullptr;
     attention_fwd(p_, q, args, y->val, nullptr);
-    gnode* n = push(GOP_ATTN_PROBS, y);
+    gnode* n = push(GOP_ATTN_PROBS, y, q, args.kv);
     if (!n) return nullptr;
-    n->in0 = q;
-    n->in1 = args.kv;
     n->at = args;
     n->saved = y->val;
     return y;

@@ -79,7 +79,7 @@ public:
 
 private:
     gvar* new_var(int64_t rows, int64_t cols, bool requires_grad);
-    gnode* push(gop op, gvar* out);
+    gnode* push(gop op, gvar* out, gvar* in0, gvar* in1 = nullptr);
     float* grad_of(gvar* v);  // allocates (zeroed) on first use
     void backward_node(gnode& n);
 
