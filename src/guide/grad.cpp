@@ -12,6 +12,7 @@
 
 #include "cpu/kernels.h"
 #include "cpu/ops.h"
+#include "model/attention.h"
 
 namespace multiact {
 
@@ -55,7 +56,7 @@ gvar* tape::new_var(int64_t rows, int64_t cols, bool requires_grad) {
 
 // Nodes are arena records reached through a pointer array that grows in
 // chunks of 64 (the old chunk stays in the arena until the caller rewinds).
-gnode* tape::push(gop op, gvar* out) {
+gnode* tape::push(gop op, gvar* out, gvar* in0, gvar* in1) {
     gnode* slot = a_->alloc_n<gnode>(1);
     if (!slot) { oom_ = true; return nullptr; }
     if (n_ == cap_) {
@@ -69,6 +70,8 @@ gnode* tape::push(gop op, gvar* out) {
     *slot = gnode{};
     slot->op = op;
     slot->out = out;
+    slot->in0 = in0;
+    slot->in1 = in1;
     return slot;
 }
 
@@ -106,9 +109,8 @@ gvar* tape::linear(gvar* x, const weight& W, const float* bias) {
     }
     multiact::linear(p_, W, bias, x->val, x->ld, x->rows, y->val, y->ld, scratch);
     a_->rewind(m);
-    gnode* n = push(GOP_LINEAR, y);
+    gnode* n = push(GOP_LINEAR, y, x);
     if (!n) return nullptr;
-    n->in0 = x;
     n->W = W;
     n->p0 = bias;
     return y;
@@ -120,10 +122,8 @@ gvar* tape::add(gvar* a, gvar* b) {
     if (!y) return nullptr;
     for (int64_t r = 0; r < a->rows; r++)
         for (int64_t c = 0; c < a->cols; c++) y->val[r * y->ld + c] = a->val[r * a->ld + c] + b->val[r * b->ld + c];
-    gnode* n = push(GOP_ADD, y);
+    gnode* n = push(GOP_ADD, y, a, b);
     if (!n) return nullptr;
-    n->in0 = a;
-    n->in1 = b;
     return y;
 }
 
@@ -133,9 +133,8 @@ gvar* tape::add_const(gvar* x, const float* c, int64_t ldc) {
     if (!y) return nullptr;
     for (int64_t r = 0; r < x->rows; r++)
         for (int64_t k = 0; k < x->cols; k++) y->val[r * y->ld + k] = x->val[r * x->ld + k] + c[r * ldc + k];
-    gnode* n = push(GOP_ADD_CONST, y);
+    gnode* n = push(GOP_ADD_CONST, y, x);
     if (!n) return nullptr;
-    n->in0 = x;
     n->p0 = c;
     n->ldc = ldc;
     return y;
@@ -151,9 +150,8 @@ gvar* tape::layer_norm(gvar* x, const float* gamma, const float* beta, float eps
         for (int64_t r = 0; r < x->rows; r++)
             multiact::layer_norm(nullptr, x->val + r * x->ld, 1, x->cols, gamma, beta, eps, y->val + r * y->ld);
     }
-    gnode* n = push(GOP_LAYER_NORM, y);
+    gnode* n = push(GOP_LAYER_NORM, y, x);
     if (!n) return nullptr;
-    n->in0 = x;
     n->p0 = gamma;
     n->p1 = beta;
     n->eps = eps;
@@ -168,10 +166,7 @@ gvar* tape::gelu(gvar* x) {
         std::memcpy(y->val + r * y->ld, x->val + r * x->ld, sizeof(float) * (size_t)x->cols);
         multiact::gelu(y->val + r * y->ld, x->cols);
     }
-    gnode* n = push(GOP_GELU, y);
-    if (!n) return nullptr;
-    n->in0 = x;
-    return y;
+    return push(GOP_GELU, y, x) ? y : nullptr;
 }
 
 // Column blocks of head h.
@@ -186,16 +181,27 @@ static inline const float* v_ptr(const attn_args& a, int h, int64_t* ld) {
     return a.v_const + (int64_t)h * a.head_dim;
 }
 
-// P[h] = softmax(scale · Q_h K_hᵀ) for every head, into probs [H][rows][n_keys].
-static void attention_probs_fwd(pool* p, const gvar* q, const attn_args& a, float* probs) {
-    const int64_t N = q->rows, S = a.n_keys;
-    for (int h = 0; h < a.n_heads; h++) {
-        int64_t ldk;
-        const float* K = k_ptr(a, h, &ldk);
-        float* P = probs + (int64_t)h * N * S;
-        gemm_nt_f32(p, N, S, a.head_dim, a.scale, q->val + a.q_col + (int64_t)h * a.head_dim, q->ld, K, ldk, P, S);
-        softmax_rows(p, P, N, S, 1.0f, a.key_mask);
+// The forward of both attention nodes: every head's probabilities kept in
+// probs [H][rows][n_keys] for the backward, and the output y if asked for.
+static void attention_fwd(pool* p, const gvar* q, const attn_args& a, float* probs, gvar* y) {
+    attention_args f;
+    f.heads = a.n_heads;
+    f.head_dim = a.head_dim;
+    f.Tq = q->rows;
+    f.Tk = a.n_keys;
+    f.q = q->val + a.q_col;
+    f.ldq = q->ld;
+    f.k = k_ptr(a, 0, &f.ldk);
+    if (y) {
+        f.v = v_ptr(a, 0, &f.ldv);
+        f.o = y->val;
+        f.ldo = y->ld;
     }
+    f.mask = a.key_mask;
+    f.scale = a.scale;
+    f.scores = probs;
+    f.keep = true;
+    attention(p, f);
 }
 
 gvar* tape::attention(gvar* q, const attn_args& args, gvar** probs_out) {
@@ -205,17 +211,9 @@ gvar* tape::attention(gvar* q, const attn_args& args, gvar** probs_out) {
     gvar* y = new_var(N, D, rg);
     float* probs = a_->alloc_n<float>((size_t)(args.n_heads * N * S));
     if (!y || !probs) { oom_ = true; return nullptr; }
-    attention_probs_fwd(p_, q, args, probs);
-    for (int h = 0; h < args.n_heads; h++) {
-        int64_t ldv;
-        const float* V = v_ptr(args, h, &ldv);
-        gemm_nn_f32(p_, N, args.head_dim, S, probs + (int64_t)h * N * S, S, V, ldv, y->val + (int64_t)h * args.head_dim,
-                    y->ld, false);
-    }
-    gnode* n = push(GOP_ATTENTION, y);
+    attention_fwd(p_, q, args, probs, y);
+    gnode* n = push(GOP_ATTENTION, y, q, args.kv);
     if (!n) return nullptr;
-    n->in0 = q;
-    n->in1 = args.kv;
     n->at = args;
     n->saved = probs;
     if (probs_out) {
@@ -233,11 +231,9 @@ gvar* tape::attn_probs(gvar* q, const attn_args& args) {
     const int64_t N = q->rows, S = args.n_keys;
     gvar* y = new_var((int64_t)args.n_heads * N, S, rg);
     if (!y) return nullptr;
-    attention_probs_fwd(p_, q, args, y->val);
-    gnode* n = push(GOP_ATTN_PROBS, y);
+    attention_fwd(p_, q, args, y->val, nullptr);
+    gnode* n = push(GOP_ATTN_PROBS, y, q, args.kv);
     if (!n) return nullptr;
-    n->in0 = q;
-    n->in1 = args.kv;
     n->at = args;
     n->saved = y->val;
     return y;
@@ -253,21 +249,7 @@ void linear_backward_input(pool* p, const weight& W, const float* dy, int64_t ld
     const uint8_t* base = static_cast<const uint8_t*>(W.data);
     for (int64_t r0 = 0; r0 < W.rows; r0 += LINBW_TILE) {
         const int64_t nr = W.rows - r0 < LINBW_TILE ? W.rows - r0 : LINBW_TILE;
-        for (int64_t r = 0; r < nr; r++) {
-            const uint8_t* row = base + (r0 + r) * rb;
-            float* out = scratch + r * W.cols;
-            switch (W.typ) {
-                case TYPE_F16:
-                    for (int64_t k = 0; k < W.cols; k++) out[k] = f16_to_f32(reinterpret_cast<const uint16_t*>(row)[k]);
-                    break;
-                case TYPE_BF16:
-                    for (int64_t k = 0; k < W.cols; k++) out[k] = bf16_to_f32(reinterpret_cast<const uint16_t*>(row)[k]);
-                    break;
-                case TYPE_Q8_0: dequantize_row_q8_0(reinterpret_cast<const block_q8_0*>(row), out, W.cols); break;
-                case TYPE_F32:
-                case TYPE_COUNT: break;
-            }
-        }
+        for (int64_t r = 0; r < nr; r++) dequantize_row(W.typ, base + (r0 + r) * rb, scratch + r * W.cols, W.cols);
         gemm_nn_f32(p, M, W.cols, nr, dy + r0, lddy, scratch, W.cols, dx, lddx, accumulate || r0 > 0);
     }
 }
