@@ -67,9 +67,15 @@ $(BUILD)/obj/src/cpu/%_avx2.o:   ISAFLAGS := -mavx2 -mfma -mf16c
 $(BUILD)/obj/src/cpu/%_avx512.o: ISAFLAGS := -mavx512f -mavx512bw -mavx512vl -mavx512dq -mfma -mf16c
 endif
 
+# The runtime and the tests of its internals see multiact.hpp without its C++
+# part (MULTIACT_INTERNAL); test_api_cpp.cpp tests that part as a user sees it.
+$(BUILD)/obj/src/%.o:  DEFS := -DMULTIACT_INTERNAL
+$(BUILD)/obj/test/%.o: DEFS := -DMULTIACT_INTERNAL
+$(BUILD)/obj/test/test_api_cpp.o: DEFS :=
+
 $(BUILD)/obj/%.o: %.cpp
 	@mkdir -p $(dir $@)
-	$(CXX) $(CXXFLAGS) $(ISAFLAGS) -MMD -MP -c $< -o $@
+	$(CXX) $(CXXFLAGS) $(DEFS) $(ISAFLAGS) -MMD -MP -c $< -o $@
 
 $(LIB): $(LIB_OBJ)
 	@mkdir -p $(dir $@)

@@ -4,29 +4,64 @@
 // right hand") into human motion with MDM + DistilBERT and MultiAct's
 // inference-time attention guidance, on a CPU, with no dependencies.
 //
+// The header has two parts: a C API (C99 and C++, everything prefixed
+// multiact_/MULTIACT_), and after it, for C++ only, thin owners and wrappers in
+// namespace multiact (header-only, no exceptions of their own).
+//
 // Thread-safety contract
 //   * multiact_model is immutable after multiact_model_load: share one across threads.
 //   * multiact_session is mutable per-run state (arenas, thread pool, RNG): use one
 //     session from one thread at a time; create one session per worker.
+//   * multiact_evaluator holds scratch memory: one thread at a time.
+//   * multiact_paramgate is immutable after load/create: share it.
 //   * No global state: every callback and buffer belongs to a model or session.
 //   * Same model + same seed + same params => bit-identical output, whatever
 //     n_threads is.
 //
-// Minimal use
+// Lifetimes
+//   * A session borrows its model: the model must outlive every session made from it.
+//   * A paramgate owns everything it holds (it borrows nothing, not even the
+//     model it was loaded for), but it is only meaningful with that model: use it
+//     with sessions of the model whose file_hash it was checked against.
+//   * An evaluator is standalone (owns its file and scratch).
+//   * Strings returned by multiact_token_text live as long as the model;
+//     multiact_paramgate_choice.neighbour_prompt lives as long as the gate;
+//     multiact_status_string / multiact_version_string / multiact_kernel_name /
+//     multiact_token_class_name / multiact_joint_name return static strings.
+//   * Callbacks (progress, attention) are called only during the call that was
+//     given them; the attention map pointer is valid only inside the callback.
+//
+// Conventions
+//   * Every create/load has a matching free (free(NULL) is a no-op).
+//   * Params structs are passed by const pointer; NULL means the defaults
+//     (multiact_*_default_params). Outputs are caller-owned buffers.
+//   * Functions that can fail return a multiact_status and, when given a non-null
+//     multiact_error*, fill it with a message that names what is wrong; loaders and
+//     creators return NULL on failure and fill *err the same way. Nothing aborts
+//     on bad input and no C++ exception crosses this API.
+//   * Enums in structs are C enums: int-sized (4 bytes) on every ABI the library
+//     builds for (do not compile callers with -fshort-enums).
+//
+// Minimal use (C++ part)
+//   multiact::model m;
+//   multiact::result r = m.load("models/demo.mact");
+//   if (!r) { fprintf(stderr, "%s\n", r.message.c_str()); return 1; }
+//   multiact::session s;
+//   if (!(r = s.create(m))) ...
+//   std::vector<float> joints;  // [n_frames][22][3]
+//   r = s.generate("a person walks backward while waving his right hand", 10, &joints);
+//
+// The same in C
 //   multiact_error err;
-//   multiact_model* m = multiact_model_load("models/demo.mact", multiact_model_default_params(), &err);
+//   multiact_model* m = multiact_model_load("models/demo.mact", NULL, &err);
 //   if (!m) { fprintf(stderr, "%s\n", err.message); return 1; }
-//   multiact_session* s = multiact_session_create(m, multiact_session_default_params(), &err);
+//   multiact_session* s = multiact_session_create(m, NULL, &err);
 //   multiact_generate_params gp = multiact_generate_default_params();
-//   std::vector<float> joints(gp.n_frames * MULTIACT_N_JOINTS * 3);
+//   float* joints = malloc(sizeof(float) * gp.n_frames * MULTIACT_N_JOINTS * 3);
 //   const char* prompt = "a person walks backward while waving his right hand";
 //   uint64_t seed = 10;
-//   if (multiact_generate(s, &prompt, &seed, 1, &gp, nullptr, joints.data(), &err) != MULTIACT_OK) ...
+//   if (multiact_generate(s, &prompt, &seed, 1, &gp, NULL, joints, &err) != MULTIACT_OK) ...
 //   multiact_session_free(s); multiact_model_free(m);
-//
-// Every create/load has a matching free. Functions that can fail return an
-// multiact_status and, when given a non-null multiact_error*, fill it with a message that
-// names what is wrong. Nothing aborts on bad input.
 #pragma once
 
 #include <stddef.h>
@@ -59,6 +94,7 @@ typedef enum multiact_status {
     MULTIACT_ERR_TEXT          = 8,   // prompt is empty, not UTF-8, or too long
     MULTIACT_ERR_CANCELLED     = 9,   // the progress callback asked to stop
     MULTIACT_ERR_UNSUPPORTED   = 10,  // feature not compiled in / not available on this CPU
+    MULTIACT_ERR_INTERNAL      = 11,  // an unexpected internal failure (the message names the function)
     MULTIACT_STATUS_COUNT
 } multiact_status;
 
@@ -81,7 +117,8 @@ typedef struct multiact_model_params {
 } multiact_model_params;
 
 multiact_model_params multiact_model_default_params(void);
-multiact_model*       multiact_model_load(const char* path, multiact_model_params params, multiact_error* err);
+// params may be NULL (defaults). Returns NULL on failure.
+multiact_model* multiact_model_load(const char* path, const multiact_model_params* params, multiact_error* err);
 void            multiact_model_free(multiact_model* model);
 
 typedef struct multiact_model_info {
@@ -105,8 +142,13 @@ multiact_status multiact_model_get_info(const multiact_model* model, multiact_mo
 // max_ids / the model's positions; *n_ids is the count needed either way.
 multiact_status multiact_tokenize(const multiact_model* model, const char* text, int32_t* ids, int32_t* word_index,
                       int32_t max_ids, int32_t* n_ids, multiact_error* err);
-// The vocabulary string of an id ("##ing" for a continuation), or NULL.
+// The vocabulary string of an id ("##ing" for a continuation), or NULL; owned by the model.
 const char* multiact_token_text(const multiact_model* model, int32_t id);
+// Index (into multiact_tokenize's ids, [CLS] = 0) of the first WordPiece of the
+// first whole-word occurrence of `word` in the prompt, or -1 when the prompt
+// does not contain it. `word` must be one word (MULTIACT_ERR_INVALID_ARG otherwise).
+multiact_status multiact_find_word(const multiact_model* model, const char* prompt, const char* word, int32_t* token_index,
+                                   multiact_error* err);
 
 // ------------------------------------------------------------------ session
 typedef struct multiact_session multiact_session;
@@ -126,7 +168,9 @@ typedef struct multiact_session_params {
 } multiact_session_params;
 
 multiact_session_params multiact_session_default_params(void);
-multiact_session*       multiact_session_create(const multiact_model* model, multiact_session_params params, multiact_error* err);
+// Borrows model (it must outlive the session); params may be NULL (defaults).
+multiact_session*       multiact_session_create(const multiact_model* model, const multiact_session_params* params,
+                                                multiact_error* err);
 void              multiact_session_free(multiact_session* session);
 
 // Memory the session reserved up front; nothing is allocated after creation.
@@ -147,6 +191,14 @@ multiact_status multiact_encode_text(multiact_session* session, const char* prom
                          int32_t* n_tokens, multiact_error* err);
 
 // ------------------------------------------------------------------ generation
+// Called once per step and sample with the head-averaged cross-attention map
+// A[n_frames][n_tokens] of decoder layer attention_layer, conditional pass, at
+// the x_t from which that step's x̂0 is predicted (after any guidance). n_tokens
+// counts the prompt's own tokens ([CLS] … [SEP], no padding). Exporting needs a
+// session with max_guided_layer >= 0 (the maps live in its guidance arena).
+typedef void (*multiact_attention_fn)(void* user, int32_t t, int32_t sample, const float* map, int32_t n_frames,
+                                      int32_t n_tokens);
+
 typedef struct multiact_generate_params {
     int32_t        n_frames;        // 1..196 (default 120 = 6 s)
     float          guidance_scale;  // classifier-free guidance s (default 2.5)
@@ -156,6 +208,10 @@ typedef struct multiact_generate_params {
     const float*   noise;
     multiact_progress_fn progress;
     void*          progress_user;
+    // Attention export (plain and guided generation alike).
+    int32_t               attention_layer;  // default 5
+    multiact_attention_fn attention;        // NULL = no export
+    void*                 attention_user;
 } multiact_generate_params;
 
 multiact_generate_params multiact_generate_default_params(void);
@@ -163,7 +219,7 @@ multiact_generate_params multiact_generate_default_params(void);
 // Generates one motion per (prompt, seed) pair, n of them in one batch.
 // features (optional): [n][n_frames][263] un-normalized HumanML3D features.
 // joints   (optional): [n][n_frames][22][3] positions in metres, Y up.
-// Either output is written whole or not at all.
+// Either output is written whole or not at all. params may be NULL (defaults).
 multiact_status multiact_generate(multiact_session* session, const char* const* prompts, const uint64_t* seeds, int32_t n,
                       const multiact_generate_params* params, float* features, float* joints, multiact_error* err);
 
@@ -178,12 +234,6 @@ typedef enum multiact_mode {
 } multiact_mode;
 
 #define MULTIACT_MAX_GUIDED_TOKENS 8
-
-// Called once per step and sample with the head-averaged cross-attention map
-// A[n_frames][n_tokens] of decoder layer attention_layer, conditional pass, at
-// the x_t from which that step's x̂0 is predicted (after any guidance).
-typedef void (*multiact_attention_fn)(void* user, int32_t t, int32_t sample, const float* map, int32_t n_frames,
-                                int32_t n_tokens);
 
 typedef struct multiact_guidance_params {
     multiact_mode mode;          // default MULTIACT_MODE_BACKBONE
@@ -203,10 +253,6 @@ typedef struct multiact_guidance_params {
     float   aande_scale;   // default 20
     int32_t aande_steps;   // default 25
     int32_t aande_refine;  // default 20
-    // Attention export (any mode, also the backbone).
-    int32_t         attention_layer;  // default 5
-    multiact_attention_fn attention;        // null = no export
-    void*           attention_user;
 } multiact_guidance_params;
 
 multiact_guidance_params multiact_guidance_default_params(void);
@@ -214,6 +260,7 @@ multiact_guidance_params multiact_guidance_default_params(void);
 // multiact_generate with guidance. The session must have been created with
 // max_guided_layer >= the deepest layer the mode runs (ℓ for MultiAct, all
 // layers for A&E*); the guidance buffers are reserved at session creation.
+// params and guidance may be NULL (defaults; the default guidance is the backbone).
 multiact_status multiact_generate_guided(multiact_session* session, const char* const* prompts, const uint64_t* seeds, int32_t n,
                              const multiact_generate_params* params, const multiact_guidance_params* guidance, float* features,
                              float* joints, multiact_error* err);
@@ -224,7 +271,8 @@ multiact_status multiact_generate_guided(multiact_session* session, const char* 
 // one thread at a time.
 typedef struct multiact_evaluator multiact_evaluator;
 
-multiact_evaluator* multiact_evaluator_load(const char* path, multiact_model_params params, multiact_error* err);
+// params may be NULL (defaults). Returns NULL on failure.
+multiact_evaluator* multiact_evaluator_load(const char* path, const multiact_model_params* params, multiact_error* err);
 void          multiact_evaluator_free(multiact_evaluator* ev);
 
 #define MULTIACT_EMBED_DIM 512
@@ -275,6 +323,45 @@ multiact_status multiact_eval_diversity(const float* emb, int32_t n, int32_t dim
 // recover_from_ric (MDM motion_process.py): features [n_frames][263] -> joints [n_frames][22][3].
 multiact_status multiact_features_to_joints(const float* features, int32_t n_frames, float* joints, multiact_error* err);
 
+// The HumanML3D skeleton: joint names ("pelvis", "left_hip", …; NULL outside
+// 0..21) and the parent of each joint in the kinematic chain (-1 for the pelvis
+// and outside 0..21).
+const char* multiact_joint_name(int32_t joint);
+int32_t     multiact_joint_parent(int32_t joint);
+
+// ------------------------------------------------------------------ output files
+// Every file below appears whole or not at all (written to a temporary file in
+// the same folder, then renamed).
+
+// Any bytes.
+multiact_status multiact_write_file(const char* path, const void* data, size_t n, multiact_error* err);
+// A C-order float32 .npy array of shape[ndim] (1 <= ndim <= 8).
+multiact_status multiact_write_npy_f32(const char* path, const float* data, const int64_t* shape, int32_t ndim,
+                                       multiact_error* err);
+// Features [n][n_frames][263] as a float32 .npy of that shape.
+multiact_status multiact_write_features_npy(const char* path, const float* features, int32_t n, int32_t n_frames,
+                                            multiact_error* err);
+// What MDM's sample/generate.py saves: dir/results.npy (a pickled dict with
+// 'motion' [n_rows][22][3][n_frames], 'text', 'lengths', 'num_samples',
+// 'num_repetitions'), dir/results.txt and dir/results_len.txt.
+typedef struct multiact_results {
+    const float*       joints;           // [n_rows][n_frames][22][3]
+    int32_t            n_rows;           // row r*num_samples + s is repetition r of sample s
+    int32_t            n_frames;
+    const char* const* texts;            // n_rows UTF-8 strings
+    const int64_t*     lengths;          // n_rows; NULL = n_frames for every row
+    int32_t            num_samples;
+    int32_t            num_repetitions;
+} multiact_results;
+multiact_status multiact_write_results_npy(const char* dir, const multiact_results* results, multiact_error* err);
+
+// Joint positions as JSON: {"fps":20,"n_frames":T,"joint_names":[...22],
+// "samples":[{"prompt":"...","seed":K,"joints":[[[x,y,z] x22] xT]}, ...]}, numbers
+// the shortest decimal that reads back as the same float32. joints
+// [n_samples][n_frames][22][3]; seeds may be NULL (the field is then omitted).
+multiact_status multiact_write_joints_json(const char* path, const float* joints, int32_t n_samples, int32_t n_frames,
+                                           const char* const* prompts, const uint64_t* seeds, multiact_error* err);
+
 // ------------------------------------------------------------------ paramgate
 // ParamGate (multiact.md §4, paper §4.4): θ = (m, ℓ, t̂) per prompt from a rules
 // blob written by `multiact calibrate`, and generation with it.
@@ -294,10 +381,10 @@ typedef struct multiact_action_token {
     char    word[32];    // lower-cased word (truncated to 31 bytes)
     int32_t index;       // WordPiece index of its first piece in [CLS] … [SEP]
     int32_t word_index;  // as multiact_tokenize's word_index
-    int32_t cls;         // multiact_token_class
+    multiact_token_class cls;
 } multiact_action_token;
 
-const char* multiact_token_class_name(int32_t cls);  // "direction", "manner", "style", "verb", "body" or "-"
+const char* multiact_token_class_name(multiact_token_class cls);  // "direction", "manner", "style", "verb", "body" or "-"
 // The candidates of a prompt: *n_out = how many there are; min(max_out, *n_out) are written.
 multiact_status multiact_action_tokens(const multiact_model* model, const char* prompt, multiact_action_token* out, int32_t max_out,
                            int32_t* n_out, multiact_error* err);
@@ -308,19 +395,54 @@ multiact_status multiact_prompt_word_classes(const multiact_model* model, const 
 typedef struct multiact_paramgate multiact_paramgate;
 
 typedef enum multiact_token_mode {
+    MULTIACT_TOKEN_MODE_GATE          = -1, // multiact_multiact_params only: the blob's mode
     MULTIACT_TOKEN_MODE_ACTION_DETAIL = 0,  // one candidate drawn under the seed (fast)
     MULTIACT_TOKEN_MODE_TTS           = 1   // test-time scaling: every candidate, keep the lowest err
 } multiact_token_mode;
 
 // Loads and checks a blob (magic, version, checksum, every count) and that it
-// was calibrated for this model (multiact_model_info.file_hash) and its text width.
+// was calibrated for this model (multiact_model_info.file_hash) and its text
+// width. The gate keeps no pointer to the model.
 multiact_paramgate* multiact_paramgate_load(const char* path, const multiact_model* model, multiact_error* err);
 void          multiact_paramgate_free(multiact_paramgate* gate);
+
+// The rules a blob holds, as a caller describes them (what `multiact calibrate`
+// fits). Every pointer is borrowed for the call only.
+typedef struct multiact_paramgate_rules {
+    uint64_t            model_hash;     // multiact_model_info.file_hash of the backbone
+    multiact_token_mode token_mode;     // ACTION_DETAIL or TTS
+    int32_t             keep_backbone;  // 1: the unguided motion is a candidate too
+    float               eta;            // φ = (η, r)
+    int32_t             iters;
+    int32_t             n_layers;       // S
+    const int32_t*      layers;
+    int32_t             n_steps;        // T, t0 > t1 > …
+    const int32_t*      steps;
+    const float*        kappa;          // n_steps - 1 thresholds, κ0 <= κ1 <= …
+    int32_t             dim;            // [CLS] width
+    int32_t             n_refs;         // reference prompts
+    const char* const*  ref_prompts;    // [n_refs]
+    const int32_t*      ref_layers;     // [n_refs] best layer ℓ̄, each one of S
+    const float*        ref_emb;        // [n_refs][dim] [CLS] embeddings (stored as IEEE half)
+} multiact_paramgate_rules;
+
+// Checks rules and writes them as a blob (atomically).
+multiact_status multiact_paramgate_write(const char* path, const multiact_paramgate_rules* rules, multiact_error* err);
+// A gate built from rules in memory (checked as a loaded blob is, against no
+// model): for evaluating rules before writing them.
+multiact_paramgate* multiact_paramgate_create(const multiact_paramgate_rules* rules, multiact_error* err);
+// t̂ for a backbone err through the thresholds.
+int32_t multiact_paramgate_step(const multiact_paramgate* gate, float backbone_err);
+// Nearest reference of a [CLS] embedding cls[dim] (the gate's dim): its index
+// (lowest on ties; -1 without references or on bad arguments), *layer its ℓ̄ and
+// *dist the L2 distance (each optional).
+int32_t multiact_paramgate_nearest(const multiact_paramgate* gate, const float* cls, int32_t* layer, float* dist);
 
 #define MULTIACT_PARAMGATE_MAX_SET 16
 typedef struct multiact_paramgate_info {
     uint64_t model_hash;
-    int32_t  token_mode, keep_backbone;  // the blob's defaults
+    multiact_token_mode token_mode;      // the blob's defaults
+    int32_t  keep_backbone;
     float    eta;                        // φ
     int32_t  iters;
     int32_t  n_layers, layers[MULTIACT_PARAMGATE_MAX_SET];  // S (first 16)
@@ -337,7 +459,7 @@ typedef struct multiact_paramgate_choice {
     float   eta;                       // φ = (η, r) from the blob
     int32_t iters;
     int32_t neighbour;                 // nearest reference prompt (-1: the blob has none; ℓ = S[0])
-    const char* neighbour_prompt;      // its text (owned by the gate)
+    const char* neighbour_prompt;      // its text (owned by the gate, lives as long as it)
     float   neighbour_dist;            // L2 distance of the [CLS] embeddings
     float   backbone_err;              // the err t̂ was read from
     int32_t n_candidates;              // action-detail candidates (first MULTIACT_MAX_CANDIDATES)
@@ -352,7 +474,7 @@ multiact_status multiact_paramgate_choose(multiact_session* session, const multi
                               uint64_t seed, int32_t max_candidates, multiact_paramgate_choice* out, multiact_error* err);
 
 typedef struct multiact_multiact_params {
-    int32_t token_mode;      // multiact_token_mode, or -1 = the blob's (default -1)
+    multiact_token_mode token_mode;  // default MULTIACT_TOKEN_MODE_GATE (the blob's)
     int32_t keep_backbone;   // 1: the unguided motion is a candidate too (default 0)
     int32_t max_candidates;  // candidate tokens considered, 1..MULTIACT_MAX_CANDIDATES (default 4)
 } multiact_multiact_params;
@@ -367,7 +489,7 @@ typedef struct multiact_multiact_report {
     multiact_deviation tried[MULTIACT_MAX_CANDIDATES];
     int32_t winner;                    // index into tried, -1 = the backbone motion was kept
     float   err;                       // dual err of the returned motion
-    int32_t token_mode;                // the mode that ran
+    multiact_token_mode token_mode;    // the mode that ran
 } multiact_multiact_report;
 
 // MultiAct end to end for one prompt and seed: backbone → err → t̂; [CLS] → ℓ;
@@ -375,7 +497,7 @@ typedef struct multiact_multiact_report {
 // the same seed: the session needs max_batch >= max_candidates and
 // max_guided_layer >= every layer of S). features [n_frames][263] and joints
 // [n_frames][22][3] (each optional) get the chosen motion. A prompt without
-// candidates returns the backbone motion (winner -1).
+// candidates returns the backbone motion (winner -1). params and mp may be NULL (defaults).
 multiact_status multiact_generate_multiact(multiact_session* session, multiact_evaluator* evaluator, const multiact_paramgate* gate,
                                const char* prompt, uint64_t seed, const multiact_generate_params* params,
                                const multiact_multiact_params* mp, float* features, float* joints,
@@ -384,3 +506,203 @@ multiact_status multiact_generate_multiact(multiact_session* session, multiact_e
 #ifdef __cplusplus
 }  // extern "C"
 #endif
+
+// ====================================================================== C++ part
+// (Left out of the library's own sources, which define MULTIACT_INTERNAL: the
+// runtime's internal namespace is multiact too; the inline namespace keeps the
+// symbols of these classes apart from it.)
+#if defined(__cplusplus) && !defined(MULTIACT_INTERNAL)
+// Owners that free what they hold (move-only; .get() gives the C handle for any
+// call not wrapped here) and calls that report errors as multiact::result.
+// Rule: every fallible call returns a result {status, message}; a false result
+// leaves outputs unspecified. No exceptions are thrown by this code (only
+// std::bad_alloc from std::string / std::vector growth, as the standard library does).
+#include <cstdio>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace multiact {
+inline namespace cxx {
+
+struct result {
+    multiact_status status = MULTIACT_OK;
+    std::string     message;
+    bool ok() const { return status == MULTIACT_OK; }
+    explicit operator bool() const { return ok(); }
+};
+
+namespace detail {
+inline result make_result(multiact_status st, const multiact_error& e) {
+    result r;
+    r.status = st;
+    if (st != MULTIACT_OK) r.message = e.message[0] ? e.message : multiact_status_string(st);
+    return r;
+}
+template <class T, void (*Free)(T*)>
+class owner {
+public:
+    owner() = default;
+    explicit owner(T* p) : p_(p) {}
+    ~owner() { reset(); }
+    owner(owner&& o) noexcept : p_(o.p_) { o.p_ = nullptr; }
+    owner& operator=(owner&& o) noexcept {
+        if (this != &o) { reset(); p_ = o.p_; o.p_ = nullptr; }
+        return *this;
+    }
+    owner(const owner&) = delete;
+    owner& operator=(const owner&) = delete;
+    T* get() const { return p_; }
+    explicit operator bool() const { return p_ != nullptr; }
+    void reset(T* p = nullptr) { if (p_) Free(p_); p_ = p; }
+    T* release() { T* p = p_; p_ = nullptr; return p; }
+private:
+    T* p_ = nullptr;
+};
+}  // namespace detail
+
+class model : public detail::owner<multiact_model, multiact_model_free> {
+public:
+    result load(const char* path, const multiact_model_params* params = nullptr) {
+        multiact_error e{};
+        reset(multiact_model_load(path, params, &e));
+        return detail::make_result(get() ? MULTIACT_OK : e.status, e);
+    }
+    result info(multiact_model_info* out) const {
+        multiact_error e{};
+        const multiact_status st = multiact_model_get_info(get(), out);
+        if (st != MULTIACT_OK) std::snprintf(e.message, sizeof e.message, "multiact::model::info: no model or output");
+        return detail::make_result(st, e);
+    }
+    // ids of "[CLS] text [SEP]" and, per id, its word index (optional).
+    result tokenize(const char* text, std::vector<int32_t>* ids, std::vector<int32_t>* word_index = nullptr) const {
+        multiact_error e{};
+        int32_t n = 0;
+        multiact_status st = multiact_tokenize(get(), text, nullptr, nullptr, 0, &n, &e);
+        if (st != MULTIACT_OK && !(st == MULTIACT_ERR_TEXT && n > 0)) return detail::make_result(st, e);
+        if (ids) ids->assign((size_t)n, 0);
+        std::vector<int32_t> wi_local;
+        std::vector<int32_t>& wi = word_index ? *word_index : wi_local;
+        wi.assign((size_t)n, 0);
+        std::vector<int32_t> ids_local;
+        std::vector<int32_t>& out = ids ? *ids : ids_local;
+        out.resize((size_t)n);
+        st = multiact_tokenize(get(), text, out.data(), wi.data(), n, &n, &e);
+        return detail::make_result(st, e);
+    }
+    const char* token_text(int32_t id) const { return multiact_token_text(get(), id); }
+    result find_word(const char* prompt, const char* word, int32_t* token_index) const {
+        multiact_error e{};
+        return detail::make_result(multiact_find_word(get(), prompt, word, token_index, &e), e);
+    }
+};
+
+// Borrows its model: the model must outlive the session.
+class session : public detail::owner<multiact_session, multiact_session_free> {
+public:
+    result create(const model& m, const multiact_session_params* params = nullptr) {
+        multiact_error e{};
+        reset(multiact_session_create(m.get(), params, &e));
+        return detail::make_result(get() ? MULTIACT_OK : e.status, e);
+    }
+    // One prompt and seed; joints / features (each optional) are resized to
+    // [n_frames][22][3] / [n_frames][263].
+    result generate(const char* prompt, uint64_t seed, std::vector<float>* joints, std::vector<float>* features = nullptr,
+                    const multiact_generate_params* params = nullptr) {
+        return generate_guided(prompt, seed, nullptr, joints, features, params);
+    }
+    result generate_guided(const char* prompt, uint64_t seed, const multiact_guidance_params* guidance,
+                           std::vector<float>* joints, std::vector<float>* features = nullptr,
+                           const multiact_generate_params* params = nullptr) {
+        std::vector<const char*> p(1, prompt);
+        std::vector<uint64_t> s(1, seed);
+        return generate_batch(p, s, guidance, joints, features, params);
+    }
+    // prompts[i] with seeds[i] as one batch (n <= the session's max_batch); outputs [n][...].
+    result generate_batch(const std::vector<const char*>& prompts, const std::vector<uint64_t>& seeds,
+                          const multiact_guidance_params* guidance, std::vector<float>* joints,
+                          std::vector<float>* features = nullptr, const multiact_generate_params* params = nullptr) {
+        multiact_error e{};
+        if (prompts.size() != seeds.size()) {
+            std::snprintf(e.message, sizeof e.message, "multiact::session::generate: %zu prompts but %zu seeds",
+                          prompts.size(), seeds.size());
+            return detail::make_result(MULTIACT_ERR_INVALID_ARG, e);
+        }
+        const multiact_generate_params gp = params ? *params : multiact_generate_default_params();
+        const size_t n = prompts.size(), T = gp.n_frames > 0 ? (size_t)gp.n_frames : 0;
+        if (joints) joints->assign(n * T * MULTIACT_N_JOINTS * 3, 0.0f);
+        if (features) features->assign(n * T * MULTIACT_N_FEATURES, 0.0f);
+        const multiact_status st = multiact_generate_guided(get(), prompts.data(), seeds.data(), (int32_t)n, &gp, guidance,
+                                                            features ? features->data() : nullptr,
+                                                            joints ? joints->data() : nullptr, &e);
+        return detail::make_result(st, e);
+    }
+};
+
+class evaluator : public detail::owner<multiact_evaluator, multiact_evaluator_free> {
+public:
+    result load(const char* path, const multiact_model_params* params = nullptr) {
+        multiact_error e{};
+        reset(multiact_evaluator_load(path, params, &e));
+        return detail::make_result(get() ? MULTIACT_OK : e.status, e);
+    }
+    // err(y, x) of one motion features [n_frames][263].
+    result deviation(const char* prompt, const std::vector<float>& features, multiact_deviation* out) {
+        multiact_error e{};
+        const int32_t T = (int32_t)(features.size() / MULTIACT_N_FEATURES);
+        return detail::make_result(multiact_eval_deviation(get(), &prompt, features.data(), 1, T, out, &e), e);
+    }
+};
+
+// Tied to the model it was loaded for (but holds no pointer to it).
+class paramgate : public detail::owner<multiact_paramgate, multiact_paramgate_free> {
+public:
+    result load(const char* path, const model& m) {
+        multiact_error e{};
+        reset(multiact_paramgate_load(path, m.get(), &e));
+        return detail::make_result(get() ? MULTIACT_OK : e.status, e);
+    }
+    result create(const multiact_paramgate_rules& rules) {
+        multiact_error e{};
+        reset(multiact_paramgate_create(&rules, &e));
+        return detail::make_result(get() ? MULTIACT_OK : e.status, e);
+    }
+    // MultiAct end to end for one prompt and seed (multiact_generate_multiact).
+    result generate(session& s, evaluator& ev, const char* prompt, uint64_t seed, std::vector<float>* joints,
+                    std::vector<float>* features = nullptr, multiact_multiact_report* report = nullptr,
+                    const multiact_generate_params* params = nullptr, const multiact_multiact_params* mp = nullptr) const {
+        multiact_error e{};
+        const multiact_generate_params gp = params ? *params : multiact_generate_default_params();
+        const size_t T = gp.n_frames > 0 ? (size_t)gp.n_frames : 0;
+        if (joints) joints->assign(T * MULTIACT_N_JOINTS * 3, 0.0f);
+        if (features) features->assign(T * MULTIACT_N_FEATURES, 0.0f);
+        const multiact_status st =
+            multiact_generate_multiact(s.get(), ev.get(), get(), prompt, seed, &gp, mp, features ? features->data() : nullptr,
+                                       joints ? joints->data() : nullptr, report, &e);
+        return detail::make_result(st, e);
+    }
+};
+
+inline result write_paramgate(const char* path, const multiact_paramgate_rules& rules) {
+    multiact_error e{};
+    return detail::make_result(multiact_paramgate_write(path, &rules, &e), e);
+}
+
+}  // namespace cxx
+}  // namespace multiact
+#endif  // C++ part
+
+#ifdef __cplusplus
+// Transition (C++ only): the by-value params forms of the three loaders, kept
+// until every caller passes a pointer; new code passes &params or nullptr.
+inline multiact_model* multiact_model_load(const char* path, multiact_model_params params, multiact_error* err) {
+    return multiact_model_load(path, &params, err);
+}
+inline multiact_session* multiact_session_create(const multiact_model* model, multiact_session_params params,
+                                                 multiact_error* err) {
+    return multiact_session_create(model, &params, err);
+}
+inline multiact_evaluator* multiact_evaluator_load(const char* path, multiact_model_params params, multiact_error* err) {
+    return multiact_evaluator_load(path, &params, err);
+}
+#endif  // __cplusplus

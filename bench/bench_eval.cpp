@@ -17,7 +17,7 @@ int main() {
     const char* fx = std::getenv("MULTIACT_FIXTURES");
     const std::string path = std::string(fx ? fx : "build/fixtures") + "/evaluator/eval_full.mact";
     multiact_error err{};
-    multiact_evaluator* ev = multiact_evaluator_load(path.c_str(), multiact_model_default_params(), &err);
+    multiact_evaluator* ev = multiact_evaluator_load(path.c_str(), nullptr, &err);
     if (!ev) { std::fprintf(stderr, "bench_eval: %s (run make fixtures)\n", err.message); return 1; }
     const int D = multiact_evaluator_embed_dim(ev);
     std::vector<float> feats(196 * MULTIACT_N_FEATURES), te(D), me(D);

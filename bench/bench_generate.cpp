@@ -25,7 +25,7 @@ static int run_type(const char* typ) {
     multiact_error err{};
     multiact_model_params mp = multiact_model_default_params();
     mp.verify_checksum = 0;  // the CRC pass would touch every page of the file: not part of a run
-    multiact_model* m = multiact_model_load(path.c_str(), mp, &err);
+    multiact_model* m = multiact_model_load(path.c_str(), &mp, &err);
     if (!m) {
         std::fprintf(stderr, "bench_generate: %s\n", err.message);
         return 1;
@@ -34,7 +34,7 @@ static int run_type(const char* typ) {
     for (int threads : {1, 2}) {
         multiact_session_params sp = multiact_session_default_params();
         sp.n_threads = threads;
-        multiact_session* s = multiact_session_create(m, sp, &err);
+        multiact_session* s = multiact_session_create(m, &sp, &err);
         if (!s) {
             std::fprintf(stderr, "bench_generate: %s\n", err.message);
             multiact_model_free(m);

@@ -22,7 +22,7 @@ int main() {
         multiact_error err{};
         multiact_model_params mp = multiact_model_default_params();
         mp.verify_checksum = 0;
-        multiact_model* m = multiact_model_load(path.c_str(), mp, &err);
+        multiact_model* m = multiact_model_load(path.c_str(), &mp, &err);
         if (!m) {
             std::fprintf(stderr, "bench_guided: %s\n", err.message);
             return 1;
@@ -31,7 +31,7 @@ int main() {
             multiact_session_params sp = multiact_session_default_params();
             sp.n_threads = threads;
             sp.max_frames = 120;
-            multiact_session* s = multiact_session_create(m, sp, &err);
+            multiact_session* s = multiact_session_create(m, &sp, &err);
             if (!s) {
                 std::fprintf(stderr, "bench_guided: %s\n", err.message);
                 return 1;

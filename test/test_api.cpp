@@ -27,7 +27,7 @@ struct model_guard {
     multiact_model* m = nullptr;
     explicit model_guard(const std::string& name) {
         multiact_error err{};
-        m = multiact_model_load(fixture("mdm/" + name + ".mact").c_str(), multiact_model_default_params(), &err);
+        m = multiact_model_load(fixture("mdm/" + name + ".mact").c_str(), nullptr, &err);
         REQUIRE_MESSAGE(m != nullptr, err.message);
     }
     ~model_guard() { multiact_model_free(m); }
@@ -41,7 +41,7 @@ struct session_guard {
         p.n_threads = threads;
         p.max_batch = max_batch;
         p.max_frames = max_frames;
-        s = multiact_session_create(m, p, &err);
+        s = multiact_session_create(m, &p, &err);
         REQUIRE_MESSAGE(s != nullptr, err.message);
     }
     ~session_guard() { multiact_session_free(s); }
@@ -201,12 +201,12 @@ TEST_CASE("api: model info reflects the container") {
 
 TEST_CASE("api: bad arguments are errors that name the value") {
     multiact_error err{};
-    CHECK(multiact_model_load(fixture("mdm/no_such_file.mact").c_str(), multiact_model_default_params(), &err) == nullptr);
+    CHECK(multiact_model_load(fixture("mdm/no_such_file.mact").c_str(), nullptr, &err) == nullptr);
     CHECK(err.status == MULTIACT_ERR_IO);
     model_guard mg("small_f32");
     multiact_session_params bad = multiact_session_default_params();
     bad.max_frames = 197;
-    CHECK(multiact_session_create(mg.m, bad, &err) == nullptr);
+    CHECK(multiact_session_create(mg.m, &bad, &err) == nullptr);
     CHECK(std::string(err.message).find("197") != std::string::npos);
     session_guard sg(mg.m, 1, 2, 100);
     const char* prompts[3] = {"a person walks", "a person runs", "a person jumps"};

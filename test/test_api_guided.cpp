@@ -22,14 +22,14 @@ struct guided_env {
     multiact_session* s = nullptr;
     guided_env(int threads, int batch, int max_layer) {
         multiact_error err{};
-        m = multiact_model_load(multiact_test::fixture("mdm/small_f32.mact").c_str(), multiact_model_default_params(), &err);
+        m = multiact_model_load(multiact_test::fixture("mdm/small_f32.mact").c_str(), nullptr, &err);
         REQUIRE_MESSAGE(m != nullptr, err.message);
         multiact_session_params sp = multiact_session_default_params();
         sp.n_threads = threads;
         sp.max_batch = batch;
         sp.max_frames = 64;
         sp.max_guided_layer = max_layer;
-        s = multiact_session_create(m, sp, &err);
+        s = multiact_session_create(m, &sp, &err);
         REQUIRE_MESSAGE(s != nullptr, err.message);
     }
     ~guided_env() {
@@ -150,14 +150,21 @@ TEST_CASE("guided api: guiding a word equals guiding the index of its first Word
 TEST_CASE("guided api: attention export rows are distributions; guidance raises the guided token's share") {
     guided_env e(1, 2, 5);
     attn_log base, guided;
-    multiact_guidance_params g = multiact_guidance_default_params();
-    g.attention_layer = 4;
-    g.attention = log_attn;
-    g.attention_user = &base;
-    REQUIRE(run(e, g).st == MULTIACT_OK);
+    // The backbone's maps through plain multiact_generate: the observer lives in the generate params.
+    static const char* prompts[2] = {"a person walks backward while waving his right hand", "someone jumps and claps"};
+    static const uint64_t seeds[2] = {10, 11};
+    multiact_generate_params gp = multiact_generate_default_params();
+    gp.n_frames = 48;
+    std::vector<float> plain((size_t)2 * 48 * MULTIACT_N_FEATURES), observed(plain.size());
+    multiact_error err{};
+    REQUIRE(multiact_generate(e.s, prompts, seeds, 2, &gp, plain.data(), nullptr, &err) == MULTIACT_OK);
+    gp.attention_layer = 4;
+    gp.attention = log_attn;
+    gp.attention_user = &base;
+    REQUIRE(multiact_generate(e.s, prompts, seeds, 2, &gp, observed.data(), nullptr, &err) == MULTIACT_OK);
+    CHECK(plain == observed);  // observing changes nothing
     REQUIRE(base.maps.size() == 100);  // 50 steps x 2 samples
     int32_t ids[64], n0 = 0, n1 = 0;
-    multiact_error err{};
     REQUIRE(multiact_tokenize(e.m, "a person walks backward while waving his right hand", ids, nullptr, 64, &n0, &err) == MULTIACT_OK);
     REQUIRE(multiact_tokenize(e.m, "someone jumps and claps", ids, nullptr, 64, &n1, &err) == MULTIACT_OK);
     CHECK(n0 != n1);  // the batch is padded: the export must drop the padding per sample
@@ -172,11 +179,12 @@ TEST_CASE("guided api: attention export rows are distributions; guidance raises 
             REQUIRE(sum == doctest::Approx(1.0).epsilon(1e-5));
         }
     }
-    multiact_guidance_params f = fixed_params();
-    f.attention_layer = 4;
-    f.attention = log_attn;
-    f.attention_user = &guided;
-    REQUIRE(run(e, f).st == MULTIACT_OK);
+    gp.attention_user = &guided;
+    REQUIRE(run(e, fixed_params(), 2, &gp).st == MULTIACT_OK);
+    gp.attention_layer = 8;  // outside the model's layers: an error naming it
+    const multiact_status bad = multiact_generate(e.s, prompts, seeds, 2, &gp, plain.data(), nullptr, &err);
+    CHECK(bad == MULTIACT_ERR_INVALID_ARG);
+    CHECK(std::string(err.message).find("attention_layer 8") != std::string::npos);
     // At t = 49 both runs start from the same x_T; the guided map is taken after guidance.
     auto share = [](const attn_log& l, int k, int m) {
         const int32_t N = l.tokens[k];
@@ -240,6 +248,6 @@ TEST_CASE("guided api: invalid guidance is an error that names the value") {
     multiact_session_params sp = multiact_session_default_params();
     sp.max_guided_layer = 8;
     multiact_error err{};
-    CHECK(multiact_session_create(e.m, sp, &err) == nullptr);
+    CHECK(multiact_session_create(e.m, &sp, &err) == nullptr);
     CHECK(std::string(err.message).find("max_guided_layer 8") != std::string::npos);
 }

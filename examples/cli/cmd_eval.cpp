@@ -107,7 +107,7 @@ int cmd_eval(int argc, char** argv, int first) {
         std::memcpy(xs.data() + (size_t)i * use * MULTIACT_N_FEATURES, x.data() + (size_t)i * T * MULTIACT_N_FEATURES,
                     (size_t)use * MULTIACT_N_FEATURES * sizeof(float));
     multiact_error err{};
-    multiact_evaluator* ev = multiact_evaluator_load(evaluator.c_str(), multiact_model_default_params(), &err);
+    multiact_evaluator* ev = multiact_evaluator_load(evaluator.c_str(), nullptr, &err);
     if (!ev) return complain(1, "eval: %s", err.message);
     std::vector<const char*> prompts((size_t)n, prompt.c_str());
     std::vector<multiact_deviation> dev((size_t)n);

@@ -52,27 +52,6 @@ const char* const ABOUT =
     "(Attend-and-Excite*: --token or --word, --aande-scale). `multiact tokens` shows\n"
     "the token indices, `multiact info` the model's layers.";
 
-// The first WordPiece of a whole word of the prompt (as multiact_generate_guided's
-// word option), or -1. ids/widx are the prompt's tokens and word indices.
-int32_t find_word(const multiact_model* m, const std::vector<int32_t>& ids, const std::vector<int32_t>& widx,
-                  const std::string& word) {
-    int32_t n = 0;
-    multiact_error err{};
-    if (multiact_tokenize(m, word.c_str(), nullptr, nullptr, 0, &n, &err) != MULTIACT_OK && n <= 0) return -1;
-    std::vector<int32_t> w((size_t)n), wi((size_t)n);
-    if (multiact_tokenize(m, word.c_str(), w.data(), wi.data(), n, &n, &err) != MULTIACT_OK || n < 3) return -1;
-    const size_t k = (size_t)n - 2;  // without [CLS] and [SEP]
-    for (size_t j = 1; j + 1 < (size_t)n; j++)
-        if (wi[j] != wi[1]) return -1;  // more than one word
-    for (size_t i = 1; i + k < ids.size(); i++) {
-        if (widx[i] < 0 || widx[i - 1] == widx[i]) continue;
-        bool same = true;
-        for (size_t j = 0; j < k && same; j++) same = ids[i + j] == w[1 + j] && widx[i + j] == widx[i];
-        if (same && widx[i + k] != widx[i]) return (int32_t)i;
-    }
-    return -1;
-}
-
 // Checks of the guidance options that need no model.
 bool check_mode_options(const gen_options& o, std::string* why) {
     const bool fixed = o.mode == "fixed", aande = o.mode == "aande";
@@ -277,8 +256,8 @@ int cmd_generate(int argc, char** argv, int first) {
         if (t >= n_steps)
             return bad("--attention-steps: step " + std::to_string(t) + " is outside 0.." + std::to_string(n_steps - 1));
     if (!o.word.empty()) {
-        const int32_t at = find_word(model, ids, widx, o.word);
-        if (at < 0)
+        int32_t at = -1;
+        if (multiact_find_word(model, o.prompt.c_str(), o.word.c_str(), &at, &err) != MULTIACT_OK || at < 0)
             return bad("--word '" + o.word + "' is not a word of the prompt (one word; `multiact tokens` lists them)");
         gd.tokens[0] = at;
         gd.n_tokens = 1;
@@ -296,6 +275,9 @@ int cmd_generate(int argc, char** argv, int first) {
     gd.eta = (float)o.eta;
     gd.iters = (int32_t)o.iters;
     gd.aande_scale = (float)o.aande_scale;
+    multiact_generate_params gp = multiact_generate_default_params();
+    gp.n_frames = T;
+    gp.guidance_scale = (float)o.guidance;
     attention_capture cap;
     if (!o.attention_out.empty()) {
         std::vector<int32_t> st;
@@ -303,9 +285,9 @@ int cmd_generate(int argc, char** argv, int first) {
         if (st.empty())
             for (int32_t t = n_steps - 1; t >= 0; t--) st.push_back(t);
         attention_capture_init(&cap, n, T, n_tok, st, n_steps);
-        gd.attention_layer = (int32_t)o.attention_layer;
-        gd.attention = attention_collect;
-        gd.attention_user = &cap;
+        gp.attention_layer = (int32_t)o.attention_layer;
+        gp.attention = attention_collect;
+        gp.attention_user = &cap;
     }
 
     if (use_gate) {  // ParamGate: its own session and batch of candidates, per seed
@@ -334,9 +316,9 @@ int cmd_generate(int argc, char** argv, int first) {
     // the attention export alone needs only the arena's map buffers.
     sp.max_guided_layer = gd.mode == MULTIACT_MODE_FIXED   ? gd.layer
                           : gd.mode == MULTIACT_MODE_AANDE ? n_layers - 1
-                          : gd.attention             ? 0
-                                                     : -1;
-    multiact_session* session = multiact_session_create(model, sp, &err);
+                          : gp.attention                   ? 0
+                                                           : -1;
+    multiact_session* session = multiact_session_create(model, &sp, &err);
     if (!session) {
         multiact_model_free(model);
         return complain(1, "generate: %s", err.message);
@@ -350,9 +332,6 @@ int cmd_generate(int argc, char** argv, int first) {
     g.joints.resize((size_t)n * T * MULTIACT_N_JOINTS * 3);
     std::vector<const char*> prompts((size_t)n, g.prompt.c_str());
 
-    multiact_generate_params gp = multiact_generate_default_params();
-    gp.n_frames = T;
-    gp.guidance_scale = (float)o.guidance;
     progress bar;
     gp.progress = progress_step;
     gp.progress_user = &bar;
@@ -407,7 +386,7 @@ int cmd_generate(int argc, char** argv, int first) {
         const std::string span = cap.steps.size() > 1 ? std::to_string(cap.steps.front()) + ".." +
                                                             std::to_string(cap.steps.back())
                                                       : std::to_string(cap.steps.front());
-        std::printf("attention layer %d, %d step%s (t = %s) -> %s\n", (int)gd.attention_layer, (int)cap.steps.size(),
+        std::printf("attention layer %d, %d step%s (t = %s) -> %s\n", (int)gp.attention_layer, (int)cap.steps.size(),
                     cap.steps.size() > 1 ? "s" : "", span.c_str(), o.attention_out.c_str());
     }
     std::printf("time     %.2f s on %d thread%s (%.2f s per sample); memory %.1f MiB weights + %.1f MiB session\n", secs,

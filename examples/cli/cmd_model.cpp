@@ -37,7 +37,7 @@ multiact_model* load_model(const char* path) {
         return nullptr;
     }
     multiact_error err{};
-    multiact_model* m = multiact_model_load(p.c_str(), multiact_model_default_params(), &err);
+    multiact_model* m = multiact_model_load(p.c_str(), nullptr, &err);
     if (!m) complain(1, "cannot load model '%s': %s", p.c_str(), err.message);
     return m;
 }

@@ -43,7 +43,7 @@ int run_multiact(multiact_model* model, const multiact_options& o, const std::st
     multiact_error err{};
     multiact_paramgate* gate = multiact_paramgate_load(o.paramgate.c_str(), model, &err);
     if (!gate) return complain(1, "generate: --paramgate: %s", err.message);
-    multiact_evaluator* ev = multiact_evaluator_load(o.evaluator.c_str(), multiact_model_default_params(), &err);
+    multiact_evaluator* ev = multiact_evaluator_load(o.evaluator.c_str(), nullptr, &err);
     if (!ev) {
         multiact_paramgate_free(gate);
         return complain(1, "generate: --evaluator '%s': %s", o.evaluator.c_str(), err.message);
@@ -59,14 +59,14 @@ int run_multiact(multiact_model* model, const multiact_options& o, const std::st
     sp.max_tokens = std::max(sp.max_tokens, n_tok);
     sp.max_guided_layer = 0;
     for (int32_t i = 0; i < pi.n_layers; i++) sp.max_guided_layer = std::max(sp.max_guided_layer, pi.layers[i]);
-    multiact_session* s = multiact_session_create(model, sp, &err);
+    multiact_session* s = multiact_session_create(model, &sp, &err);
     if (!s) {
         multiact_evaluator_free(ev);
         multiact_paramgate_free(gate);
         return complain(1, "generate: %s", err.message);
     }
     multiact_multiact_params mp = multiact_multiact_default_params();
-    mp.token_mode = o.token_mode.empty() ? -1 : o.token_mode == "tts" ? MULTIACT_TOKEN_MODE_TTS : MULTIACT_TOKEN_MODE_ACTION_DETAIL;
+    mp.token_mode = o.token_mode.empty() ? MULTIACT_TOKEN_MODE_GATE : o.token_mode == "tts" ? MULTIACT_TOKEN_MODE_TTS : MULTIACT_TOKEN_MODE_ACTION_DETAIL;
     mp.keep_backbone = o.keep_backbone ? 1 : 0;
     mp.max_candidates = (int32_t)o.candidates;
     multiact_generate_params gp = multiact_generate_default_params();

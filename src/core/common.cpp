@@ -61,22 +61,4 @@ void dequantize_row_q8_0(const block_q8_0* x, float* y, int64_t n) {
 
 }  // namespace multiact
 
-extern "C" const char* multiact_status_string(multiact_status st) {
-    switch (st) {
-        case MULTIACT_OK: return "ok";
-        case MULTIACT_ERR_INVALID_ARG: return "invalid argument";
-        case MULTIACT_ERR_IO: return "i/o error";
-        case MULTIACT_ERR_FORMAT: return "malformed file";
-        case MULTIACT_ERR_VERSION: return "unsupported format version";
-        case MULTIACT_ERR_CHECKSUM: return "checksum mismatch";
-        case MULTIACT_ERR_MODEL: return "model tensors or metadata do not match";
-        case MULTIACT_ERR_OUT_OF_MEMORY: return "out of memory";
-        case MULTIACT_ERR_TEXT: return "invalid prompt";
-        case MULTIACT_ERR_CANCELLED: return "cancelled";
-        case MULTIACT_ERR_UNSUPPORTED: return "unsupported";
-        case MULTIACT_STATUS_COUNT: break;
-    }
-    return "unknown status";
-}
-
 extern "C" const char* multiact_version_string(void) { return "0.1.0"; }

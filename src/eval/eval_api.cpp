@@ -1,5 +1,7 @@
-// eval_api.cpp — the public evaluator functions of multiact.hpp.
+// eval_api.cpp — the evaluator behind the public handle: what the C API
+// functions of src/api/api_eval.cpp call (these may throw std::bad_alloc).
 #include <cmath>
+#include <memory>
 #include <new>
 #include <string>
 #include <vector>
@@ -31,58 +33,49 @@ multiact_status text_emb(multiact_evaluator* e, const char* text, float* emb, mu
 
 }  // namespace
 
-extern "C" {
+namespace multiact {
+namespace impl {
 
-multiact_evaluator* multiact_evaluator_load(const char* path, multiact_model_params params, multiact_error* err) {
-    multiact_evaluator* e = new (std::nothrow) multiact_evaluator();
-    if (!e) { multiact::fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "cannot allocate the evaluator"); return nullptr; }
-    multiact_status st;
-    try {
-        st = multiact::evaluator_load(&e->ev, path, params.use_mmap != 0, params.verify_checksum != 0, err);
-    } catch (const std::bad_alloc&) {
-        st = multiact::fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "out of memory loading the evaluator");
-    }
-    if (st != MULTIACT_OK) {
-        multiact::evaluator_release(&e->ev);
-        delete e;
-        return nullptr;
-    }
-    return e;
-}
-
-void multiact_evaluator_free(multiact_evaluator* ev) {
+void evaluator_free(multiact_evaluator* ev) {
     if (!ev) return;
     multiact::evaluator_release(&ev->ev);
     delete ev;
 }
 
-int32_t multiact_evaluator_embed_dim(const multiact_evaluator* ev) { return ev ? (int32_t)ev->ev.coemb : 0; }
-
-multiact_status multiact_eval_text_embedding(multiact_evaluator* ev, const char* text, float* emb, multiact_error* err) {
-    if (!emb) return multiact::fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_eval_text_embedding: emb is null");
-    try {
-        return text_emb(ev, text, emb, err);
-    } catch (const std::bad_alloc&) {
-        return multiact::fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "out of memory processing the caption");
-    }
+multiact_status evaluator_load(const char* path, const multiact_model_params& params, multiact_evaluator** out,
+                               multiact_error* err) {
+    if (!path) return multiact::fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_evaluator_load: path is null");
+    std::unique_ptr<multiact_evaluator, void (*)(multiact_evaluator*)> e(new multiact_evaluator(), evaluator_free);
+    const multiact_status st = multiact::evaluator_load(&e->ev, path, params.use_mmap != 0, params.verify_checksum != 0, err);
+    if (st != MULTIACT_OK) return st;
+    *out = e.release();
+    return MULTIACT_OK;
 }
 
-multiact_status multiact_eval_motion_embedding(multiact_evaluator* ev, const float* features, int32_t n_frames, float* emb,
+
+int32_t evaluator_embed_dim(const multiact_evaluator* ev) { return ev ? (int32_t)ev->ev.coemb : 0; }
+
+multiact_status eval_text_embedding(multiact_evaluator* ev, const char* text, float* emb, multiact_error* err) {
+    if (!emb) return multiact::fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_eval_text_embedding: emb is null");
+    return text_emb(ev, text, emb, err);
+}
+
+multiact_status eval_motion_embedding(multiact_evaluator* ev, const float* features, int32_t n_frames, float* emb,
                                    multiact_error* err) {
     if (!ev) return multiact::fail(err, MULTIACT_ERR_INVALID_ARG, "evaluator is null");
     return multiact::motion_embedding(&ev->ev, features, n_frames, emb, err);
 }
 
-multiact_status multiact_eval_text_embeddings(multiact_evaluator* ev, const char* const* texts, int32_t n, float* emb, multiact_error* err) {
+multiact_status eval_text_embeddings(multiact_evaluator* ev, const char* const* texts, int32_t n, float* emb, multiact_error* err) {
     if (!ev || !texts || !emb || n < 0) return multiact::fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_eval_text_embeddings: null argument or n < 0");
     for (int32_t i = 0; i < n; i++) {
-        const multiact_status st = multiact_eval_text_embedding(ev, texts[i], emb + (size_t)i * ev->ev.coemb, err);
+        const multiact_status st = eval_text_embedding(ev, texts[i], emb + (size_t)i * ev->ev.coemb, err);
         if (st != MULTIACT_OK) return st;
     }
     return MULTIACT_OK;
 }
 
-multiact_status multiact_eval_motion_embeddings(multiact_evaluator* ev, const float* features, int32_t n, int32_t n_frames, float* emb,
+multiact_status eval_motion_embeddings(multiact_evaluator* ev, const float* features, int32_t n, int32_t n_frames, float* emb,
                                     multiact_error* err) {
     if (!ev || !features || !emb || n < 0) return multiact::fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_eval_motion_embeddings: null argument or n < 0");
     for (int32_t i = 0; i < n; i++) {
@@ -93,67 +86,59 @@ multiact_status multiact_eval_motion_embeddings(multiact_evaluator* ev, const fl
     return MULTIACT_OK;
 }
 
-multiact_status multiact_eval_caption_tokens(multiact_evaluator* ev, const char* text, char* out, size_t cap, multiact_error* err) {
+multiact_status eval_caption_tokens(multiact_evaluator* ev, const char* text, char* out, size_t cap, multiact_error* err) {
     if (!ev || !text || !out || cap == 0) return multiact::fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_eval_caption_tokens: null argument");
-    try {
-        std::string s;
-        for (const auto& t : multiact::process_caption(*ev->ev.lex, text)) {
-            if (!s.empty()) s += ' ';
-            s += t.word + "/" + multiact::upos_name(t.pos);
-        }
-        if (s.size() + 1 > cap) return multiact::fail(err, MULTIACT_ERR_INVALID_ARG, "caption tokens need %zu bytes, buffer has %zu", s.size() + 1, cap);
-        std::memcpy(out, s.c_str(), s.size() + 1);
-        return MULTIACT_OK;
-    } catch (const std::bad_alloc&) {
-        return multiact::fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "out of memory processing the caption");
+    std::string s;
+    for (const auto& t : multiact::process_caption(*ev->ev.lex, text)) {
+        if (!s.empty()) s += ' ';
+        s += t.word + "/" + multiact::upos_name(t.pos);
     }
+    if (s.size() + 1 > cap) return multiact::fail(err, MULTIACT_ERR_INVALID_ARG, "caption tokens need %zu bytes, buffer has %zu", s.size() + 1, cap);
+    std::memcpy(out, s.c_str(), s.size() + 1);
+    return MULTIACT_OK;
 }
 
-multiact_status multiact_eval_deviation(multiact_evaluator* ev, const char* const* prompts, const float* features, int32_t n,
+multiact_status eval_deviation(multiact_evaluator* ev, const char* const* prompts, const float* features, int32_t n,
                             int32_t n_frames, multiact_deviation* out, multiact_error* err) {
     if (!ev || !prompts || !features || !out || n < 0)
         return multiact::fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_eval_deviation: null argument or n < 0");
     const int64_t D = ev->ev.coemb;
     float m[MULTIACT_EMBED_DIM], a[MULTIACT_EMBED_DIM], b[MULTIACT_EMBED_DIM];
-    try {
-        for (int32_t i = 0; i < n; i++) {
-            const char* p = prompts[i];
-            if (!p) return multiact::fail(err, MULTIACT_ERR_INVALID_ARG, "prompt %d is null", i);
-            multiact_status st = multiact::motion_embedding(&ev->ev, features + (size_t)i * n_frames * MULTIACT_N_FEATURES, n_frames, m, err);
-            if (st != MULTIACT_OK) return st;
-            multiact_deviation d{};
-            size_t pe = 0, sb = 0;
-            const char* conj = "";
-            bool two = multiact::split_caption(p, &pe, &sb, &conj);
-            if (two) {  // both parts must hold a vocabulary word, else the prompt is scored whole
-                const std::string pre(p, pe);
-                multiact_error e2;
-                two = text_emb(ev, pre.c_str(), a, &e2) == MULTIACT_OK && text_emb(ev, p + sb, b, &e2) == MULTIACT_OK;
-            }
-            if (two) {
-                d.n_parts = 2;
-                d.prefix = (float)multiact::l2_distance(a, m, D);
-                d.suffix = (float)multiact::l2_distance(b, m, D);
-                d.dual = (float)std::sqrt((double)d.prefix * d.prefix + (double)d.suffix * d.suffix);
-                std::snprintf(d.split, sizeof(d.split), "%s", conj);
-                d.prefix_end = (int32_t)pe;
-                d.suffix_begin = (int32_t)sb;
-            } else {
-                if ((st = text_emb(ev, p, a, err)) != MULTIACT_OK) return st;
-                d.n_parts = 1;
-                d.prefix = d.dual = (float)multiact::l2_distance(a, m, D);
-                d.suffix = 0;
-                d.prefix_end = d.suffix_begin = (int32_t)std::strlen(p);
-            }
-            out[i] = d;
+    for (int32_t i = 0; i < n; i++) {
+        const char* p = prompts[i];
+        if (!p) return multiact::fail(err, MULTIACT_ERR_INVALID_ARG, "prompt %d is null", i);
+        multiact_status st = multiact::motion_embedding(&ev->ev, features + (size_t)i * n_frames * MULTIACT_N_FEATURES, n_frames, m, err);
+        if (st != MULTIACT_OK) return st;
+        multiact_deviation d{};
+        size_t pe = 0, sb = 0;
+        const char* conj = "";
+        bool two = multiact::split_caption(p, &pe, &sb, &conj);
+        if (two) {  // both parts must hold a vocabulary word, else the prompt is scored whole
+            const std::string pre(p, pe);
+            multiact_error e2;
+            two = text_emb(ev, pre.c_str(), a, &e2) == MULTIACT_OK && text_emb(ev, p + sb, b, &e2) == MULTIACT_OK;
         }
-    } catch (const std::bad_alloc&) {
-        return multiact::fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "out of memory processing a prompt");
+        if (two) {
+            d.n_parts = 2;
+            d.prefix = (float)multiact::l2_distance(a, m, D);
+            d.suffix = (float)multiact::l2_distance(b, m, D);
+            d.dual = (float)std::sqrt((double)d.prefix * d.prefix + (double)d.suffix * d.suffix);
+            std::snprintf(d.split, sizeof(d.split), "%s", conj);
+            d.prefix_end = (int32_t)pe;
+            d.suffix_begin = (int32_t)sb;
+        } else {
+            if ((st = text_emb(ev, p, a, err)) != MULTIACT_OK) return st;
+            d.n_parts = 1;
+            d.prefix = d.dual = (float)multiact::l2_distance(a, m, D);
+            d.suffix = 0;
+            d.prefix_end = d.suffix_begin = (int32_t)std::strlen(p);
+        }
+        out[i] = d;
     }
     return MULTIACT_OK;
 }
 
-multiact_status multiact_eval_matching(const float* text_emb_, const float* motion_emb, int32_t n, int32_t dim,
+multiact_status eval_matching(const float* text_emb_, const float* motion_emb, int32_t n, int32_t dim,
                            float r_precision[3], float* mm_dist, multiact_error* err) {
     if (!r_precision || !mm_dist) return multiact::fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_eval_matching: null output");
     double r[3], mm;
@@ -165,16 +150,12 @@ multiact_status multiact_eval_matching(const float* text_emb_, const float* moti
     return MULTIACT_OK;
 }
 
-multiact_status multiact_eval_fid(const float* a, int32_t na, const float* b, int32_t nb, int32_t dim, double* out, multiact_error* err) {
+multiact_status eval_fid(const float* a, int32_t na, const float* b, int32_t nb, int32_t dim, double* out, multiact_error* err) {
     if (!out) return multiact::fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_eval_fid: null output");
-    try {
-        return multiact::fid(a, na, b, nb, dim, out, err);
-    } catch (const std::bad_alloc&) {
-        return multiact::fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "out of memory computing FID");
-    }
+    return multiact::fid(a, na, b, nb, dim, out, err);
 }
 
-multiact_status multiact_eval_diversity(const float* emb, int32_t n, int32_t dim, const int32_t* idx_a, const int32_t* idx_b,
+multiact_status eval_diversity(const float* emb, int32_t n, int32_t dim, const int32_t* idx_a, const int32_t* idx_b,
                             int32_t k, uint64_t seed, float* out, multiact_error* err) {
     if (!out) return multiact::fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_eval_diversity: null output");
     if (idx_a && idx_b) {
@@ -184,30 +165,27 @@ multiact_status multiact_eval_diversity(const float* emb, int32_t n, int32_t dim
         return st;
     }
     if (k <= 0 || n < k) return multiact::fail(err, MULTIACT_ERR_INVALID_ARG, "diversity: %d pairs need at least as many rows (have %d)", k, n);
-    try {
-        std::vector<int32_t> perm((size_t)n), ia((size_t)k), ib((size_t)k);
-        uint64_t s = seed;
-        auto next = [&s]() {  // splitmix64
-            uint64_t z = (s += 0x9e3779b97f4a7c15ull);
-            z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-            z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-            return z ^ (z >> 31);
-        };
-        for (int draw = 0; draw < 2; draw++) {
-            for (int32_t i = 0; i < n; i++) perm[(size_t)i] = i;
-            for (int32_t i = 0; i < k; i++) {
-                const int32_t j = i + (int32_t)(next() % (uint64_t)(n - i));
-                std::swap(perm[(size_t)i], perm[(size_t)j]);
-                (draw ? ib : ia)[(size_t)i] = perm[(size_t)i];
-            }
+    std::vector<int32_t> perm((size_t)n), ia((size_t)k), ib((size_t)k);
+    uint64_t s = seed;
+    auto next = [&s]() {  // splitmix64
+        uint64_t z = (s += 0x9e3779b97f4a7c15ull);
+        z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+        z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+        return z ^ (z >> 31);
+    };
+    for (int draw = 0; draw < 2; draw++) {
+        for (int32_t i = 0; i < n; i++) perm[(size_t)i] = i;
+        for (int32_t i = 0; i < k; i++) {
+            const int32_t j = i + (int32_t)(next() % (uint64_t)(n - i));
+            std::swap(perm[(size_t)i], perm[(size_t)j]);
+            (draw ? ib : ia)[(size_t)i] = perm[(size_t)i];
         }
-        double d;
-        const multiact_status st = multiact::diversity(emb, n, dim, ia.data(), ib.data(), k, &d, err);
-        if (st == MULTIACT_OK) *out = (float)d;
-        return st;
-    } catch (const std::bad_alloc&) {
-        return multiact::fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "out of memory computing diversity");
     }
+    double d;
+    const multiact_status st = multiact::diversity(emb, n, dim, ia.data(), ib.data(), k, &d, err);
+    if (st == MULTIACT_OK) *out = (float)d;
+    return st;
 }
 
-}  // extern "C"
+}  // namespace impl
+}  // namespace multiact

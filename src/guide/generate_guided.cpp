@@ -1,6 +1,6 @@
-// generate_guided.cpp — multiact_generate_guided: the backbone sampler with x_t
-// edited before the model evaluation of the guided steps (MultiAct with a
-// fixed θ, or Attend-and-Excite*), and the export of cross-attention maps.
+// generate_guided.cpp — generation with x_t edited before the model evaluation
+// of the guided steps (MultiAct with a fixed θ, or Attend-and-Excite*), and the
+// export of cross-attention maps (guided or not). The C API is in src/api/.
 #include <cmath>
 #include <cstring>
 #include <string>
@@ -15,28 +15,13 @@ namespace {
 
 struct guided_ctx {
     const multiact_guidance_params* gd = nullptr;
+    const multiact_generate_params* gp = nullptr;  // its attention observer
     const int32_t* tokens = nullptr;  // [B][n_tokens] resolved WordPiece indices
     guide_step_consts c;
     float* attn = nullptr;            // [B][T][N] maps of the capture pass
     float* map = nullptr;             // [T][n_b] one sample's map without padding, for the callback
     float* x0 = nullptr;              // [B][T][F] throw-away output of the capture pass
 };
-
-// Index of the first WordPiece of `word` in the prompt (a whole-word match), or -1.
-int32_t find_word(const tokenizer& tok, const std::vector<int32_t>& ids, const std::vector<int32_t>& widx,
-                  const char* word, multiact_error* err, multiact_status* st) {
-    std::vector<int32_t> w, wi;
-    *st = tok.encode(std::string(word), false, &w, &wi, err);
-    if (*st != MULTIACT_OK) return -1;
-    const size_t n = ids.size(), k = w.size();
-    for (size_t i = 1; i + k <= n; i++) {
-        if (widx[i] < 0 || (i > 0 && widx[i - 1] == widx[i])) continue;  // must start a word
-        bool same = true;
-        for (size_t j = 0; j < k && same; j++) same = ids[i + j] == w[j] && widx[i + j] == widx[i];
-        if (same && (i + k == n || widx[i + k] != widx[i])) return (int32_t)i;
-    }
-    return -1;
-}
 
 multiact_status pre_step(void* user, const generate_state& g, int32_t t, float* x_t, multiact_error* err) {
     guided_ctx& c = *static_cast<guided_ctx*>(user);
@@ -70,7 +55,8 @@ multiact_status pre_step(void* user, const generate_state& g, int32_t t, float* 
             }
         }
     }
-    if (st == MULTIACT_OK && gd.attention) {
+    const multiact_generate_params& gp = *c.gp;
+    if (st == MULTIACT_OK && gp.attention) {
         // The map of the x_t this step's x̂0 is predicted from (after any guidance).
         s->scratch.reset();
         mdm_step ms;
@@ -82,26 +68,33 @@ multiact_status pre_step(void* user, const generate_state& g, int32_t t, float* 
         ms.x0 = c.x0;
         ms.text = g.text;
         ms.attn = c.attn;
-        ms.attn_layer = gd.attention_layer;
+        ms.attn_layer = gp.attention_layer;
         st = mdm_denoise(m->mdm, s->pool, &s->scratch, ms, err);
         for (int32_t b = 0; b < g.B && st == MULTIACT_OK; b++) {
             const int32_t nb = g.n_ids[b];  // real tokens of this prompt: drop the padded columns
             for (int32_t i = 0; i < g.T; i++)
                 std::memmove(c.map + (size_t)i * nb, c.attn + ((size_t)b * g.T + i) * g.N, sizeof(float) * (size_t)nb);
-            gd.attention(gd.attention_user, t, b, c.map, g.T, nb);
+            gp.attention(gp.attention_user, t, b, c.map, g.T, nb);
         }
     }
     return st;
 }
 
-multiact_status check_params(const multiact_session* s, const multiact_guidance_params* gd, multiact_error* err) {
+multiact_status check_params(const multiact_session* s, const multiact_generate_params* gp, const multiact_guidance_params* gd,
+                             multiact_error* err) {
     const mdm_hparams& hp = s->model->mdm.hp;
     int32_t mode = 0;  // read as an integer: a C caller may pass any value
     static_assert(sizeof(mode) == sizeof(gd->mode), "multiact_mode is 32-bit");
     std::memcpy(&mode, &gd->mode, sizeof mode);
     if (mode < MULTIACT_MODE_BACKBONE || mode >= MULTIACT_MODE_COUNT)
         return fail(err, MULTIACT_ERR_INVALID_ARG, "guidance mode %d unknown", (int)mode);
-    if (gd->mode == MULTIACT_MODE_BACKBONE && !gd->attention) return MULTIACT_OK;
+    if (gp->attention && (gp->attention_layer < 0 || gp->attention_layer >= hp.n_layers))
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "attention_layer %d outside 0..%d", (int)gp->attention_layer,
+                    (int)hp.n_layers - 1);
+    if (gp->attention && s->params.max_guided_layer < 0)
+        return fail(err, MULTIACT_ERR_INVALID_ARG,
+                    "attention export needs a session created with max_guided_layer >= 0 (its maps live in the guidance arena)");
+    if (gd->mode == MULTIACT_MODE_BACKBONE) return MULTIACT_OK;
     const int32_t need = gd->mode == MULTIACT_MODE_AANDE ? hp.n_layers - 1 : gd->mode == MULTIACT_MODE_FIXED ? gd->layer : -1;
     if (gd->mode == MULTIACT_MODE_FIXED && (gd->layer < 0 || gd->layer >= hp.n_layers))
         return fail(err, MULTIACT_ERR_INVALID_ARG, "guidance layer %d outside 0..%d", (int)gd->layer, (int)hp.n_layers - 1);
@@ -121,9 +114,6 @@ multiact_status check_params(const multiact_session* s, const multiact_guidance_
         (!std::isfinite(gd->aande_scale) || gd->aande_steps < 0 || gd->aande_refine < 0 || gd->aande_refine > 1000))
         return fail(err, MULTIACT_ERR_INVALID_ARG, "A&E* scale %g / steps %d / refine %d invalid", (double)gd->aande_scale,
                     (int)gd->aande_steps, (int)gd->aande_refine);
-    if (gd->attention && (gd->attention_layer < 0 || gd->attention_layer >= hp.n_layers))
-        return fail(err, MULTIACT_ERR_INVALID_ARG, "attention_layer %d outside 0..%d", (int)gd->attention_layer,
-                    (int)hp.n_layers - 1);
     if (gd->mode != MULTIACT_MODE_BACKBONE && !gd->word && (gd->n_tokens < 1 || gd->n_tokens > MULTIACT_MAX_GUIDED_TOKENS))
         return fail(err, MULTIACT_ERR_INVALID_ARG, "guided token count %d outside 1..%d", (int)gd->n_tokens,
                     MULTIACT_MAX_GUIDED_TOKENS);
@@ -132,34 +122,16 @@ multiact_status check_params(const multiact_session* s, const multiact_guidance_
 
 }  // namespace
 
-extern "C" multiact_guidance_params multiact_guidance_default_params(void) {
-    multiact_guidance_params g;
-    g.mode = MULTIACT_MODE_BACKBONE;
-    g.layer = 5;
-    g.tstop = 47;
-    g.n_tokens = 1;
-    for (int i = 0; i < MULTIACT_MAX_GUIDED_TOKENS; i++) g.tokens[i] = 1;
-    g.word = nullptr;
-    g.sample_tokens = nullptr;
-    g.eta = 0.02f;
-    g.iters = 18;
-    g.aande_scale = 20.0f;
-    g.aande_steps = 25;
-    g.aande_refine = 20;
-    g.attention_layer = 5;
-    g.attention = nullptr;
-    g.attention_user = nullptr;
-    return g;
-}
+namespace multiact {
 
-extern "C" multiact_status multiact_generate_guided(multiact_session* session, const char* const* prompts, const uint64_t* seeds,
-                                        int32_t n, const multiact_generate_params* params, const multiact_guidance_params* guidance,
-                                        float* features, float* joints, multiact_error* err) {
+multiact_status generate_guided(multiact_session* session, const char* const* prompts, const uint64_t* seeds, int32_t n,
+                                const multiact_generate_params* params, const multiact_guidance_params* guidance,
+                                float* features, float* joints, multiact_error* err) {
     if (!session || !prompts || !params || !guidance)
         return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_generate_guided: null session, prompts, params or guidance");
-    multiact_status st = check_params(session, guidance, err);
+    multiact_status st = check_params(session, params, guidance, err);
     if (st != MULTIACT_OK) return st;
-    if (guidance->mode == MULTIACT_MODE_BACKBONE && !guidance->attention)
+    if (guidance->mode == MULTIACT_MODE_BACKBONE && !params->attention)
         return generate_run(session, prompts, seeds, n, params, nullptr, features, joints, err);
     if (n < 1 || n > session->params.max_batch)
         return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_generate_guided: batch n = %d outside 1..%d", (int)n,
@@ -177,31 +149,32 @@ extern "C" multiact_status multiact_generate_guided(multiact_session* session, c
     ga.reset();
     guided_ctx c;
     c.gd = guidance;
+    c.gp = params;
     int32_t* toks = ga.alloc_n<int32_t>((size_t)n * (nt > 0 ? nt : 1));
     c.c.wv_te = ga.alloc_n<float>((size_t)m->mdm.hp.n_layers * m->mdm.hp.latent_dim);
-    if (guidance->attention) {
+    if (params->attention) {
         c.attn = ga.alloc_n<float>((size_t)n * params->n_frames * session->params.max_tokens);
         c.x0 = ga.alloc_n<float>((size_t)n * params->n_frames * MULTIACT_N_FEATURES);
         c.map = ga.alloc_n<float>((size_t)params->n_frames * session->params.max_tokens);
     }
-    if (!toks || !c.c.wv_te || (guidance->attention && (!c.attn || !c.x0 || !c.map)))
+    if (!toks || !c.c.wv_te || (params->attention && (!c.attn || !c.x0 || !c.map)))
         return fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "guidance arena too small for %d samples", (int)n);
     for (int32_t b = 0; b < n && nt > 0; b++) {
         if (!prompts[b]) return fail(err, MULTIACT_ERR_INVALID_ARG, "prompt %d is null", (int)b);
-        std::vector<int32_t> ids, widx;
-        if ((st = m->tok.encode(std::string(prompts[b]), true, &ids, &widx, err)) != MULTIACT_OK) return st;
+        int32_t n_ids = 0;
+        if ((st = tokenize(m, prompts[b], nullptr, nullptr, 0, &n_ids, nullptr)) != MULTIACT_OK && n_ids < 1)
+            return tokenize(m, prompts[b], nullptr, nullptr, 0, &n_ids, err);
         for (int32_t i = 0; i < nt; i++) {
             int32_t tk = guidance->sample_tokens ? guidance->sample_tokens[b * nt + i] : guidance->tokens[i];
             if (guidance->word && !guidance->sample_tokens) {
-                tk = find_word(m->tok, ids, widx, guidance->word, err, &st);
-                if (st != MULTIACT_OK) return st;
+                if ((st = find_word(m, prompts[b], guidance->word, &tk, err)) != MULTIACT_OK) return st;
                 if (tk < 0)
                     return fail(err, MULTIACT_ERR_INVALID_ARG, "guided word '%s' is not a word of prompt %d (\"%s\")",
                                 guidance->word, (int)b, prompts[b]);
             }
-            if (tk < 0 || tk >= (int32_t)ids.size())
+            if (tk < 0 || tk >= n_ids)
                 return fail(err, MULTIACT_ERR_INVALID_ARG, "guided token index %d outside 0..%d of prompt %d", (int)tk,
-                            (int)ids.size() - 1, (int)b);
+                            (int)n_ids - 1, (int)b);
             toks[b * nt + i] = tk;
         }
     }
@@ -214,3 +187,5 @@ extern "C" multiact_status multiact_generate_guided(multiact_session* session, c
     hook.user = &c;
     return generate_run(session, prompts, seeds, n, params, &hook, features, joints, err);
 }
+
+}  // namespace multiact

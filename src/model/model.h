@@ -1,5 +1,7 @@
-// model.h — the structs behind the public handles multiact_model / multiact_session, and
-// the internal generation entry point that the guided modes build on.
+// model.h — the structs behind the public handles multiact_model / multiact_session,
+// their internal constructors (the C API in src/api/ wraps them), and the
+// internal generation entry point that the guided modes build on. Functions
+// here may throw std::bad_alloc; the C API catches it.
 #pragma once
 
 #include <string>
@@ -43,6 +45,22 @@ struct multiact_session {
 
 namespace multiact {
 
+// *out = a new model (check arguments, read, validate).
+multiact_status model_load(const char* path, const multiact_model_params& params, multiact_model** out, multiact_error* err);
+void model_info(const multiact_model& model, multiact_model_info* info);
+multiact_status tokenize(const multiact_model* model, const char* text, int32_t* ids, int32_t* word_index, int32_t max_ids,
+                         int32_t* n_ids, multiact_error* err);
+// multiact_find_word: *token_index = first WordPiece of `word` in the prompt or -1.
+multiact_status find_word(const multiact_model* model, const char* prompt, const char* word, int32_t* token_index,
+                          multiact_error* err);
+
+multiact_status session_create(const multiact_model* model, const multiact_session_params& params, multiact_session** out,
+                               multiact_error* err);
+void session_free(multiact_session* session);
+void session_memory(const multiact_session& session, multiact_memory_report* report);
+multiact_status encode_text(multiact_session* session, const char* prompt, float* hidden, int32_t max_tokens,
+                            int32_t* n_tokens, multiact_error* err);
+
 // Bytes of the two arenas for these params (what multiact_session_create reserves).
 multiact_status session_sizes(const multiact_model& m, const multiact_session_params& p, size_t* keep, size_t* scratch, multiact_error* err);
 // Bytes of the guidance arena (0 when p.max_guided_layer < 0; SIZE_MAX on overflow).
@@ -65,9 +83,16 @@ struct generate_hook {
     void* user = nullptr;
 };
 
-// multiact_generate with an optional hook (null = plain CFG backbone).
+// multiact_generate with an optional hook (null = plain CFG backbone). The
+// attention observer of params is not run here (generate_guided runs it).
 multiact_status generate_run(multiact_session* s, const char* const* prompts, const uint64_t* seeds, int32_t n,
                        const multiact_generate_params* params, const generate_hook* hook, float* features, float* joints,
                        multiact_error* err);
+
+// multiact_generate_guided (guide/generate_guided.cpp): params and guidance
+// non-null; runs the attention observer of params when set.
+multiact_status generate_guided(multiact_session* session, const char* const* prompts, const uint64_t* seeds, int32_t n,
+                                const multiact_generate_params* params, const multiact_guidance_params* guidance,
+                                float* features, float* joints, multiact_error* err);
 
 }  // namespace multiact

@@ -98,17 +98,3 @@ void recover_from_ric(const float* features, int32_t n_frames, float* joints) {
 }
 
 }  // namespace multiact
-
-extern "C" multiact_status multiact_features_to_joints(const float* features, int32_t n_frames, float* joints, multiact_error* err) {
-    if (!features) return multiact::fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_features_to_joints: features is null");
-    if (!joints) return multiact::fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_features_to_joints: joints is null");
-    if (n_frames < 1 || n_frames > (1 << 24))
-        return multiact::fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_features_to_joints: n_frames %d is out of range (1..%d)",
-                        (int)n_frames, 1 << 24);
-    const uintptr_t fa = (uintptr_t)features, fb = fa + (uintptr_t)n_frames * multiact::N_FEATURES * sizeof(float);
-    const uintptr_t ja = (uintptr_t)joints, jb = ja + (uintptr_t)n_frames * multiact::N_JOINTS * 3 * sizeof(float);
-    if (fa < jb && ja < fb) return multiact::fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_features_to_joints: features and joints overlap");
-    multiact::recover_from_ric(features, n_frames, joints);
-    if (err) { err->status = MULTIACT_OK; err->message[0] = '\0'; }
-    return MULTIACT_OK;
-}

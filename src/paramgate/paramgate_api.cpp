@@ -1,12 +1,16 @@
-// paramgate_api.cpp — the public ParamGate functions: action-detail tokens,
-// loading a blob for a model, choosing θ, and MultiAct generation driven by a
-// deviation scorer (the evaluator wrapper is in paramgate_eval.cpp).
+// paramgate_api.cpp — ParamGate behind the public handle: action-detail tokens,
+// loading a blob for a model, rules from a caller's description, choosing θ,
+// and MultiAct generation driven by a deviation scorer. The C API over these is
+// src/api/api_paramgate.cpp (and api_multiact.cpp with the evaluator).
 #include <cmath>
+#include <memory>
 #include <vector>
 
 #include "paramgate/action_detail.h"
 #include "model/model.h"
 #include "paramgate/paramgate.h"
+#include "api/guard.h"
+#include "api/internal.h"
 
 using namespace multiact;
 
@@ -16,7 +20,7 @@ void fill_token(const action_token& a, multiact_action_token* o) {
     std::snprintf(o->word, sizeof o->word, "%s", a.word.c_str());
     o->index = a.index;
     o->word_index = a.word_index;
-    o->cls = a.cls;
+    o->cls = (multiact_token_class)a.cls;
 }
 
 multiact_status copy_tokens(const std::vector<action_token>& v, multiact_action_token* out, int32_t max_out, int32_t* n_out,
@@ -27,20 +31,85 @@ multiact_status copy_tokens(const std::vector<action_token>& v, multiact_action_
     return MULTIACT_OK;
 }
 
+// The internal rules of a public description (checked by the callers).
+multiact_status rules_of(const multiact_paramgate_rules& in, paramgate_rules* out, multiact_error* err) {
+    const char* fn = "paramgate rules";
+    if (in.n_layers < 0 || in.n_steps < 0 || in.n_refs < 0 || in.dim < 0 || in.n_layers > 4096 || in.n_steps > 4096 ||
+        in.dim > 1 << 20)
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "%s: negative or huge counts (layers %d, steps %d, refs %d, dim %d)", fn,
+                    (int)in.n_layers, (int)in.n_steps, (int)in.n_refs, (int)in.dim);
+    if ((in.n_layers > 0 && !in.layers) || (in.n_steps > 0 && !in.steps) || (in.n_steps > 1 && !in.kappa) ||
+        (in.n_refs > 0 && (!in.ref_prompts || !in.ref_layers || !in.ref_emb)))
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "%s: a non-empty list is null", fn);
+    const int32_t mode = enum_value(in.token_mode);
+    if (mode != MULTIACT_TOKEN_MODE_ACTION_DETAIL && mode != MULTIACT_TOKEN_MODE_TTS)
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "%s: token mode %d unknown", fn, (int)mode);
+    paramgate_rules g;
+    g.model_hash = in.model_hash;
+    g.token_mode = (uint32_t)mode;
+    g.keep_backbone = in.keep_backbone != 0;
+    g.eta = in.eta;
+    g.iters = in.iters;
+    g.layers.assign(in.layers, in.layers + in.n_layers);
+    g.steps.assign(in.steps, in.steps + in.n_steps);
+    if (in.n_steps > 1) g.kappa.assign(in.kappa, in.kappa + (in.n_steps - 1));
+    g.dim = in.dim;
+    for (int32_t r = 0; r < in.n_refs; r++) {
+        if (!in.ref_prompts[r]) return fail(err, MULTIACT_ERR_INVALID_ARG, "%s: reference prompt %d is null", fn, (int)r);
+        g.add_reference(in.ref_prompts[r], in.ref_layers[r], in.ref_emb + (size_t)r * (size_t)in.dim);
+    }
+    *out = std::move(g);
+    return MULTIACT_OK;
+}
+
 }  // namespace
 
-extern "C" const char* multiact_token_class_name(int32_t cls) { return token_class_name(cls); }
+namespace multiact {
+namespace impl {
 
-extern "C" multiact_status multiact_action_tokens(const multiact_model* model, const char* prompt, multiact_action_token* out, int32_t max_out,
+const char* token_class_name(multiact_token_class cls) { return multiact::token_class_name(enum_value(cls)); }
+
+multiact_status paramgate_write(const char* path, const multiact_paramgate_rules* rules, multiact_error* err) {
+    if (!path || !rules) return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_paramgate_write: null path or rules");
+    paramgate_rules g;
+    const multiact_status st = rules_of(*rules, &g, err);
+    if (st != MULTIACT_OK) return st;
+    return paramgate_write_file(path, g, err);
+}
+
+multiact_status paramgate_create(const multiact_paramgate_rules* rules, multiact_paramgate** out, multiact_error* err) {
+    if (!rules) return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_paramgate_create: rules is null");
+    std::unique_ptr<multiact_paramgate> g(new multiact_paramgate);
+    multiact_status st = rules_of(*rules, &g->rules, err);
+    if (st == MULTIACT_OK) st = paramgate_validate(g->rules, err);
+    if (st != MULTIACT_OK) return st;
+    *out = g.release();
+    return MULTIACT_OK;
+}
+
+int32_t paramgate_step(const multiact_paramgate* gate, float backbone_err) {
+    return gate ? multiact::paramgate_step(gate->rules, backbone_err) : -1;
+}
+
+int32_t paramgate_nearest(const multiact_paramgate* gate, const float* cls, int32_t* layer, float* dist) {
+    if (!gate || !cls) return -1;
+    float d = 0;
+    const int32_t r = multiact::paramgate_nearest(gate->rules, cls, &d);
+    if (layer) *layer = r >= 0 ? gate->rules.ref_layer[(size_t)r] : -1;
+    if (dist) *dist = d;
+    return r;
+}
+
+multiact_status action_tokens(const multiact_model* model, const char* prompt, multiact_action_token* out, int32_t max_out,
                                       int32_t* n_out, multiact_error* err) {
     if (!model || !prompt || !n_out) return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_action_tokens: null model, prompt or n_out");
     std::vector<action_token> v;
-    multiact_status st = action_tokens(model->tok, prompt, &v, err);
+    multiact_status st = multiact::action_tokens(model->tok, prompt, &v, err);
     if (st != MULTIACT_OK) return st;
     return copy_tokens(v, out, max_out, n_out, err);
 }
 
-extern "C" multiact_status multiact_prompt_word_classes(const multiact_model* model, const char* prompt, multiact_action_token* out,
+multiact_status prompt_word_classes(const multiact_model* model, const char* prompt, multiact_action_token* out,
                                             int32_t max_out, int32_t* n_out, multiact_error* err) {
     if (!model || !prompt || !n_out)
         return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_prompt_word_classes: null model, prompt or n_out");
@@ -50,16 +119,9 @@ extern "C" multiact_status multiact_prompt_word_classes(const multiact_model* mo
     return copy_tokens(v, out, max_out, n_out, err);
 }
 
-extern "C" multiact_paramgate* multiact_paramgate_load(const char* path, const multiact_model* model, multiact_error* err) {
-    if (!path || !model) {
-        fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_paramgate_load: null path or model");
-        return nullptr;
-    }
-    multiact_paramgate* g = new (std::nothrow) multiact_paramgate;
-    if (!g) {
-        fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "multiact_paramgate_load: out of memory");
-        return nullptr;
-    }
+multiact_status paramgate_load(const char* path, const multiact_model* model, multiact_paramgate** out, multiact_error* err) {
+    if (!path || !model) return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_paramgate_load: null path or model");
+    std::unique_ptr<multiact_paramgate> g(new multiact_paramgate);
     multiact_status st = paramgate_read_file(path, &g->rules, err);
     if (st == MULTIACT_OK && g->rules.model_hash != model->file_hash)
         st = fail(err, MULTIACT_ERR_MODEL,
@@ -75,21 +137,17 @@ extern "C" multiact_paramgate* multiact_paramgate_load(const char* path, const m
                 st = fail(err, MULTIACT_ERR_MODEL, "paramgate '%s' uses layer %d; the model has %d decoder layers", path,
                           (int)l, (int)model->mdm.hp.n_layers);
     }
-    if (st != MULTIACT_OK) {
-        delete g;
-        return nullptr;
-    }
-    return g;
+    if (st != MULTIACT_OK) return st;
+    *out = g.release();
+    return MULTIACT_OK;
 }
 
-extern "C" void multiact_paramgate_free(multiact_paramgate* gate) { delete gate; }
-
-extern "C" multiact_status multiact_paramgate_get_info(const multiact_paramgate* gate, multiact_paramgate_info* info) {
+multiact_status paramgate_get_info(const multiact_paramgate* gate, multiact_paramgate_info* info) {
     if (!gate || !info) return MULTIACT_ERR_INVALID_ARG;
     const paramgate_rules& r = gate->rules;
     *info = multiact_paramgate_info{};
     info->model_hash = r.model_hash;
-    info->token_mode = (int32_t)r.token_mode;
+    info->token_mode = (multiact_token_mode)r.token_mode;
     info->keep_backbone = r.keep_backbone ? 1 : 0;
     info->eta = r.eta;
     info->iters = r.iters;
@@ -103,7 +161,7 @@ extern "C" multiact_status multiact_paramgate_get_info(const multiact_paramgate*
     return MULTIACT_OK;
 }
 
-extern "C" multiact_status multiact_paramgate_choose(multiact_session* session, const multiact_paramgate* gate, const char* prompt,
+multiact_status paramgate_choose(multiact_session* session, const multiact_paramgate* gate, const char* prompt,
                                          float backbone_err, uint64_t seed, int32_t max_candidates,
                                          multiact_paramgate_choice* out, multiact_error* err) {
     if (!session || !gate || !prompt || !out)
@@ -121,22 +179,22 @@ extern "C" multiact_status multiact_paramgate_choose(multiact_session* session, 
     *out = multiact_paramgate_choice{};
     // ℓ: the best layer of the nearest reference prompt by [CLS] distance.
     int32_t n_tok = 0;
-    multiact_tokenize(m, prompt, nullptr, nullptr, 0, &n_tok, nullptr);
+    multiact::tokenize(m, prompt, nullptr, nullptr, 0, &n_tok, nullptr);
     if (n_tok < 1) return fail(err, MULTIACT_ERR_TEXT, "multiact_paramgate_choose: prompt has no tokens");
     std::vector<float> hidden((size_t)n_tok * (size_t)r.dim);
-    multiact_status st = multiact_encode_text(session, prompt, hidden.data(), n_tok, &n_tok, err);
+    multiact_status st = multiact::encode_text(session, prompt, hidden.data(), n_tok, &n_tok, err);
     if (st != MULTIACT_OK) return st;
-    out->neighbour = paramgate_nearest(r, hidden.data(), &out->neighbour_dist);
+    out->neighbour = multiact::paramgate_nearest(r, hidden.data(), &out->neighbour_dist);
     out->layer = out->neighbour >= 0 ? r.ref_layer[(size_t)out->neighbour] : r.layers[0];
     out->neighbour_prompt = out->neighbour >= 0 ? r.ref_prompts[(size_t)out->neighbour].c_str() : "";
     // t̂: the backbone error through the thresholds.
     out->backbone_err = backbone_err;
-    out->tstop = paramgate_step(r, backbone_err);
+    out->tstop = multiact::paramgate_step(r, backbone_err);
     out->eta = r.eta;
     out->iters = r.iters;
     // m: the action-detail pick.
     std::vector<action_token> cands;
-    if ((st = action_tokens(m->tok, prompt, &cands, err)) != MULTIACT_OK) return st;
+    if ((st = multiact::action_tokens(m->tok, prompt, &cands, err)) != MULTIACT_OK) return st;
     out->n_candidates = (int32_t)std::min(cands.size(), (size_t)MULTIACT_MAX_CANDIDATES);
     for (int32_t i = 0; i < out->n_candidates; i++) fill_token(cands[(size_t)i], &out->candidates[i]);
     out->pick = out->n_candidates > 0 ? action_detail_pick(seed, std::min(out->n_candidates, max_candidates)) : -1;
@@ -144,15 +202,7 @@ extern "C" multiact_status multiact_paramgate_choose(multiact_session* session, 
     return MULTIACT_OK;
 }
 
-extern "C" multiact_multiact_params multiact_multiact_default_params(void) {
-    multiact_multiact_params p;
-    p.token_mode = -1;
-    p.keep_backbone = 0;
-    p.max_candidates = 4;
-    return p;
-}
-
-namespace multiact {
+}  // namespace impl
 
 multiact_status generate_multiact(multiact_session* session, const deviation_scorer& scorer, const multiact_paramgate* gate,
                             const char* prompt, uint64_t seed, const multiact_generate_params* params,
@@ -161,7 +211,8 @@ multiact_status generate_multiact(multiact_session* session, const deviation_sco
     if (!session || !scorer.fn || !gate || !prompt || !params)
         return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_generate_multiact: null session, evaluator, gate, prompt or params");
     const multiact_multiact_params mp = mp_in ? *mp_in : multiact_multiact_default_params();
-    const int32_t mode = mp.token_mode < 0 ? (int32_t)gate->rules.token_mode : mp.token_mode;
+    const int32_t mode_in = enum_value(mp.token_mode);
+    const int32_t mode = mode_in == MULTIACT_TOKEN_MODE_GATE ? (int32_t)gate->rules.token_mode : mode_in;
     if (mode != MULTIACT_TOKEN_MODE_ACTION_DETAIL && mode != MULTIACT_TOKEN_MODE_TTS)
         return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_generate_multiact: token mode %d unknown", (int)mode);
     if (mp.max_candidates < 1 || mp.max_candidates > MULTIACT_MAX_CANDIDATES)
@@ -171,15 +222,18 @@ multiact_status generate_multiact(multiact_session* session, const deviation_sco
     if (T < 1 || T > session->params.max_frames)
         return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_generate_multiact: n_frames %d outside 1..%d", (int)T,
                     (int)session->params.max_frames);
+    multiact_generate_params gp_run = *params;  // no attention export in this mode
+    gp_run.attention = nullptr;
+    params = &gp_run;
     multiact_multiact_report rep{};
-    rep.token_mode = mode;
+    rep.token_mode = (multiact_token_mode)mode;
     // 1. The backbone motion and its err (→ t̂, and a candidate when kept).
     std::vector<float> bf((size_t)T * F), bj((size_t)T * J);
-    multiact_status st = multiact_generate(session, &prompt, &seed, 1, params, bf.data(), bj.data(), err);
+    multiact_status st = generate_run(session, &prompt, &seed, 1, params, nullptr, bf.data(), bj.data(), err);
     if (st != MULTIACT_OK) return st;
     if ((st = scorer.fn(scorer.user, &prompt, bf.data(), 1, T, &rep.backbone, err)) != MULTIACT_OK) return st;
     // 2. θ.
-    if ((st = multiact_paramgate_choose(session, gate, prompt, rep.backbone.dual, seed, mp.max_candidates, &rep.choice, err)) !=
+    if ((st = impl::paramgate_choose(session, gate, prompt, rep.backbone.dual, seed, mp.max_candidates, &rep.choice, err)) !=
         MULTIACT_OK)
         return st;
     const multiact_paramgate_choice& ch = rep.choice;
@@ -216,7 +270,7 @@ multiact_status generate_multiact(multiact_session* session, const deviation_sco
         std::vector<uint64_t> seeds((size_t)n, seed);
         gf.resize((size_t)n * T * F);
         gj.resize((size_t)n * T * J);
-        st = multiact_generate_guided(session, prompts.data(), seeds.data(), n, params, &gd, gf.data(), gj.data(), err);
+        st = generate_guided(session, prompts.data(), seeds.data(), n, params, &gd, gf.data(), gj.data(), err);
         if (st != MULTIACT_OK) return st;
         if ((st = scorer.fn(scorer.user, prompts.data(), gf.data(), n, T, rep.tried, err)) != MULTIACT_OK) return st;
         rep.n_tried = n;

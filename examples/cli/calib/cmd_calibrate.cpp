@@ -162,7 +162,7 @@ int cmd_calibrate(int argc, char** argv, int first) {
     multiact_error err{};
     multiact_model_info info{};
     multiact_model_get_info(model, &info);
-    multiact_evaluator* ev = multiact_evaluator_load(o.evaluator.c_str(), multiact_model_default_params(), &err);
+    multiact_evaluator* ev = multiact_evaluator_load(o.evaluator.c_str(), nullptr, &err);
     if (!ev) {
         multiact_model_free(model);
         return complain(1, "calibrate: --evaluator '%s': %s", o.evaluator.c_str(), err.message);
@@ -303,7 +303,7 @@ int cmd_calibrate(int argc, char** argv, int first) {
         sp.max_batch = S;
         sp.max_tokens = std::max(sp.max_tokens, max_tok);
         sp.max_guided_layer = max_layer;
-        multiact_session* session = multiact_session_create(model, sp, &err);
+        multiact_session* session = multiact_session_create(model, &sp, &err);
         FILE* f = session ? open_dataset(csv, &why) : nullptr;
         if (!session || !f) {
             if (session) multiact_session_free(session);
@@ -391,7 +391,7 @@ int cmd_calibrate(int argc, char** argv, int first) {
     multiact_session_params sp1 = multiact_session_default_params();
     sp1.max_tokens = std::max(sp1.max_tokens, max_tok);
     sp1.max_guided_layer = -1;
-    multiact_session* enc = multiact_session_create(model, sp1, &err);
+    multiact_session* enc = multiact_session_create(model, &sp1, &err);
     std::vector<multiact::calib_prompt> Y;
     for (size_t p = 0; p < prompts.size() && enc; p++) {
         if (cand[p].empty()) continue;

@@ -1,10 +1,14 @@
-// api.cpp — the public C API of multiact.hpp: model, text, session, generation.
+// model.cpp — loading a model, sessions and their arenas, tokenizing, and the
+// generation loop every mode builds on (the C API over it is in src/api/).
 #include <cmath>
+#include <memory>
 #include <new>
+#include <string>
 #include <vector>
 
 #include "guide/guidance.h"
 #include "model/model.h"
+#include "model/motion.h"
 #include "core/rng.h"
 #include "model/sampler.h"
 
@@ -30,7 +34,7 @@ uint64_t container_hash(const mact_file& f) {
     return fnv1a64(0xcbf29ce484222325ull, b, sizeof(b));
 }
 
-multiact_status load_into(multiact_model* m, const char* path, multiact_model_params params, multiact_error* err) {
+multiact_status load_into(multiact_model* m, const char* path, const multiact_model_params& params, multiact_error* err) {
     multiact_status st = m->file.open(path, params.use_mmap != 0, params.verify_checksum != 0, err);
     if (st != MULTIACT_OK) return st;
     const mact_file& f = m->file;
@@ -143,68 +147,41 @@ multiact_status tokenize_batch(multiact_session* s, const char* const* prompts, 
 
 // ================================================================ model
 
-extern "C" multiact_model_params multiact_model_default_params(void) {
-    multiact_model_params p{};
-    p.use_mmap = 1;
-    p.verify_checksum = 1;
-    return p;
+namespace multiact {
+
+multiact_status model_load(const char* path, const multiact_model_params& params, multiact_model** out, multiact_error* err) {
+    if (!path) return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_model_load: path is null");
+    std::unique_ptr<multiact_model> m(new multiact_model());
+    const multiact_status st = load_into(m.get(), path, params, err);
+    if (st != MULTIACT_OK) return st;
+    *out = m.release();
+    return MULTIACT_OK;
 }
 
-extern "C" multiact_model* multiact_model_load(const char* path, multiact_model_params params, multiact_error* err) {
-    if (!path) {
-        fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_model_load: path is null");
-        return nullptr;
-    }
-    multiact_model* m = new (std::nothrow) multiact_model();
-    if (!m) {
-        fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "multiact_model_load: out of memory");
-        return nullptr;
-    }
-    multiact_status st;
-    try {
-        st = load_into(m, path, params, err);
-    } catch (const std::bad_alloc&) {  // vocabulary/tables: never let an exception escape the C API
-        st = fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "multiact_model_load: out of memory reading '%s'", path);
-    }
-    if (st != MULTIACT_OK) {
-        delete m;
-        return nullptr;
-    }
-    if (err) {
-        err->status = MULTIACT_OK;
-        err->message[0] = '\0';
-    }
-    return m;
-}
-
-extern "C" void multiact_model_free(multiact_model* model) { delete model; }
-
-extern "C" multiact_status multiact_model_get_info(const multiact_model* model, multiact_model_info* info) {
-    if (!model || !info) return MULTIACT_ERR_INVALID_ARG;
+void model_info(const multiact_model& model, multiact_model_info* info) {
     *info = multiact_model_info{};
-    std::snprintf(info->architecture, sizeof(info->architecture), "%s", model->architecture.c_str());
-    std::snprintf(info->weight_type, sizeof(info->weight_type), "%s", type_name(model->weight_type));
-    const mdm_hparams& h = model->mdm.hp;
+    std::snprintf(info->architecture, sizeof(info->architecture), "%s", model.architecture.c_str());
+    std::snprintf(info->weight_type, sizeof(info->weight_type), "%s", type_name(model.weight_type));
+    const mdm_hparams& h = model.mdm.hp;
     info->latent_dim = h.latent_dim;
     info->n_layers = h.n_layers;
     info->n_heads = h.n_heads;
     info->ff_size = h.ff_size;
-    info->text_dim = model->bert.hp.dim;
-    info->text_layers = model->bert.hp.n_layers;
-    info->text_heads = model->bert.hp.n_heads;
-    info->text_ff = model->bert.hp.hidden_dim;
-    info->vocab_size = model->bert.hp.vocab_size;
-    info->max_positions = model->bert.hp.max_positions;
+    info->text_dim = model.bert.hp.dim;
+    info->text_layers = model.bert.hp.n_layers;
+    info->text_heads = model.bert.hp.n_heads;
+    info->text_ff = model.bert.hp.hidden_dim;
+    info->vocab_size = model.bert.hp.vocab_size;
+    info->max_positions = model.bert.hp.max_positions;
     info->diffusion_steps = h.diffusion_steps;
-    info->weights_bytes = model->file.data_size();
-    info->file_hash = model->file_hash;
-    return MULTIACT_OK;
+    info->weights_bytes = model.file.data_size();
+    info->file_hash = model.file_hash;
 }
 
 // ================================================================ text
 
-extern "C" multiact_status multiact_tokenize(const multiact_model* model, const char* text, int32_t* ids, int32_t* word_index,
-                                 int32_t max_ids, int32_t* n_ids, multiact_error* err) {
+multiact_status tokenize(const multiact_model* model, const char* text, int32_t* ids, int32_t* word_index, int32_t max_ids,
+                         int32_t* n_ids, multiact_error* err) {
     if (!model || !text || !n_ids) return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_tokenize: null model, text or n_ids");
     if (max_ids < 0 || (max_ids > 0 && !ids)) return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_tokenize: ids is null or max_ids < 0");
     const int32_t positions = model->bert.hp.max_positions;
@@ -215,9 +192,32 @@ extern "C" multiact_status multiact_tokenize(const multiact_model* model, const 
     return st;
 }
 
-extern "C" const char* multiact_token_text(const multiact_model* model, int32_t id) {
-    return model ? model->tok.token(id) : nullptr;
+multiact_status find_word(const multiact_model* model, const char* prompt, const char* word, int32_t* token_index,
+                          multiact_error* err) {
+    if (!model || !prompt || !word || !token_index)
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_find_word: null model, prompt, word or token_index");
+    *token_index = -1;
+    std::vector<int32_t> ids, widx, w, wi;
+    multiact_status st = model->tok.encode(std::string(prompt), true, &ids, &widx, err);
+    if (st != MULTIACT_OK) return st;
+    if ((st = model->tok.encode(std::string(word), false, &w, &wi, err)) != MULTIACT_OK) return st;
+    if (w.empty()) return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_find_word: '%s' holds no word", word);
+    for (size_t j = 1; j < wi.size(); j++)
+        if (wi[j] != wi[0]) return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_find_word: '%s' is more than one word", word);
+    const size_t n = ids.size(), k = w.size();
+    for (size_t i = 1; i + k <= n; i++) {
+        if (widx[i] < 0 || widx[i - 1] == widx[i]) continue;  // must start a word
+        bool same = true;
+        for (size_t j = 0; j < k && same; j++) same = ids[i + j] == w[j] && widx[i + j] == widx[i];
+        if (same && (i + k == n || widx[i + k] != widx[i])) {
+            *token_index = (int32_t)i;
+            break;
+        }
+    }
+    return MULTIACT_OK;
 }
+
+}  // namespace multiact
 
 // ================================================================ session
 
@@ -263,73 +263,9 @@ size_t session_guide_bytes(const multiact_model& m, const multiact_session_param
 
 }  // namespace multiact
 
-extern "C" multiact_session_params multiact_session_default_params(void) {
-    multiact_session_params p{};  // value-initialized: fields added later start at 0
-    p.n_threads = 1;
-    p.max_frames = MULTIACT_MAX_FRAMES;
-    p.max_batch = 1;
-    p.max_tokens = 64;
-    p.max_guided_layer = 5;
-    return p;
-}
+namespace multiact {
 
-extern "C" multiact_session* multiact_session_create(const multiact_model* model, multiact_session_params params, multiact_error* err) {
-    if (!model) {
-        fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_session_create: model is null");
-        return nullptr;
-    }
-    if (params.n_threads < 1 || params.n_threads > 256) {
-        fail(err, MULTIACT_ERR_INVALID_ARG, "n_threads %d outside 1..256", (int)params.n_threads);
-        return nullptr;
-    }
-    if (params.max_frames < 1 || params.max_frames > MULTIACT_MAX_FRAMES) {
-        fail(err, MULTIACT_ERR_INVALID_ARG, "max_frames %d outside 1..%d", (int)params.max_frames, MULTIACT_MAX_FRAMES);
-        return nullptr;
-    }
-    if (params.max_batch < 1 || params.max_batch > 4096) {
-        fail(err, MULTIACT_ERR_INVALID_ARG, "max_batch %d outside 1..4096", (int)params.max_batch);
-        return nullptr;
-    }
-    if (params.max_tokens < 2 || params.max_tokens > model->bert.hp.max_positions) {
-        fail(err, MULTIACT_ERR_INVALID_ARG, "max_tokens %d outside 2..%d", (int)params.max_tokens,
-             (int)model->bert.hp.max_positions);
-        return nullptr;
-    }
-    if (params.max_guided_layer < -1 || params.max_guided_layer >= model->mdm.hp.n_layers) {
-        fail(err, MULTIACT_ERR_INVALID_ARG, "max_guided_layer %d outside -1..%d", (int)params.max_guided_layer,
-             (int)model->mdm.hp.n_layers - 1);
-        return nullptr;
-    }
-    size_t keep = 0, scratch = 0;
-    if (session_sizes(*model, params, &keep, &scratch, err) != MULTIACT_OK) return nullptr;
-    const size_t guide = session_guide_bytes(*model, params);
-    if (guide == SIZE_MAX) {
-        fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "guidance arena size overflows");
-        return nullptr;
-    }
-    multiact_session* s = new (std::nothrow) multiact_session();
-    if (!s) {
-        fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "multiact_session_create: out of memory");
-        return nullptr;
-    }
-    s->model = model;
-    s->params = params;
-    if (arena_init(&s->keep, keep, err) != MULTIACT_OK || arena_init(&s->scratch, scratch, err) != MULTIACT_OK ||
-        arena_init(&s->guide, guide, err) != MULTIACT_OK) {
-        multiact_session_free(s);
-        return nullptr;
-    }
-    if (params.n_threads > 1) {
-        s->pool = pool_create(params.n_threads, err);
-        if (!s->pool) {
-            multiact_session_free(s);
-            return nullptr;
-        }
-    }
-    return s;
-}
-
-extern "C" void multiact_session_free(multiact_session* session) {
+void session_free(multiact_session* session) {
     if (!session) return;
     pool_free(session->pool);
     arena_free(&session->keep);
@@ -338,19 +274,56 @@ extern "C" void multiact_session_free(multiact_session* session) {
     delete session;
 }
 
-extern "C" multiact_status multiact_session_memory(const multiact_session* session, multiact_memory_report* report) {
-    if (!session || !report) return MULTIACT_ERR_INVALID_ARG;
-    report->weights_bytes = session->model->file.data_size();
-    report->session_bytes = session->keep.cap;
-    report->scratch_bytes = session->scratch.cap;
-    report->session_peak = session->keep.peak;
-    report->scratch_peak = session->scratch.peak;
-    report->guide_bytes = session->guide.cap;
-    report->guide_peak = session->guide.peak;
+multiact_status session_create(const multiact_model* model, const multiact_session_params& params, multiact_session** out,
+                               multiact_error* err) {
+    if (!model) return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_session_create: model is null");
+    if (params.n_threads < 1 || params.n_threads > 256)
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "n_threads %d outside 1..256", (int)params.n_threads);
+    if (params.max_frames < 1 || params.max_frames > MULTIACT_MAX_FRAMES)
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "max_frames %d outside 1..%d", (int)params.max_frames, MULTIACT_MAX_FRAMES);
+    if (params.max_batch < 1 || params.max_batch > 4096)
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "max_batch %d outside 1..4096", (int)params.max_batch);
+    if (params.max_tokens < 2 || params.max_tokens > model->bert.hp.max_positions)
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "max_tokens %d outside 2..%d", (int)params.max_tokens,
+                    (int)model->bert.hp.max_positions);
+    if (params.max_guided_layer < -1 || params.max_guided_layer >= model->mdm.hp.n_layers)
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "max_guided_layer %d outside -1..%d", (int)params.max_guided_layer,
+                    (int)model->mdm.hp.n_layers - 1);
+    size_t keep = 0, scratch = 0;
+    multiact_status st = session_sizes(*model, params, &keep, &scratch, err);
+    if (st != MULTIACT_OK) return st;
+    const size_t guide = session_guide_bytes(*model, params);
+    if (guide == SIZE_MAX) return fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "guidance arena size overflows");
+    std::unique_ptr<multiact_session, void (*)(multiact_session*)> s(new multiact_session(), session_free);
+    s->model = model;
+    s->params = params;
+    if ((st = arena_init(&s->keep, keep, err)) != MULTIACT_OK || (st = arena_init(&s->scratch, scratch, err)) != MULTIACT_OK ||
+        (st = arena_init(&s->guide, guide, err)) != MULTIACT_OK)
+        return st;
+    if (params.n_threads > 1) {
+        s->pool = pool_create(params.n_threads, err);
+        if (!s->pool) return err ? err->status : MULTIACT_ERR_OUT_OF_MEMORY;
+    }
+    *out = s.release();
     return MULTIACT_OK;
 }
 
-extern "C" multiact_status multiact_encode_text(multiact_session* session, const char* prompt, float* hidden, int32_t max_tokens,
+void session_memory(const multiact_session& session, multiact_memory_report* report) {
+    report->weights_bytes = session.model->file.data_size();
+    report->session_bytes = session.keep.cap;
+    report->scratch_bytes = session.scratch.cap;
+    report->session_peak = session.keep.peak;
+    report->scratch_peak = session.scratch.peak;
+    report->guide_bytes = session.guide.cap;
+    report->guide_peak = session.guide.peak;
+}
+
+}  // namespace multiact
+
+
+namespace multiact {
+
+multiact_status encode_text(multiact_session* session, const char* prompt, float* hidden, int32_t max_tokens,
                                     int32_t* n_tokens, multiact_error* err) {
     if (!session || !prompt || !hidden || !n_tokens)
         return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_encode_text: null session, prompt, hidden or n_tokens");
@@ -368,18 +341,6 @@ extern "C" multiact_status multiact_encode_text(multiact_session* session, const
 }
 
 // ================================================================ generation
-
-extern "C" multiact_generate_params multiact_generate_default_params(void) {
-    multiact_generate_params p{};
-    p.n_frames = 120;
-    p.guidance_scale = 2.5f;
-    p.noise = nullptr;
-    p.progress = nullptr;
-    p.progress_user = nullptr;
-    return p;
-}
-
-namespace multiact {
 
 multiact_status generate_run(multiact_session* s, const char* const* prompts, const uint64_t* seeds, int32_t n,
                        const multiact_generate_params* params, const generate_hook* hook, float* features, float* joints,
@@ -449,8 +410,7 @@ multiact_status generate_run(multiact_session* s, const char* const* prompts, co
     }
     if (joints) {
         for (int32_t b = 0; b < n; b++) {
-            st = multiact_features_to_joints(x + (size_t)b * c.per_sample, T, joints + (size_t)b * T * MULTIACT_N_JOINTS * 3, err);
-            if (st != MULTIACT_OK) return st;
+            recover_from_ric(x + (size_t)b * c.per_sample, T, joints + (size_t)b * T * MULTIACT_N_JOINTS * 3);
         }
     }
     if (features) std::memcpy(features, x, values * sizeof(float));
@@ -458,8 +418,3 @@ multiact_status generate_run(multiact_session* s, const char* const* prompts, co
 }
 
 }  // namespace multiact
-
-extern "C" multiact_status multiact_generate(multiact_session* session, const char* const* prompts, const uint64_t* seeds, int32_t n,
-                                 const multiact_generate_params* params, float* features, float* joints, multiact_error* err) {
-    return generate_run(session, prompts, seeds, n, params, nullptr, features, joints, err);
-}
