@@ -54,7 +54,7 @@ CLI      := $(BUILD)/multiact
 TESTBIN  := $(BUILD)/test_multiact
 FIXDIR   := $(BUILD)/fixtures
 
-.PHONY: all lib cli examples test test-cpp test-py fixtures asan bench bench-quality deps clean check-header
+.PHONY: all lib cli examples test test-cpp test-py test-c check-lib fixtures asan bench bench-quality deps clean check-header
 all: lib cli examples
 
 lib: $(LIB)
@@ -123,7 +123,17 @@ test-py: $(TOOL_BIN) $(CLI)
 test-cpp: $(TESTBIN) fixtures
 	MULTIACT_FIXTURES=$(FIXDIR) $(TESTBIN) $(TEST_ARGS)
 
-test: test-py test-cpp
+# multiact.hpp's C part as C99, linked by g++ for the runtime's C++ standard library.
+CAPI := $(BUILD)/test_c_api
+$(BUILD)/obj/test/c_api.o: test/c_api.c multiact.hpp
+	@mkdir -p $(dir $@)
+	$(CC) -std=c99 -Wall -Wextra -Wpedantic -Werror $(SAN) -I. -c $< -o $@
+$(CAPI): $(BUILD)/obj/test/c_api.o $(LIB)
+	$(CXX) -o $@ $< $(LIB) $(LDFLAGS)
+test-c: $(CAPI) fixtures
+	MULTIACT_FIXTURES=$(FIXDIR) $(CAPI)
+
+test: test-py test-cpp test-c
 
 # The sanitizer build reuses the fixtures of the main build.
 asan: fixtures
