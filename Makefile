@@ -23,7 +23,7 @@ OPT      ?= -O2
 SAN      ?=
 WARN     := -Wall -Wextra -Wpedantic -Wshadow -Werror
 CPPFLAGS := -I. -Isrc
-CXXFLAGS := -std=c++17 $(OPT) $(ARCH) $(WARN) -pthread $(SAN) $(CPPFLAGS) $(EXTRA_CXXFLAGS)
+CXXFLAGS := -std=c++17 $(OPT) $(ARCH) $(WARN) -pthread $(SAN) $(EXTRA_CXXFLAGS)
 LDFLAGS  := -pthread $(SAN)
 
 ifeq ($(MULTIACT_DISPATCH),1)
@@ -72,10 +72,12 @@ endif
 $(BUILD)/obj/src/%.o:  DEFS := -DMULTIACT_INTERNAL
 $(BUILD)/obj/test/%.o: DEFS := -DMULTIACT_INTERNAL
 $(BUILD)/obj/test/test_api_cpp.o: DEFS :=
+# The tool sees only multiact.hpp (and its own folder): no -Isrc.
+$(BUILD)/obj/examples/%.o: CPPFLAGS := -I.
 
 $(BUILD)/obj/%.o: %.cpp
 	@mkdir -p $(dir $@)
-	$(CXX) $(CXXFLAGS) $(DEFS) $(ISAFLAGS) -MMD -MP -c $< -o $@
+	$(CXX) $(CXXFLAGS) $(CPPFLAGS) $(DEFS) $(ISAFLAGS) -MMD -MP -c $< -o $@
 
 $(LIB): $(LIB_OBJ)
 	@mkdir -p $(dir $@)
@@ -88,11 +90,11 @@ $(CLI): $(CLI_OBJ) $(LIB)
 
 $(BUILD)/examples/%: examples/%.cpp $(LIB) multiact.hpp
 	@mkdir -p $(dir $@)
-	$(CXX) $(CXXFLAGS) -o $@ $< $(LIB) $(LDFLAGS)
+	$(CXX) $(CXXFLAGS) -I. -o $@ $< $(LIB) $(LDFLAGS)
 
 $(BUILD)/bench/%: bench/%.cpp bench/bench_util.h $(LIB)
 	@mkdir -p $(dir $@)
-	$(CXX) $(CXXFLAGS) -o $@ $< $(LIB) $(LDFLAGS)
+	$(CXX) $(CXXFLAGS) -I. -Isrc -o $@ $< $(LIB) $(LDFLAGS)
 
 # The tests also cover the tool's drawing and fitting code.
 $(TESTBIN): $(TEST_OBJ) $(CLI_PART_OBJ) $(LIB)
@@ -113,7 +115,7 @@ fixtures: $(FIX_STAMPS)
 # Small C++ programs that Python tests drive (e.g. numpy reading our files).
 $(BUILD)/test_tools/%: test/tools/%.cpp $(LIB)
 	@mkdir -p $(dir $@)
-	$(CXX) $(CXXFLAGS) -o $@ $< $(LIB) $(LDFLAGS)
+	$(CXX) $(CXXFLAGS) -I. -o $@ $< $(LIB) $(LDFLAGS)
 
 test-py: $(TOOL_BIN) $(CLI)
 	$(PY) -m unittest discover -s weights_converter -p 'test_*.py'

@@ -11,18 +11,18 @@
 
 namespace {
 
-bool same(multiact::rgb8 a, multiact::rgb8 b) { return a.r == b.r && a.g == b.g && a.b == b.b; }
-const multiact::rgb8 kLow = {68, 1, 84};      // viridis(0)   #440154
-const multiact::rgb8 kHigh = {253, 231, 37};  // viridis(1)   #fde725
-const multiact::rgb8 kMid = {33, 145, 140};   // viridis(0.5) #21918c
-const multiact::rgb8 kWhite = {255, 255, 255};
-const multiact::rgb8 kBlack = {0, 0, 0};
+bool same(cli::rgb8 a, cli::rgb8 b) { return a.r == b.r && a.g == b.g && a.b == b.b; }
+const cli::rgb8 kLow = {68, 1, 84};      // viridis(0)   #440154
+const cli::rgb8 kHigh = {253, 231, 37};  // viridis(1)   #fde725
+const cli::rgb8 kMid = {33, 145, 140};   // viridis(0.5) #21918c
+const cli::rgb8 kWhite = {255, 255, 255};
+const cli::rgb8 kBlack = {0, 0, 0};
 
 struct box {
     int x0 = 1 << 30, y0 = 1 << 30, x1 = -1, y1 = -1, n = 0;  // inclusive bounds
 };
 // Pixels of colour c in columns [0, x_end).
-box find(const multiact::image& img, multiact::rgb8 c, int x_end) {
+box find(const cli::image& img, cli::rgb8 c, int x_end) {
     box b;
     for (int y = 0; y < img.h; y++)
         for (int x = 0; x < x_end; x++)
@@ -36,7 +36,7 @@ box find(const multiact::image& img, multiact::rgb8 c, int x_end) {
     return b;
 }
 
-bool ink_in(const multiact::image& img, int x0, int y0, int x1, int y1) {  // any non-white pixel in [x0,x1) x [y0,y1)
+bool ink_in(const cli::image& img, int x0, int y0, int x1, int y1) {  // any non-white pixel in [x0,x1) x [y0,y1)
     for (int y = std::max(y0, 0); y < std::min(y1, img.h); y++)
         for (int x = std::max(x0, 0); x < std::min(x1, img.w); x++)
             if (!same(img.at(x, y), kWhite)) return true;
@@ -48,15 +48,15 @@ const char* kTokens[4] = {"[CLS]", "walk", "", "[SEP]"};
 }  // namespace
 
 TEST_CASE("heatmap: colour scale at viridis' endpoints and midpoint, clamped, brighter with value") {
-    CHECK(same(multiact::heat_color(0.0f), kLow));
-    CHECK(same(multiact::heat_color(1.0f), kHigh));
-    CHECK(same(multiact::heat_color(0.5f), kMid));
-    CHECK(same(multiact::heat_color(-3.0f), kLow));
-    CHECK(same(multiact::heat_color(7.0f), kHigh));
-    CHECK(same(multiact::heat_color(std::nanf("")), kLow));
+    CHECK(same(cli::heat_color(0.0f), kLow));
+    CHECK(same(cli::heat_color(1.0f), kHigh));
+    CHECK(same(cli::heat_color(0.5f), kMid));
+    CHECK(same(cli::heat_color(-3.0f), kLow));
+    CHECK(same(cli::heat_color(7.0f), kHigh));
+    CHECK(same(cli::heat_color(std::nanf("")), kLow));
     double prev = -1;
     for (int k = 0; k <= 32; k++) {
-        const multiact::rgb8 c = multiact::heat_color(k / 32.0f);
+        const cli::rgb8 c = cli::heat_color(k / 32.0f);
         const double lum = 0.2126 * c.r + 0.7152 * c.g + 0.0722 * c.b;
         CHECK(lum > prev);
         prev = lum;
@@ -65,7 +65,7 @@ TEST_CASE("heatmap: colour scale at viridis' endpoints and midpoint, clamped, br
 
 TEST_CASE("heatmap: one hot cell lights exactly its frame x token rectangle") {
     const int T = 10, M = 4;
-    multiact::heatmap_params hp;
+    cli::heatmap_params hp;
     hp.frame_px = 3;
     hp.token_px = 11;
     for (int hot_i : {0, 6, 9})
@@ -73,10 +73,10 @@ TEST_CASE("heatmap: one hot cell lights exactly its frame x token rectangle") {
             std::vector<float> a((size_t)T * M, 0.0f);
             a[(size_t)hot_i * M + hot_j] = 0.25f;  // the automatic scale tops out at the hot value
             const int32_t step = 49;
-            multiact::image img;
-            multiact::heatmap_layout L;
+            cli::image img;
+            cli::heatmap_layout L;
             multiact_error err{};
-            REQUIRE(multiact::render_heatmaps(a.data(), 1, &step, T, M, kTokens, hp, &img, &L, &err) == MULTIACT_OK);
+            REQUIRE(cli::render_heatmaps(a.data(), 1, &step, T, M, kTokens, hp, &img, &L, &err) == MULTIACT_OK);
             CHECK(L.vmin == 0.0f);
             CHECK(L.vmax == 0.25f);
             CHECK(L.panel_w == T * 3);
@@ -101,15 +101,15 @@ TEST_CASE("heatmap: several steps become a grid of panels with a shared scale") 
     std::vector<float> a((size_t)K * T * M, 0.1f);
     a[(size_t)3 * T * M + 5 * M + 1] = 0.8f;  // map 3, frame 5, token 1
     const int32_t steps[K] = {49, 48, 47, 10, 0};
-    multiact::heatmap_params hp;
+    cli::heatmap_params hp;
     hp.max_cols = 2;
     hp.auto_scale = false;
     hp.vmin = 0.0f;
     hp.vmax = 0.8f;
-    multiact::image img;
-    multiact::heatmap_layout L;
+    cli::image img;
+    cli::heatmap_layout L;
     multiact_error err{};
-    REQUIRE(multiact::render_heatmaps(a.data(), K, steps, T, M, kTokens, hp, &img, &L, &err) == MULTIACT_OK);
+    REQUIRE(cli::render_heatmaps(a.data(), K, steps, T, M, kTokens, hp, &img, &L, &err) == MULTIACT_OK);
     CHECK(L.cols == 2);
     CHECK(L.rows == 3);
     CHECK(L.panel_x(3) == L.panel_x(1));
@@ -121,16 +121,16 @@ TEST_CASE("heatmap: several steps become a grid of panels with a shared scale") 
     CHECK(hot.x0 == L.panel_x(3) + 5 * hp.frame_px);
     CHECK(hot.y0 == L.panel_y(3) + 1 * hp.token_px);
     // 0.1 of 0.8 everywhere else, in every panel.
-    const multiact::rgb8 low = multiact::heat_color(0.125f);
-    CHECK(same(low, multiact::rgb8{71, 45, 123}));  // viridis(1/8) #472d7b
+    const cli::rgb8 low = cli::heat_color(0.125f);
+    CHECK(same(low, cli::rgb8{71, 45, 123}));  // viridis(1/8) #472d7b
     for (int k = 0; k < K; k++) {
         CHECK(same(img.at(L.panel_x(k), L.panel_y(k)), low));
         CHECK(same(img.at(L.panel_x(k) + L.panel_w - 1, L.panel_y(k) + L.panel_h - 1), low));
         CHECK(!same(img.at(L.panel_x(k) - 1, L.panel_y(k)), low));  // framed
     }
     // The colour bar runs from the top of the scale down to 0.
-    CHECK(same(img.at(L.bar_x + 2, L.bar_y), multiact::heat_color(1.0f - 0.5f / L.bar_h)));
-    CHECK(same(img.at(L.bar_x + 2, L.bar_y + L.bar_h - 1), multiact::heat_color(0.5f / L.bar_h)));
+    CHECK(same(img.at(L.bar_x + 2, L.bar_y), cli::heat_color(1.0f - 0.5f / L.bar_h)));
+    CHECK(same(img.at(L.bar_x + 2, L.bar_y + L.bar_h - 1), cli::heat_color(0.5f / L.bar_h)));
     CHECK(L.bar_x + L.bar_w < L.width);
 }
 
@@ -138,32 +138,32 @@ TEST_CASE("heatmap: the automatic scale spans the maps' smallest to largest valu
     // Near-uniform rows (a random model's attention): 0.09 and 0.11 must still be the scale's ends.
     const int T = 4, M = 2;
     std::vector<float> a = {0.10f, 0.10f, 0.09f, 0.11f, 0.10f, 0.10f, 0.10f, 0.10f};
-    multiact::image img;
-    multiact::heatmap_layout L;
+    cli::image img;
+    cli::heatmap_layout L;
     multiact_error err{};
-    REQUIRE(multiact::render_heatmaps(a.data(), 1, nullptr, T, M, nullptr, multiact::heatmap_params(), &img, &L, &err) == MULTIACT_OK);
+    REQUIRE(cli::render_heatmaps(a.data(), 1, nullptr, T, M, nullptr, cli::heatmap_params(), &img, &L, &err) == MULTIACT_OK);
     CHECK(L.vmin == 0.09f);
     CHECK(L.vmax == 0.11f);
-    const int fp = multiact::heatmap_params().frame_px, tp = multiact::heatmap_params().token_px;
+    const int fp = cli::heatmap_params().frame_px, tp = cli::heatmap_params().token_px;
     CHECK(same(img.at(L.x0 + 1 * fp, L.y0 + 0 * tp), kLow));   // frame 1, token 0 = 0.09
     CHECK(same(img.at(L.x0 + 1 * fp, L.y0 + 1 * tp), kHigh));  // frame 1, token 1 = 0.11
-    CHECK(same(img.at(L.x0, L.y0), multiact::heat_color(0.5f)));     // 0.10 is the middle (within rounding)
+    CHECK(same(img.at(L.x0, L.y0), cli::heat_color(0.5f)));     // 0.10 is the middle (within rounding)
     // A fixed scale clamps what lies outside it.
-    multiact::heatmap_params hp;
+    cli::heatmap_params hp;
     hp.auto_scale = false;
     hp.vmin = 0.095f;
     hp.vmax = 0.105f;
-    REQUIRE(multiact::render_heatmaps(a.data(), 1, nullptr, T, M, nullptr, hp, &img, &L, &err) == MULTIACT_OK);
+    REQUIRE(cli::render_heatmaps(a.data(), 1, nullptr, T, M, nullptr, hp, &img, &L, &err) == MULTIACT_OK);
     CHECK(same(img.at(L.x0 + 1 * fp, L.y0 + 0 * tp), kLow));
     CHECK(same(img.at(L.x0 + 1 * fp, L.y0 + 1 * tp), kHigh));
     hp.vmax = std::nanf("");
-    CHECK(multiact::render_heatmaps(a.data(), 1, nullptr, T, M, nullptr, hp, &img, &L, &err) == MULTIACT_ERR_INVALID_ARG);
+    CHECK(cli::render_heatmaps(a.data(), 1, nullptr, T, M, nullptr, hp, &img, &L, &err) == MULTIACT_ERR_INVALID_ARG);
 }
 
 TEST_CASE("heatmap: labels — glyphs pixel by pixel, token names per row, step titles") {
-    multiact::image img;
+    cli::image img;
     img.init(16, 8, kWhite);
-    multiact::draw_label(&img, 1, 1, "a", 1, kBlack);  // capital A: .#. / #.# / ### / #.# / #.#
+    cli::draw_label(&img, 1, 1, "a", 1, kBlack);  // capital A: .#. / #.# / ### / #.# / #.#
     const char* want[5] = {".#.", "#.#", "###", "#.#", "#.#"};
     int ink = 0;
     for (int y = 0; y < 8; y++)
@@ -173,28 +173,28 @@ TEST_CASE("heatmap: labels — glyphs pixel by pixel, token names per row, step 
             if (y >= 1 && y < 6 && x >= 1 && x < 4) CHECK(on == (want[y - 1][x - 1] == '#'));
         }
     CHECK(ink == 10);
-    multiact::image upper, digits, ref;
+    cli::image upper, digits, ref;
     upper.init(40, 12, kWhite);
     img.init(40, 12, kWhite);
-    multiact::draw_label(&img, 0, 0, "clap", 2, kBlack);
-    multiact::draw_label(&upper, 0, 0, "CLAP", 2, kBlack);
+    cli::draw_label(&img, 0, 0, "clap", 2, kBlack);
+    cli::draw_label(&upper, 0, 0, "CLAP", 2, kBlack);
     CHECK(img.px == upper.px);
     digits.init(40, 12, kWhite);
     ref.init(40, 12, kWhite);
-    multiact::draw_label(&digits, 0, 0, "49.5", 2, kBlack);  // digits come from render.h's font
-    multiact::draw_text(&ref, 0, 0, "49.5", 2, kBlack);
+    cli::draw_label(&digits, 0, 0, "49.5", 2, kBlack);  // digits come from render.h's font
+    cli::draw_text(&ref, 0, 0, "49.5", 2, kBlack);
     CHECK(digits.px == ref.px);
-    CHECK(multiact::label_width("[CLS]", 2) == 5 * 8 - 2);
-    CHECK(multiact::label_width("é", 1) == 3);  // one code point
-    CHECK(multiact::label_width("", 3) == 0);
+    CHECK(cli::label_width("[CLS]", 2) == 5 * 8 - 2);
+    CHECK(cli::label_width("é", 1) == 3);  // one code point
+    CHECK(cli::label_width("", 3) == 0);
 
     const int T = 12, M = 4;
     std::vector<float> a((size_t)T * M, 0.25f);
     const int32_t step = 37;
-    multiact::heatmap_layout L;
+    cli::heatmap_layout L;
     multiact_error err{};
-    REQUIRE(multiact::render_heatmaps(a.data(), 1, &step, T, M, kTokens, multiact::heatmap_params(), &img, &L, &err) == MULTIACT_OK);
-    const int tp = multiact::heatmap_params().token_px;
+    REQUIRE(cli::render_heatmaps(a.data(), 1, &step, T, M, kTokens, cli::heatmap_params(), &img, &L, &err) == MULTIACT_OK);
+    const int tp = cli::heatmap_params().token_px;
     for (int j = 0; j < M; j++) {
         const bool has = ink_in(img, 0, L.y0 + j * tp, L.x0 - 2, L.y0 + (j + 1) * tp);
         CHECK_MESSAGE(has == (kTokens[j][0] != '\0'), "token row ", j);
@@ -202,35 +202,35 @@ TEST_CASE("heatmap: labels — glyphs pixel by pixel, token names per row, step 
     CHECK(ink_in(img, L.x0, 0, L.x0 + L.panel_w, L.y0 - 2));            // "t=37" above the panel
     CHECK(ink_in(img, L.x0, L.y0 + L.panel_h + 2, L.x0 + 8, L.height));  // frame 0 under it
     // The same figure without labels has no ink left of the panel.
-    REQUIRE(multiact::render_heatmaps(a.data(), 1, nullptr, T, M, nullptr, multiact::heatmap_params(), &img, &L, &err) == MULTIACT_OK);
+    REQUIRE(cli::render_heatmaps(a.data(), 1, nullptr, T, M, nullptr, cli::heatmap_params(), &img, &L, &err) == MULTIACT_OK);
     CHECK(!ink_in(img, 0, L.y0, L.x0 - 2, L.y0 + L.panel_h));
     CHECK(!ink_in(img, L.x0, 0, L.width, L.y0 - 2));
 }
 
 TEST_CASE("heatmap: bad input is an error, not a crash") {
     std::vector<float> a(12, 0.0f);
-    multiact::image img;
+    cli::image img;
     multiact_error err{};
-    multiact::heatmap_params hp;
-    CHECK(multiact::render_heatmaps(nullptr, 1, nullptr, 3, 4, nullptr, hp, &img, nullptr, &err) == MULTIACT_ERR_INVALID_ARG);
-    CHECK(multiact::render_heatmaps(a.data(), 1, nullptr, 3, 0, nullptr, hp, &img, nullptr, &err) == MULTIACT_ERR_INVALID_ARG);
+    cli::heatmap_params hp;
+    CHECK(cli::render_heatmaps(nullptr, 1, nullptr, 3, 4, nullptr, hp, &img, nullptr, &err) == MULTIACT_ERR_INVALID_ARG);
+    CHECK(cli::render_heatmaps(a.data(), 1, nullptr, 3, 0, nullptr, hp, &img, nullptr, &err) == MULTIACT_ERR_INVALID_ARG);
     CHECK(std::string(err.message).find("tokens") != std::string::npos);
-    CHECK(multiact::render_heatmaps(a.data(), 0, nullptr, 3, 4, nullptr, hp, &img, nullptr, &err) == MULTIACT_ERR_INVALID_ARG);
+    CHECK(cli::render_heatmaps(a.data(), 0, nullptr, 3, 4, nullptr, hp, &img, nullptr, &err) == MULTIACT_ERR_INVALID_ARG);
     hp.frame_px = 0;
-    CHECK(multiact::render_heatmaps(a.data(), 1, nullptr, 3, 4, nullptr, hp, &img, nullptr, &err) == MULTIACT_ERR_INVALID_ARG);
+    CHECK(cli::render_heatmaps(a.data(), 1, nullptr, 3, 4, nullptr, hp, &img, nullptr, &err) == MULTIACT_ERR_INVALID_ARG);
     CHECK(std::string(err.message).find("frame_px") != std::string::npos);
-    hp = multiact::heatmap_params();
+    hp = cli::heatmap_params();
     hp.frame_px = 64;
     hp.token_px = 256;
     hp.max_cols = 4096;
     std::vector<float> big((size_t)64 * 4096, 0.0f);
-    CHECK(multiact::render_heatmaps(big.data(), 64, nullptr, 4096, 1, nullptr, hp, &img, nullptr, &err) ==
+    CHECK(cli::render_heatmaps(big.data(), 64, nullptr, 4096, 1, nullptr, hp, &img, nullptr, &err) ==
           MULTIACT_ERR_INVALID_ARG);
     CHECK(std::string(err.message).find("too large") != std::string::npos);
     // All-zero or NaN maps still draw (the scale falls back to 0..1).
     std::vector<float> z(12, std::nanf(""));
-    multiact::heatmap_layout L;
-    REQUIRE(multiact::render_heatmaps(z.data(), 1, nullptr, 3, 4, nullptr, multiact::heatmap_params(), &img, &L, &err) == MULTIACT_OK);
+    cli::heatmap_layout L;
+    REQUIRE(cli::render_heatmaps(z.data(), 1, nullptr, 3, 4, nullptr, cli::heatmap_params(), &img, &L, &err) == MULTIACT_OK);
     CHECK(L.vmin == 0.0f);
     CHECK(L.vmax == 1.0f);
     CHECK(same(img.at(L.x0, L.y0), kLow));

@@ -18,6 +18,7 @@
 #include "test_util.h"
 
 using namespace multiact;
+using namespace cli;  // the fitter (examples/cli/calib)
 
 namespace {
 
@@ -341,7 +342,7 @@ TEST_CASE("paramgate fit + cross-validation on a dataset with a known answer") {
                 }
         Y.push_back(y);
     }
-    paramgate_rules g;
+    gate_fit g;
     REQUIRE(fit_paramgate(Y, {}, S, T, &g, nullptr) == MULTIACT_OK);
     CHECK(g.n_refs() == 8);
     CHECK(g.ref_layer == std::vector<int32_t>{3, 5, 3, 5, 3, 5, 3, 5});

@@ -12,7 +12,6 @@
 #include <vector>
 
 #include "../examples/cli/draw/gif.h"
-#include "model/motion.h"
 #include "../examples/cli/draw/render.h"
 
 namespace {
@@ -29,7 +28,7 @@ std::vector<float> t_pose() {
     return std::vector<float>(&p[0][0], &p[0][0] + 66);
 }
 
-bool near_color(multiact::rgb8 a, multiact::rgb8 b, int tol) {
+bool near_color(cli::rgb8 a, cli::rgb8 b, int tol) {
     return std::abs(a.r - b.r) <= tol && std::abs(a.g - b.g) <= tol && std::abs(a.b - b.b) <= tol;
 }
 
@@ -132,16 +131,16 @@ bool decode_gif(const std::string& path, gif_file* g, std::string* why) {
 }  // namespace
 
 TEST_CASE("render: an anti-aliased horizontal line covers exactly its pixels") {
-    multiact::image img;
-    img.init(20, 12, multiact::rgb8{0, 0, 0});
+    cli::image img;
+    img.init(20, 12, cli::rgb8{0, 0, 0});
     // Width 1 along the centres of row 5, x from 2 to 12: row 5 pixels 2..11 are
     // fully covered, the round caps half-cover pixels 1 and 12, nothing else.
-    multiact::draw_line(&img, 2.0f, 5.5f, 12.0f, 5.5f, 1.0f, multiact::rgb8{200, 100, 50});
+    cli::draw_line(&img, 2.0f, 5.5f, 12.0f, 5.5f, 1.0f, cli::rgb8{200, 100, 50});
     for (int y = 0; y < 12; y++) {
         for (int x = 0; x < 20; x++) {
             CAPTURE(x);
             CAPTURE(y);
-            const multiact::rgb8 c = img.at(x, y);
+            const cli::rgb8 c = img.at(x, y);
             if (y == 5 && x >= 2 && x <= 11) CHECK((c.r == 200 && c.g == 100 && c.b == 50));
             else if (y == 5 && (x == 1 || x == 12)) CHECK((c.r == 100 && c.g == 50 && c.b == 25));
             else CHECK((c.r == 0 && c.g == 0 && c.b == 0));
@@ -150,9 +149,9 @@ TEST_CASE("render: an anti-aliased horizontal line covers exactly its pixels") {
 }
 
 TEST_CASE("render: discs, clipping and alpha") {
-    multiact::image img;
-    img.init(16, 16, multiact::rgb8{100, 100, 100});
-    multiact::draw_disc(&img, 8.0f, 8.0f, 3.0f, multiact::rgb8{0, 0, 0});
+    cli::image img;
+    img.init(16, 16, cli::rgb8{100, 100, 100});
+    cli::draw_disc(&img, 8.0f, 8.0f, 3.0f, cli::rgb8{0, 0, 0});
     CHECK(img.at(7, 7).r == 0);   // centre pixels
     CHECK(img.at(8, 8).r == 0);
     CHECK(img.at(8, 6).r == 0);   // centre (8.5, 6.5): distance 1.58 from (8, 8)
@@ -161,17 +160,17 @@ TEST_CASE("render: discs, clipping and alpha") {
     CHECK(img.at(12, 8).r == 100);  // centre 12.5: distance 4.5
     // A line far outside the image and a non-finite one change nothing.
     const auto before = img.px;
-    multiact::draw_line(&img, -1e9f, -1e9f, -1e8f, -5e8f, 3.0f, multiact::rgb8{255, 0, 0});
-    multiact::draw_line(&img, NAN, 2.0f, 5.0f, 5.0f, 3.0f, multiact::rgb8{255, 0, 0});
+    cli::draw_line(&img, -1e9f, -1e9f, -1e8f, -5e8f, 3.0f, cli::rgb8{255, 0, 0});
+    cli::draw_line(&img, NAN, 2.0f, 5.0f, 5.0f, 3.0f, cli::rgb8{255, 0, 0});
     CHECK(img.px == before);
     // Half alpha over grey 100 with white gives 178 (100 + 155 * 0.5 rounded).
-    multiact::draw_disc(&img, 2.5f, 13.5f, 1.0f, multiact::rgb8{255, 255, 255}, 0.5f);
+    cli::draw_disc(&img, 2.5f, 13.5f, 1.0f, cli::rgb8{255, 255, 255}, 0.5f);
     CHECK(img.at(2, 13).r == 178);
 }
 
 TEST_CASE("render: camera puts the look-at point at the image centre, up is up") {
     const float target[3] = {1.0f, 0.8f, -2.0f};
-    const multiact::camera cam = multiact::camera_look(target, 35.0f, 14.0f, 4.0f, 40.0f, 200, 100);
+    const cli::camera cam = cli::camera_look(target, 35.0f, 14.0f, 4.0f, 40.0f, 200, 100);
     float x, y, d;
     REQUIRE(cam.project(target, &x, &y, &d));
     CHECK(x == doctest::Approx(100.0f));
@@ -188,10 +187,10 @@ TEST_CASE("render: camera puts the look-at point at the image centre, up is up")
 
 TEST_CASE("render: T-pose stick figure has the head above the pelvis and coloured sides") {
     const auto J = t_pose();
-    multiact::image img;
+    cli::image img;
     multiact_error err{};
-    REQUIRE(multiact::render_frame(J.data(), 1, 0, 240, 300, &img, &err) == MULTIACT_OK);
-    const multiact::camera cam = multiact::figure_camera(J.data(), 1, 0, 240, 300);
+    REQUIRE(cli::render_frame(J.data(), 1, 0, 240, 300, &img, &err) == MULTIACT_OK);
+    const cli::camera cam = cli::figure_camera(J.data(), 1, 0, 240, 300);
     float hx, hy, px, py, lx, ly, rx, ry, d;
     REQUIRE(cam.project(&J[3 * 15], &hx, &hy, &d));
     REQUIRE(cam.project(&J[0], &px, &py, &d));
@@ -203,12 +202,12 @@ TEST_CASE("render: T-pose stick figure has the head above the pelvis and coloure
     float mx, my;
     const float lm[3] = {0.575f, 1.40f, 0}, rm[3] = {-0.575f, 1.40f, 0};
     REQUIRE(cam.project(lm, &mx, &my, &d));
-    CHECK(near_color(img.at((int)mx, (int)my), multiact::color_left, 12));
+    CHECK(near_color(img.at((int)mx, (int)my), cli::color_left, 12));
     REQUIRE(cam.project(rm, &mx, &my, &d));
-    CHECK(near_color(img.at((int)mx, (int)my), multiact::color_right, 12));
+    CHECK(near_color(img.at((int)mx, (int)my), cli::color_right, 12));
     // the head disc is the centre colour; a corner stays background
-    CHECK(near_color(img.at((int)hx, (int)hy), multiact::color_centre, 12));
-    CHECK(near_color(img.at(2, 2), multiact::color_background, 0));
+    CHECK(near_color(img.at((int)hx, (int)hy), cli::color_centre, 12));
+    CHECK(near_color(img.at(2, 2), cli::color_background, 0));
 }
 
 TEST_CASE("render: filmstrip size and argument errors") {
@@ -218,18 +217,18 @@ TEST_CASE("render: filmstrip size and argument errors") {
         for (int j = 0; j < 22; j++) p[3 * j + 2] += 0.05f * t;
         J.insert(J.end(), p.begin(), p.end());
     }
-    multiact::image img;
+    cli::image img;
     multiact_error err{};
-    REQUIRE(multiact::render_filmstrip(J.data(), 1, 30, 6, 100, 120, &img, &err) == MULTIACT_OK);
+    REQUIRE(cli::render_filmstrip(J.data(), 1, 30, 6, 100, 120, &img, &err) == MULTIACT_OK);
     CHECK(img.w == 600);
     CHECK(img.h == 120);
-    REQUIRE(multiact::render_filmstrip(J.data(), 1, 3, 6, 100, 120, &img, &err) == MULTIACT_OK);
+    REQUIRE(cli::render_filmstrip(J.data(), 1, 3, 6, 100, 120, &img, &err) == MULTIACT_OK);
     CHECK(img.w == 300);  // never more keys than frames
-    CHECK(multiact::render_filmstrip(J.data(), 1, 30, 0, 100, 120, &img, &err) == MULTIACT_ERR_INVALID_ARG);
-    CHECK(multiact::render_filmstrip(nullptr, 1, 30, 6, 100, 120, &img, &err) == MULTIACT_ERR_INVALID_ARG);
-    CHECK(multiact::render_frame(J.data(), 30, 30, 100, 100, &img, &err) == MULTIACT_ERR_INVALID_ARG);
+    CHECK(cli::render_filmstrip(J.data(), 1, 30, 0, 100, 120, &img, &err) == MULTIACT_ERR_INVALID_ARG);
+    CHECK(cli::render_filmstrip(nullptr, 1, 30, 6, 100, 120, &img, &err) == MULTIACT_ERR_INVALID_ARG);
+    CHECK(cli::render_frame(J.data(), 30, 30, 100, 100, &img, &err) == MULTIACT_ERR_INVALID_ARG);
     CHECK(std::string(err.message).find("frame 30") != std::string::npos);
-    CHECK(multiact::render_frame(J.data(), 30, 0, 8, 100, &img, &err) == MULTIACT_ERR_INVALID_ARG);
+    CHECK(cli::render_frame(J.data(), 30, 0, 8, 100, &img, &err) == MULTIACT_ERR_INVALID_ARG);
 }
 
 TEST_CASE("gif: frames decode pixel-exact with an independent LZW decoder") {
@@ -255,7 +254,7 @@ TEST_CASE("gif: frames decode pixel-exact with an independent LZW decoder") {
     char dir[] = "/tmp/multiact_test_gif_XXXXXX";
     REQUIRE(mkdtemp(dir) != nullptr);
     const std::string path = std::string(dir) + "/a.gif";
-    multiact::gif_writer gw;
+    cli::gif_writer gw;
     multiact_error err{};
     REQUIRE(gw.open(path.c_str(), W, H, 5, &err) == MULTIACT_OK);
     for (const auto& f : frames) REQUIRE(gw.add_frame(f.data(), &err) == MULTIACT_OK);
@@ -287,7 +286,7 @@ TEST_CASE("gif: LZW round trip across code widths, and more than 256 colours") {
             idx[i] = (uint8_t)(i < 8000 ? (i / 700) % (1 << mcs) : (s >> 24) % (1 << mcs));
         }
         std::string blocks;
-        multiact::gif_lzw(idx.data(), idx.size(), mcs, &blocks);
+        cli::gif_lzw(idx.data(), idx.size(), mcs, &blocks);
         std::vector<uint8_t> data;
         size_t p = 0;
         while (p < blocks.size() && blocks[p] != 0) {
@@ -309,7 +308,7 @@ TEST_CASE("gif: LZW round trip across code widths, and more than 256 colours") {
         rgb[3 * i + 2] = 128;
     }
     uint8_t pal[768];
-    const int n = multiact::gif_palette(rgb.data(), 64 * 64, pal, idx.data());
+    const int n = cli::gif_palette(rgb.data(), 64 * 64, pal, idx.data());
     CHECK(n == 256);
     int worst = 0;
     for (int i = 0; i < 64 * 64; i++)

@@ -6,7 +6,6 @@
 #include <functional>
 
 #include "draw/heatmap.h"
-#include "io/npy.h"
 #include "draw/png.h"
 
 namespace cli {
@@ -43,30 +42,30 @@ multiact_status write_attention(const std::string& dir, const attention_capture&
                           bool png, std::vector<std::string>* written, multiact_error* err) {
     const int32_t K = (int32_t)c.steps.size();
     if (c.bad_shape > 0)
-        return multiact::fail(err, MULTIACT_ERR_INVALID_ARG, "attention export: %d maps had an unexpected shape", (int)c.bad_shape);
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "attention export: %d maps had an unexpected shape", (int)c.bad_shape);
     for (size_t i = 0; i < c.got.size(); i++)
         if (!c.got[i])
-            return multiact::fail(err, MULTIACT_ERR_INVALID_ARG, "attention export: no map for sample %d at step %d",
+            return fail(err, MULTIACT_ERR_INVALID_ARG, "attention export: no map for sample %d at step %d",
                             (int)(i / (size_t)K), (int)c.steps[i % (size_t)K]);
     if ((int32_t)tokens.size() != c.n_tokens)
-        return multiact::fail(err, MULTIACT_ERR_INVALID_ARG, "attention export: %d token strings for %d tokens",
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "attention export: %d token strings for %d tokens",
                         (int)tokens.size(), (int)c.n_tokens);
 
     std::string text;
     for (int32_t t : c.steps) text += std::to_string(t) + "\n";
     const std::string steps_path = dir + "/steps.txt";
-    multiact_status st = multiact::write_file_atomic(steps_path.c_str(), text.data(), text.size(), err);
+    multiact_status st = multiact_write_file(steps_path.c_str(), text.data(), text.size(), err);
     if (st != MULTIACT_OK) return st;
     written->push_back(steps_path);
     text.clear();
     for (const auto& s : tokens) text += s + "\n";
     const std::string tokens_path = dir + "/tokens.txt";
-    if ((st = multiact::write_file_atomic(tokens_path.c_str(), text.data(), text.size(), err)) != MULTIACT_OK) return st;
+    if ((st = multiact_write_file(tokens_path.c_str(), text.data(), text.size(), err)) != MULTIACT_OK) return st;
     written->push_back(tokens_path);
 
     std::vector<const char*> labels;
     for (const auto& s : tokens) labels.push_back(s.c_str());
-    multiact::heatmap_params hp;
+    cli::heatmap_params hp;
     if (K == 1) {
         hp.frame_px = std::min(8, std::max(1, 480 / c.n_frames));
         hp.token_px = 16;
@@ -82,11 +81,11 @@ multiact_status write_attention(const std::string& dir, const attention_capture&
         const float* maps = c.maps.data() + (size_t)s * per_sample;
         const int64_t shape[3] = {K, c.n_frames, c.n_tokens};
         const std::string npy = dir + name + ".npy";
-        if ((st = multiact::npy_write_f32(npy.c_str(), maps, shape, 3, err)) != MULTIACT_OK) return st;
+        if ((st = multiact_write_npy_f32(npy.c_str(), maps, shape, 3, err)) != MULTIACT_OK) return st;
         written->push_back(npy);
         if (!png) continue;
-        multiact::image img;
-        if ((st = multiact::render_heatmaps(maps, K, c.steps.data(), c.n_frames, c.n_tokens, labels.data(), hp, &img, nullptr,
+        cli::image img;
+        if ((st = cli::render_heatmaps(maps, K, c.steps.data(), c.n_frames, c.n_tokens, labels.data(), hp, &img, nullptr,
                                       err)) != MULTIACT_OK)
             return st;
         const std::string pic = dir + name + ".png";

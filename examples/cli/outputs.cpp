@@ -2,8 +2,6 @@
 #include "outputs.h"
 
 #include "draw/gif.h"
-#include "io/json_out.h"
-#include "io/npy.h"
 #include "draw/render.h"
 #include "draw/png.h"
 
@@ -14,29 +12,29 @@ multiact_status write_outputs(const std::string& dir, const generation& g, bool 
     const int32_t n = (int32_t)g.seeds.size(), T = g.n_frames;
     std::vector<const char*> texts((size_t)n, g.prompt.c_str());
 
-    multiact::results_data r;
+    multiact_results r{};
     r.joints = g.joints.data();
     r.n_rows = n;
     r.n_frames = T;
     r.texts = texts.data();
+    r.lengths = nullptr;
     r.num_samples = n;
     r.num_repetitions = 1;
-    multiact_status st = multiact::results_write(dir.c_str(), r, err);
+    multiact_status st = multiact_write_results_npy(dir.c_str(), &r, err);
     if (st != MULTIACT_OK) return st;
     written->push_back(dir + "/results.npy");
 
-    const int64_t fshape[3] = {n, T, MULTIACT_N_FEATURES};
     const std::string feat = dir + "/features.npy";
-    if ((st = multiact::npy_write_f32(feat.c_str(), g.features.data(), fshape, 3, err)) != MULTIACT_OK) return st;
+    if ((st = multiact_write_features_npy(feat.c_str(), g.features.data(), n, T, err)) != MULTIACT_OK) return st;
     written->push_back(feat);
 
     const std::string js = dir + "/joints.json";
-    if ((st = multiact::write_joints_json(js.c_str(), g.joints.data(), n, T, texts.data(), g.seeds.data(), err)) != MULTIACT_OK) return st;
+    if ((st = multiact_write_joints_json(js.c_str(), g.joints.data(), n, T, texts.data(), g.seeds.data(), err)) != MULTIACT_OK) return st;
     written->push_back(js);
     if (!render) return MULTIACT_OK;
 
-    multiact::image img;
-    if ((st = multiact::render_filmstrip(g.joints.data(), n, T, 6, 240, 320, &img, err)) != MULTIACT_OK) return st;
+    cli::image img;
+    if ((st = cli::render_filmstrip(g.joints.data(), n, T, 6, 240, 320, &img, err)) != MULTIACT_OK) return st;
     const std::string png = dir + "/filmstrip.png";
     if ((st = write_png(png.c_str(), img, err)) != MULTIACT_OK) return st;
     written->push_back(png);
@@ -46,10 +44,10 @@ multiact_status write_outputs(const std::string& dir, const generation& g, bool 
         char name[32];
         std::snprintf(name, sizeof name, "/sample%02d.gif", (int)s);
         const std::string path = dir + name;
-        multiact::gif_writer gw;
+        cli::gif_writer gw;
         if ((st = gw.open(path.c_str(), 256, 320, 100 / MULTIACT_FPS, err)) != MULTIACT_OK) return st;
         for (int32_t t = 0; t < T; t++) {
-            if ((st = multiact::render_frame(g.joints.data() + s * per, T, t, 256, 320, &img, err)) != MULTIACT_OK) return st;
+            if ((st = cli::render_frame(g.joints.data() + s * per, T, t, 256, 320, &img, err)) != MULTIACT_OK) return st;
             if ((st = gw.add_frame(img.px.data(), err)) != MULTIACT_OK) return st;
         }
         if ((st = gw.close(err)) != MULTIACT_OK) return st;

@@ -10,8 +10,7 @@
 #include <cstdio>
 #include <vector>
 
-#include "io/json_out.h"
-#include "io/npy.h"
+#include "multiact.hpp"
 
 int main(int argc, char** argv) {
     if (argc != 2) {
@@ -36,7 +35,7 @@ int main(int argc, char** argv) {
         lengths[r] = T - (r % 3);
         seeds[r] = 10 + (uint64_t)r;
     }
-    multiact::results_data res;
+    multiact_results res{};
     res.joints = joints.data();
     res.n_rows = N;
     res.n_frames = T;
@@ -46,13 +45,12 @@ int main(int argc, char** argv) {
     res.num_repetitions = R;
 
     multiact_error err{};
-    const int64_t fshape[3] = {N, T, 263};
     const int64_t jshape[4] = {N, T, 22, 3};
-    multiact_status st = multiact::results_write(dir.c_str(), res, &err);
-    if (st == MULTIACT_OK) st = multiact::npy_write_f32((dir + "/features.npy").c_str(), feat.data(), fshape, 3, &err);
+    multiact_status st = multiact_write_results_npy(dir.c_str(), &res, &err);
+    if (st == MULTIACT_OK) st = multiact_write_features_npy((dir + "/features.npy").c_str(), feat.data(), N, T, &err);
     if (st == MULTIACT_OK)
-        st = multiact::write_joints_json((dir + "/joints.json").c_str(), joints.data(), N, T, texts.data(), seeds.data(), &err);
-    if (st == MULTIACT_OK) st = multiact::npy_write_f32((dir + "/joints_plain.npy").c_str(), joints.data(), jshape, 4, &err);
+        st = multiact_write_joints_json((dir + "/joints.json").c_str(), joints.data(), N, T, texts.data(), seeds.data(), &err);
+    if (st == MULTIACT_OK) st = multiact_write_npy_f32((dir + "/joints_plain.npy").c_str(), joints.data(), jshape, 4, &err);
     if (st != MULTIACT_OK) {
         std::fprintf(stderr, "write_outputs: %s\n", err.message);
         return 1;

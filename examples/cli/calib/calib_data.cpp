@@ -149,7 +149,7 @@ void print_prune_table(FILE* out, const std::vector<calib_row>& rows, double con
         if (r.kind == "guided") d.push_back(r.dual), g.push_back(&r);
     std::vector<int32_t> cl;
     float c0 = 0, c1 = 0;
-    multiact::kmeans2(d, &cl, &c0, &c1);
+    cli::kmeans2(d, &cl, &c0, &c1);
     std::fprintf(out, "k-means (k = 2) on the dual err of %zu guided samples: near centre %.4f, far centre %.4f\n",
                  d.size(), (double)c0, (double)c1);
     std::fprintf(out, "near when >= %.0f%% of a group's samples are in the near cluster, far when <= %.0f%%\n",
@@ -181,8 +181,8 @@ void print_prune_table(FILE* out, const std::vector<calib_row>& rows, double con
 multiact_status write_scatter_png(const std::string& path, const std::vector<calib_row>& rows, multiact_error* err) {
     // Plot box [X0, X1] x [Y0, Y1] in pixels; the legend sits to the right of it.
     const int W = 720, H = 640, X0 = 70, X1 = 600, Y0 = 20, Y1 = 580;
-    multiact::image img;
-    img.init(W, H, multiact::color_background);
+    cli::image img;
+    img.init(W, H, cli::color_background);
     // Each axis spans its data with a 5% margin (the cloud of one prompt is small).
     float lx = INFINITY, hx = -INFINITY, ly = INFINITY, hy = -INFINITY;
     for (const auto& r : rows) {
@@ -200,42 +200,42 @@ multiact_status write_scatter_png(const std::string& path, const std::vector<cal
     const float sx = (float)(X1 - X0) / (hx - lx), sy = (float)(Y1 - Y0) / (hy - ly);
     auto px = [&](float v) { return X0 + (v - lx) * sx; };
     auto py = [&](float v) { return Y1 - (v - ly) * sy; };
-    draw_line(&img, X0, Y1, X1, Y1, 1.5f, multiact::color_centre);
-    draw_line(&img, X0, Y1, X0, Y0, 1.5f, multiact::color_centre);
+    draw_line(&img, X0, Y1, X1, Y1, 1.5f, cli::color_centre);
+    draw_line(&img, X0, Y1, X0, Y0, 1.5f, cli::color_centre);
     auto label = [](float v, float range, char* lab, size_t n) {  // the 3x5 font: digits, '.', '-'
         std::snprintf(lab, n, range < 0.1f ? "%.4f" : range < 1 ? "%.3f" : range < 10 ? "%.2f" : "%.1f", (double)v);
     };
     for (int k = 0; k <= 4; k++) {
         const float vx = lx + (hx - lx) * (0.1f + 0.2f * k), vy = ly + (hy - ly) * (0.1f + 0.2f * k);
         char lab[32];
-        draw_line(&img, px(vx), Y1, px(vx), Y1 + 6, 1.0f, multiact::color_centre);
-        draw_line(&img, X0 - 6, py(vy), X0, py(vy), 1.0f, multiact::color_centre);
-        draw_line(&img, px(vx), Y1, px(vx), Y0, 1.0f, multiact::color_grid, 0.4f);
-        draw_line(&img, X0, py(vy), X1, py(vy), 1.0f, multiact::color_grid, 0.4f);
+        draw_line(&img, px(vx), Y1, px(vx), Y1 + 6, 1.0f, cli::color_centre);
+        draw_line(&img, X0 - 6, py(vy), X0, py(vy), 1.0f, cli::color_centre);
+        draw_line(&img, px(vx), Y1, px(vx), Y0, 1.0f, cli::color_grid, 0.4f);
+        draw_line(&img, X0, py(vy), X1, py(vy), 1.0f, cli::color_grid, 0.4f);
         label(vx, hx - lx, lab, sizeof lab);
-        draw_text(&img, (int)px(vx) - 24, Y1 + 12, lab, 2, multiact::color_centre);
+        draw_text(&img, (int)px(vx) - 24, Y1 + 12, lab, 2, cli::color_centre);
         label(vy, hy - ly, lab, sizeof lab);
-        draw_text(&img, 2, (int)py(vy) - 5, lab, 2, multiact::color_centre);
+        draw_text(&img, 2, (int)py(vy) - 5, lab, 2, cli::color_centre);
     }
-    static const multiact::rgb8 pal[] = {{31, 119, 180}, {255, 127, 14}, {44, 160, 44}, {214, 39, 40}, {148, 103, 189},
+    static const cli::rgb8 pal[] = {{31, 119, 180}, {255, 127, 14}, {44, 160, 44}, {214, 39, 40}, {148, 103, 189},
                                    {140, 86, 75},  {227, 119, 194}, {127, 127, 127}, {188, 189, 34}, {23, 190, 207}};
     std::set<int32_t> layers;
     for (const auto& r : rows)
         if (r.kind == "guided") layers.insert(r.layer);
     for (const auto& r : rows) {
         const bool bb = r.kind != "guided";
-        const multiact::rgb8 c = bb ? multiact::color_centre : pal[(size_t)std::max(0, r.layer) % 10];
+        const cli::rgb8 c = bb ? cli::color_centre : pal[(size_t)std::max(0, r.layer) % 10];
         draw_disc(&img, px(r.prefix), py(r.suffix), bb ? 4.5f : 3.0f, c, bb ? 1.0f : 0.6f);
     }
     // Legend: a disc per layer with its number; the backbone is the dark disc ("-").
     int y = Y0 + 10;
     for (int32_t l : layers) {
         draw_disc(&img, X1 + 40, (float)y, 5.0f, pal[(size_t)std::max(0, l) % 10]);
-        draw_text(&img, X1 + 52, y - 5, std::to_string(l).c_str(), 2, multiact::color_centre);
+        draw_text(&img, X1 + 52, y - 5, std::to_string(l).c_str(), 2, cli::color_centre);
         y += 20;
     }
-    draw_disc(&img, X1 + 40, (float)y, 5.0f, multiact::color_centre);
-    draw_text(&img, X1 + 52, y - 5, "-", 2, multiact::color_centre);
+    draw_disc(&img, X1 + 40, (float)y, 5.0f, cli::color_centre);
+    draw_text(&img, X1 + 52, y - 5, "-", 2, cli::color_centre);
     return write_png(path.c_str(), img, err);
 }
 

@@ -392,10 +392,10 @@ int cmd_calibrate(int argc, char** argv, int first) {
     sp1.max_tokens = std::max(sp1.max_tokens, max_tok);
     sp1.max_guided_layer = -1;
     multiact_session* enc = multiact_session_create(model, &sp1, &err);
-    std::vector<multiact::calib_prompt> Y;
+    std::vector<cli::calib_prompt> Y;
     for (size_t p = 0; p < prompts.size() && enc; p++) {
         if (cand[p].empty()) continue;
-        multiact::calib_prompt y;
+        cli::calib_prompt y;
         y.prompt = prompts[p];
         std::vector<float> hid((size_t)sp1.max_tokens * info.text_dim);
         int32_t n = 0;
@@ -409,7 +409,7 @@ int cmd_calibrate(int argc, char** argv, int first) {
                 y.backbone = e;
                 continue;
             }
-            multiact::theta_result t;
+            cli::theta_result t;
             t.cand = u.cand;
             t.token = u.tok.index;
             t.layer = u.layer;
@@ -421,8 +421,8 @@ int cmd_calibrate(int argc, char** argv, int first) {
     }
     if (enc) multiact_session_free(enc);
     multiact_evaluator_free(ev);
-    multiact::paramgate_rules g;
-    multiact_status st = enc ? multiact::fit_paramgate(Y, {}, o.layers, o.steps, &g, &err) : MULTIACT_ERR_INVALID_ARG;
+    cli::gate_fit g;
+    multiact_status st = enc ? cli::fit_paramgate(Y, {}, o.layers, o.steps, &g, &err) : MULTIACT_ERR_INVALID_ARG;
     if (st != MULTIACT_OK) {
         multiact_model_free(model);
         return complain(1, "calibrate: fitting: %s", err.message);
@@ -430,9 +430,11 @@ int cmd_calibrate(int argc, char** argv, int first) {
     g.model_hash = info.file_hash;
     g.eta = (float)o.eta;
     g.iters = (int32_t)o.iters;
-    g.token_mode = o.token_mode == "tts" ? 1u : 0u;
+    g.token_mode = o.token_mode == "tts" ? MULTIACT_TOKEN_MODE_TTS : MULTIACT_TOKEN_MODE_ACTION_DETAIL;
     const std::string blob = o.out + "/paramgate.bin";
-    if (multiact::paramgate_write_file(blob.c_str(), g, &err) != MULTIACT_OK) {
+    std::vector<const char*> ref_prompts;
+    const multiact_paramgate_rules rules = g.view(&ref_prompts);
+    if (multiact_paramgate_write(blob.c_str(), &rules, &err) != MULTIACT_OK) {
         multiact_model_free(model);
         return complain(1, "calibrate: %s", err.message);
     }
@@ -444,8 +446,8 @@ int cmd_calibrate(int argc, char** argv, int first) {
         std::printf(" κ%zu = %.4f (t̂ %d | %d)", k, (double)g.kappa[k], (int)g.steps[k], (int)g.steps[k + 1]);
     std::printf("\n");
     const int32_t folds = (int32_t)std::min<long long>(o.folds, (long long)Y.size());
-    multiact::ablation ab;
-    if (folds < 2 || multiact::cross_validate(Y, o.layers, o.steps, folds, &ab, &err) != MULTIACT_OK) {
+    cli::ablation ab;
+    if (folds < 2 || cli::cross_validate(Y, o.layers, o.steps, folds, &ab, &err) != MULTIACT_OK) {
         std::printf("cross-validation skipped: %s\n", folds < 2 ? "fewer than 2 prompts" : err.message);
         return 0;
     }

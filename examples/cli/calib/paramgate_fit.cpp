@@ -5,9 +5,43 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <memory>
 #include <tuple>
 
-namespace multiact {
+namespace cli {
+
+multiact_paramgate_rules gate_fit::view(std::vector<const char*>* prompts) const {
+    prompts->clear();
+    for (const auto& p : ref_prompts) prompts->push_back(p.c_str());
+    multiact_paramgate_rules r{};
+    r.model_hash = model_hash;
+    r.token_mode = token_mode;
+    r.keep_backbone = keep_backbone ? 1 : 0;
+    r.eta = eta;
+    r.iters = iters;
+    r.n_layers = (int32_t)layers.size();
+    r.layers = layers.data();
+    r.n_steps = (int32_t)steps.size();
+    r.steps = steps.data();
+    r.kappa = kappa.data();
+    r.dim = dim;
+    r.n_refs = n_refs();
+    r.ref_prompts = prompts->data();
+    r.ref_layers = ref_layer.data();
+    r.ref_emb = ref_emb.data();
+    return r;
+}
+
+namespace {
+
+// A gate of the library built from g (its checks, its nearest-neighbour and threshold rules).
+multiact_paramgate* make_gate(const gate_fit& g, multiact_error* err) {
+    std::vector<const char*> prompts;
+    const multiact_paramgate_rules r = g.view(&prompts);
+    return multiact_paramgate_create(&r, err);
+}
+
+}  // namespace
 
 multiact_status fit_thresholds(const float* x, const int32_t* label, int32_t n, int32_t K, std::vector<float>* kappa,
                          int32_t* n_wrong, multiact_error* err) {
@@ -148,13 +182,13 @@ std::tuple<int32_t, int32_t, int32_t> fixed_best(const std::vector<calib_prompt>
 }  // namespace
 
 multiact_status fit_paramgate(const std::vector<calib_prompt>& Y, const std::vector<int32_t>& use_in,
-                        const std::vector<int32_t>& layers, const std::vector<int32_t>& steps, paramgate_rules* out,
+                        const std::vector<int32_t>& layers, const std::vector<int32_t>& steps, gate_fit* out,
                         multiact_error* err) {
     std::vector<int32_t> use = use_in;
     if (use.empty())
         for (size_t i = 0; i < Y.size(); i++) use.push_back((int32_t)i);
     if (use.empty()) return fail(err, MULTIACT_ERR_INVALID_ARG, "paramgate fit: no prompts");
-    paramgate_rules g;
+    gate_fit g;
     g.layers = layers;
     g.steps = steps;
     g.dim = (int32_t)Y[(size_t)use[0]].cls.size();
@@ -173,13 +207,17 @@ multiact_status fit_paramgate(const std::vector<calib_prompt>& Y, const std::vec
         if (k < 0 || index_of(layers, t.layer) < 0)
             return fail(err, MULTIACT_ERR_INVALID_ARG, "paramgate fit: prompt %d's best θ (layer %d, step %d) is outside S × T",
                         (int)i, (int)t.layer, (int)t.tstop);
-        g.add_reference(y.prompt, t.layer, y.cls.data());
+        g.ref_prompts.push_back(y.prompt);
+        g.ref_layer.push_back(t.layer);
+        g.ref_emb.insert(g.ref_emb.end(), y.cls.begin(), y.cls.end());
         x.push_back(y.backbone_mean());
         lab.push_back(k);
     }
     multiact_status st = fit_thresholds(x.data(), lab.data(), (int32_t)x.size(), (int32_t)steps.size(), &g.kappa, nullptr, err);
     if (st != MULTIACT_OK) return st;
-    if ((st = paramgate_validate(g, err)) != MULTIACT_OK) return st;
+    multiact_paramgate* check = make_gate(g, err);
+    if (!check) return err ? err->status : MULTIACT_ERR_INVALID_ARG;
+    multiact_paramgate_free(check);
     *out = std::move(g);
     return MULTIACT_OK;
 }
@@ -196,9 +234,11 @@ multiact_status cross_validate(const std::vector<calib_prompt>& Y, const std::ve
     for (int32_t f = 0; f < folds; f++) {
         std::vector<int32_t> train, test;
         for (int32_t i = 0; i < n; i++) (i % folds == f ? test : train).push_back(i);
-        paramgate_rules g;
+        gate_fit g;
         multiact_status st = fit_paramgate(Y, train, layers, steps, &g, err);
         if (st != MULTIACT_OK) return st;
+        std::unique_ptr<multiact_paramgate, void (*)(multiact_paramgate*)> gate(make_gate(g, err), multiact_paramgate_free);
+        if (!gate) return err ? err->status : MULTIACT_ERR_INVALID_ARG;
         const auto fx = fixed_best(Y, train);
         for (int32_t i : test) {
             const calib_prompt& y = Y[(size_t)i];
@@ -206,8 +246,9 @@ multiact_status cross_validate(const std::vector<calib_prompt>& Y, const std::ve
             if (nc < 1 || (int32_t)y.cls.size() != g.dim)
                 return fail(err, MULTIACT_ERR_INVALID_ARG, "cross-validation: prompt %d has no candidates or a bad [CLS]", (int)i);
             const theta_result& bt = y.thetas[(size_t)y.best()];
-            const int32_t layer = g.ref_layer[(size_t)paramgate_nearest(g, y.cls.data(), nullptr)];
-            const int32_t tstop = paramgate_step(g, y.backbone_mean());
+            int32_t layer = -1;
+            multiact_paramgate_nearest(gate.get(), y.cls.data(), &layer, nullptr);
+            const int32_t tstop = multiact_paramgate_step(gate.get(), y.backbone_mean());
             a.acc_layer += layer == bt.layer;
             a.acc_step += tstop == bt.tstop;
             const int32_t fc = std::get<0>(fx) % nc;  // a prompt with fewer candidates wraps around
@@ -277,4 +318,4 @@ void kmeans2(const std::vector<float>& v, std::vector<int32_t>* cluster, float* 
     *c_far = (float)hi;
 }
 
-}  // namespace multiact
+}  // namespace cli

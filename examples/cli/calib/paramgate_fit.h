@@ -5,9 +5,31 @@
 #include <string>
 #include <vector>
 
-#include "paramgate/paramgate.h"
+#include "../tool_util.h"
 
-namespace multiact {
+namespace cli {
+
+// The ParamGate rules as fitted here: what multiact_paramgate_rules describes,
+// with owned storage.
+struct gate_fit {
+    uint64_t model_hash = 0;
+    multiact_token_mode token_mode = MULTIACT_TOKEN_MODE_ACTION_DETAIL;
+    bool     keep_backbone = false;
+    float    eta = 0.02f;
+    int32_t  iters = 18;
+    std::vector<int32_t> layers;            // S
+    std::vector<int32_t> steps;             // T, t0 > t1 > …
+    std::vector<float>   kappa;             // |T| - 1 thresholds
+    int32_t  dim = 0;                       // [CLS] width
+    std::vector<std::string> ref_prompts;
+    std::vector<int32_t> ref_layer;         // ℓ̄ of each reference
+    std::vector<float>   ref_emb;           // [n_refs][dim]
+
+    int32_t n_refs() const { return (int32_t)ref_prompts.size(); }
+    // The public description of these rules; it points into this object and
+    // into *prompts (which holds the C strings).
+    multiact_paramgate_rules view(std::vector<const char*>* prompts) const;
+};
 
 // Empirical-risk minimisation over 1-D ordered classifiers: samples (x[i],
 // label[i]) with labels 0..K-1 ordered along x; finds thresholds κ0 <= … <=
@@ -42,10 +64,10 @@ struct calib_prompt {
 };
 
 // Rules from the prompts `use` of Y (all when empty): the reference table with
-// ℓ̄ and the thresholds on (backbone err, index of t̄ in steps). φ, the token
-// mode and the model hash are left for the caller.
+// ℓ̄ and the thresholds on (backbone err, index of t̄ in steps), checked as the
+// library checks a blob. φ, the token mode and the model hash are left for the caller.
 multiact_status fit_paramgate(const std::vector<calib_prompt>& Y, const std::vector<int32_t>& use,
-                        const std::vector<int32_t>& layers, const std::vector<int32_t>& steps, paramgate_rules* out,
+                        const std::vector<int32_t>& layers, const std::vector<int32_t>& steps, gate_fit* out,
                         multiact_error* err);
 
 // The rows of the paper's ablation table, mean dual err over held-out prompts
@@ -71,4 +93,4 @@ multiact_status cross_validate(const std::vector<calib_prompt>& Y, const std::ve
 // point. cluster[i] = 0 for the cluster with the lower centre ("near").
 void kmeans2(const std::vector<float>& v, std::vector<int32_t>* cluster, float* c_near, float* c_far);
 
-}  // namespace multiact
+}  // namespace cli

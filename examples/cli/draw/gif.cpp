@@ -4,7 +4,7 @@
 
 #include <algorithm>
 
-namespace multiact {
+namespace cli {
 
 // ---------------------------------------------------------------- palette
 int gif_palette(const uint8_t* rgb, size_t n_px, uint8_t palette[256 * 3], uint8_t* indices) {
@@ -189,8 +189,8 @@ void put16(std::string* b, int v) {
 multiact_status gif_writer::open(const char* path, int w, int h, int delay_cs, multiact_error* err) {
     if (w < 1 || h < 1 || w > 65535 || h > 65535) return fail(err, MULTIACT_ERR_INVALID_ARG, "gif: size %dx%d is out of range", w, h);
     if (delay_cs < 0 || delay_cs > 65535) return fail(err, MULTIACT_ERR_INVALID_ARG, "gif: delay %d is out of range", delay_cs);
-    multiact_status st = file_.open(path, err);
-    if (st != MULTIACT_OK) return st;
+    if (!path || !*path) return fail(err, MULTIACT_ERR_INVALID_ARG, "gif: no path");
+    path_ = path;
     w_ = w;
     h_ = h;
     delay_ = delay_cs;
@@ -204,8 +204,7 @@ multiact_status gif_writer::open(const char* path, int w, int h, int delay_cs, m
     // NETSCAPE2.0 application extension: loop count 0 = forever.
     b += "\x21\xff\x0bNETSCAPE2.0";
     b += std::string("\x03\x01\x00\x00\x00", 5);
-    st = file_.write(b.data(), b.size(), err);
-    if (st != MULTIACT_OK) return st;
+    file_ = b;
     open_ = true;
     return MULTIACT_OK;
 }
@@ -238,11 +237,7 @@ multiact_status gif_writer::add_frame(const uint8_t* rgb, multiact_error* err) {
     const int mcs = std::max(2, bits);
     buf_ += (char)mcs;
     gif_lzw(idx_.data(), npx, mcs, &buf_);
-    multiact_status st = file_.write(buf_.data(), buf_.size(), err);
-    if (st != MULTIACT_OK) {
-        open_ = false;
-        return st;
-    }
+    file_ += buf_;
     n_frames_++;
     return MULTIACT_OK;
 }
@@ -251,12 +246,13 @@ multiact_status gif_writer::close(multiact_error* err) {
     if (!open_) return fail(err, MULTIACT_ERR_INVALID_ARG, "gif: close before open");
     open_ = false;
     if (n_frames_ == 0) {
-        file_.abort();
+        file_.clear();
         return fail(err, MULTIACT_ERR_INVALID_ARG, "gif: no frames were added");
     }
-    multiact_status st = file_.write(";", 1, err);
-    if (st == MULTIACT_OK) st = file_.commit(err);
+    file_ += ';';
+    const multiact_status st = multiact_write_file(path_.c_str(), file_.data(), file_.size(), err);
+    file_.clear();
     return st;
 }
 
-}  // namespace multiact
+}  // namespace cli

@@ -1,14 +1,15 @@
 // gif.h — an animated GIF89a writer: per-frame colour table (exact when a
 // frame has at most 256 colours, else a popularity palette over 5-bit bins),
-// variable-width LZW, the NETSCAPE2.0 loop extension. Written atomically.
+// variable-width LZW, the NETSCAPE2.0 loop extension. Built in memory and
+// written atomically at close (multiact_write_file).
 #pragma once
 
 #include <string>
 #include <vector>
 
-#include "io/npy.h"
+#include "render.h"
 
-namespace multiact {
+namespace cli {
 
 // Palette of an RGB frame: fills palette (n*3 bytes) and indices (one per
 // pixel); returns n (1..256).
@@ -27,11 +28,11 @@ public:
     int frames() const { return n_frames_; }
 
 private:
-    atomic_file          file_;
+    std::string          path_, file_;  // the whole file, written at close
     int                  w_ = 0, h_ = 0, delay_ = 5, n_frames_ = 0;
     bool                 open_ = false;
     std::vector<uint8_t> idx_;
     std::string          buf_;
 };
 
-}  // namespace multiact
+}  // namespace cli

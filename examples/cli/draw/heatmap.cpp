@@ -5,7 +5,7 @@
 #include <cmath>
 #include <string>
 
-namespace multiact {
+namespace cli {
 
 namespace {
 
@@ -199,4 +199,4 @@ multiact_status render_heatmaps(const float* maps, int32_t n_maps, const int32_t
     return MULTIACT_OK;
 }
 
-}  // namespace multiact
+}  // namespace cli

@@ -7,7 +7,7 @@
 
 #include "render.h"
 
-namespace multiact {
+namespace cli {
 
 // Colour of v in [0, 1] on a viridis-like scale: 0 = (68, 1, 84) dark violet,
 // 1 = (253, 231, 37) yellow. Clamped; NaN maps to 0.
@@ -54,4 +54,4 @@ multiact_status render_heatmaps(const float* maps, int32_t n_maps, const int32_t
                           int32_t n_tokens, const char* const* token_text, const heatmap_params& hp, image* out,
                           heatmap_layout* layout, multiact_error* err);
 
-}  // namespace multiact
+}  // namespace cli

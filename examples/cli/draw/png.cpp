@@ -3,7 +3,6 @@
 
 #include <string>
 
-#include "io/npy.h"
 
 #if defined(__GNUC__)
 #pragma GCC diagnostic push
@@ -26,12 +25,12 @@ namespace {
 void append(void* ctx, void* data, int size) { static_cast<std::string*>(ctx)->append(static_cast<const char*>(data), (size_t)size); }
 }  // namespace
 
-multiact_status write_png(const char* path, const multiact::image& img, multiact_error* err) {
-    if (img.w < 1 || img.h < 1) return multiact::fail(err, MULTIACT_ERR_INVALID_ARG, "png '%s': empty image", path);
+multiact_status write_png(const char* path, const cli::image& img, multiact_error* err) {
+    if (img.w < 1 || img.h < 1) return fail(err, MULTIACT_ERR_INVALID_ARG, "png '%s': empty image", path);
     std::string bytes;
     if (!stbi_write_png_to_func(append, &bytes, img.w, img.h, 3, img.px.data(), img.w * 3))
-        return multiact::fail(err, MULTIACT_ERR_IO, "png '%s': encoding failed", path);
-    return multiact::write_file_atomic(path, bytes.data(), bytes.size(), err);
+        return fail(err, MULTIACT_ERR_IO, "png '%s': encoding failed", path);
+    return multiact_write_file(path, bytes.data(), bytes.size(), err);
 }
 
 }  // namespace cli

@@ -5,6 +5,6 @@
 
 namespace cli {
 
-multiact_status write_png(const char* path, const multiact::image& img, multiact_error* err);
+multiact_status write_png(const char* path, const cli::image& img, multiact_error* err);
 
 }  // namespace cli

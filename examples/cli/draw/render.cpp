@@ -4,9 +4,8 @@
 #include <algorithm>
 #include <cmath>
 
-#include "model/motion.h"
 
-namespace multiact {
+namespace cli {
 
 const rgb8 color_background = {246, 245, 240};
 const rgb8 color_grid = {178, 180, 186};
@@ -262,7 +261,7 @@ void render_pose(image* img, const camera& cam, const float* joints, int32_t n_f
     bone bones[N_JOINTS];
     int nb = 0;
     for (int j = 1; j < N_JOINTS; j++) {
-        const int p = joint_parent[j];
+        const int p = multiact_joint_parent(j);
         const float m[3] = {0.5f * (J[3 * p] + J[3 * j]), 0.5f * (J[3 * p + 1] + J[3 * j + 1]),
                             0.5f * (J[3 * p + 2] + J[3 * j + 2])};
         const float d[3] = {m[0] - cam.eye[0], m[1] - cam.eye[1], m[2] - cam.eye[2]};
@@ -342,4 +341,4 @@ multiact_status render_filmstrip(const float* joints, int32_t n_samples, int32_t
     return MULTIACT_OK;
 }
 
-}  // namespace multiact
+}  // namespace cli

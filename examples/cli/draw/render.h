@@ -5,9 +5,9 @@
 
 #include <vector>
 
-#include "core/common.h"
+#include "../tool_util.h"
 
-namespace multiact {
+namespace cli {
 
 struct rgb8 {
     uint8_t r, g, b;
@@ -65,4 +65,4 @@ multiact_status render_frame(const float* joints, int32_t n_frames, int32_t t, i
 multiact_status render_filmstrip(const float* joints, int32_t n_samples, int32_t n_frames, int32_t n_keys, int panel_w,
                            int panel_h, image* out, multiact_error* err);
 
-}  // namespace multiact
+}  // namespace cli
