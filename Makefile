@@ -54,7 +54,7 @@ CLI      := $(BUILD)/multiact
 TESTBIN  := $(BUILD)/test_multiact
 FIXDIR   := $(BUILD)/fixtures
 
-.PHONY: all lib cli examples test test-cpp test-py test-c check-lib fixtures asan bench bench-quality deps clean check-header
+.PHONY: all lib cli examples test test-cpp test-py test-c fixtures asan bench bench-quality deps clean check-header
 all: lib cli examples
 
 lib: $(LIB)

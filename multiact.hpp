@@ -112,8 +112,8 @@ const char* multiact_kernel_name(void);
 typedef struct multiact_model multiact_model;
 
 typedef struct multiact_model_params {
-    int use_mmap;         // map the file where the platform can (default 1)
-    int verify_checksum;  // check the container checksum at load (default 1)
+    int32_t use_mmap;         // map the file where the platform can (default 1)
+    int32_t verify_checksum;  // check the container checksum at load (default 1)
 } multiact_model_params;
 
 multiact_model_params multiact_model_default_params(void);
@@ -497,7 +497,8 @@ typedef struct multiact_multiact_report {
 // the same seed: the session needs max_batch >= max_candidates and
 // max_guided_layer >= every layer of S). features [n_frames][263] and joints
 // [n_frames][22][3] (each optional) get the chosen motion. A prompt without
-// candidates returns the backbone motion (winner -1). params and mp may be NULL (defaults).
+// candidates returns the backbone motion (winner -1). params and mp may be NULL
+// (defaults); the attention observer of params is not run in this mode.
 multiact_status multiact_generate_multiact(multiact_session* session, multiact_evaluator* evaluator, const multiact_paramgate* gate,
                                const char* prompt, uint64_t seed, const multiact_generate_params* params,
                                const multiact_multiact_params* mp, float* features, float* joints,
