@@ -161,9 +161,9 @@ multiact_status generate_guided(multiact_session* session, const char* const* pr
         return fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "guidance arena too small for %d samples", (int)n);
     for (int32_t b = 0; b < n && nt > 0; b++) {
         if (!prompts[b]) return fail(err, MULTIACT_ERR_INVALID_ARG, "prompt %d is null", (int)b);
-        int32_t n_ids = 0;
-        if ((st = tokenize(m, prompts[b], nullptr, nullptr, 0, &n_ids, nullptr)) != MULTIACT_OK && n_ids < 1)
-            return tokenize(m, prompts[b], nullptr, nullptr, 0, &n_ids, err);
+        std::vector<int32_t> ids, widx;
+        if ((st = m->tok.encode(std::string(prompts[b]), true, &ids, &widx, err)) != MULTIACT_OK) return st;
+        const int32_t n_ids = (int32_t)ids.size();
         for (int32_t i = 0; i < nt; i++) {
             int32_t tk = guidance->sample_tokens ? guidance->sample_tokens[b * nt + i] : guidance->tokens[i];
             if (guidance->word && !guidance->sample_tokens) {
