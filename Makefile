@@ -23,7 +23,7 @@ OPT      ?= -O2
 SAN      ?=
 WARN     := -Wall -Wextra -Wpedantic -Wshadow -Werror
 CPPFLAGS := -I. -Isrc
-CXXFLAGS := -std=c++17 $(OPT) $(ARCH) $(WARN) -pthread $(SAN) $(CPPFLAGS) $(EXTRA_CXXFLAGS)
+CXXFLAGS := -std=c++17 $(OPT) $(ARCH) $(WARN) -pthread $(SAN) $(EXTRA_CXXFLAGS)
 LDFLAGS  := -pthread $(SAN)
 
 ifeq ($(MULTIACT_DISPATCH),1)
@@ -54,7 +54,7 @@ CLI      := $(BUILD)/multiact
 TESTBIN  := $(BUILD)/test_multiact
 FIXDIR   := $(BUILD)/fixtures
 
-.PHONY: all lib cli examples test test-cpp test-py fixtures asan bench bench-quality deps clean check-header
+.PHONY: all lib cli examples test test-cpp test-py test-c fixtures asan bench bench-quality deps clean check-header
 all: lib cli examples
 
 lib: $(LIB)
@@ -67,9 +67,17 @@ $(BUILD)/obj/src/cpu/%_avx2.o:   ISAFLAGS := -mavx2 -mfma -mf16c
 $(BUILD)/obj/src/cpu/%_avx512.o: ISAFLAGS := -mavx512f -mavx512bw -mavx512vl -mavx512dq -mfma -mf16c
 endif
 
+# The runtime and the tests of its internals see multiact.hpp without its C++
+# part (MULTIACT_INTERNAL); test_api_cpp.cpp tests that part as a user sees it.
+$(BUILD)/obj/src/%.o:  DEFS := -DMULTIACT_INTERNAL
+$(BUILD)/obj/test/%.o: DEFS := -DMULTIACT_INTERNAL
+$(BUILD)/obj/test/test_api_cpp.o: DEFS :=
+# The tool sees only multiact.hpp (and its own folder): no -Isrc.
+$(BUILD)/obj/examples/%.o: CPPFLAGS := -I.
+
 $(BUILD)/obj/%.o: %.cpp
 	@mkdir -p $(dir $@)
-	$(CXX) $(CXXFLAGS) $(ISAFLAGS) -MMD -MP -c $< -o $@
+	$(CXX) $(CXXFLAGS) $(CPPFLAGS) $(DEFS) $(ISAFLAGS) -MMD -MP -c $< -o $@
 
 $(LIB): $(LIB_OBJ)
 	@mkdir -p $(dir $@)
@@ -82,11 +90,11 @@ $(CLI): $(CLI_OBJ) $(LIB)
 
 $(BUILD)/examples/%: examples/%.cpp $(LIB) multiact.hpp
 	@mkdir -p $(dir $@)
-	$(CXX) $(CXXFLAGS) -o $@ $< $(LIB) $(LDFLAGS)
+	$(CXX) $(CXXFLAGS) -I. -o $@ $< $(LIB) $(LDFLAGS)
 
 $(BUILD)/bench/%: bench/%.cpp bench/bench_util.h $(LIB)
 	@mkdir -p $(dir $@)
-	$(CXX) $(CXXFLAGS) -o $@ $< $(LIB) $(LDFLAGS)
+	$(CXX) $(CXXFLAGS) -I. -Isrc -o $@ $< $(LIB) $(LDFLAGS)
 
 # The tests also cover the tool's drawing and fitting code.
 $(TESTBIN): $(TEST_OBJ) $(CLI_PART_OBJ) $(LIB)
@@ -107,7 +115,7 @@ fixtures: $(FIX_STAMPS)
 # Small C++ programs that Python tests drive (e.g. numpy reading our files).
 $(BUILD)/test_tools/%: test/tools/%.cpp $(LIB)
 	@mkdir -p $(dir $@)
-	$(CXX) $(CXXFLAGS) -o $@ $< $(LIB) $(LDFLAGS)
+	$(CXX) $(CXXFLAGS) -I. -o $@ $< $(LIB) $(LDFLAGS)
 
 test-py: $(TOOL_BIN) $(CLI)
 	$(PY) -m unittest discover -s weights_converter -p 'test_*.py'
@@ -117,7 +125,17 @@ test-py: $(TOOL_BIN) $(CLI)
 test-cpp: $(TESTBIN) fixtures
 	MULTIACT_FIXTURES=$(FIXDIR) $(TESTBIN) $(TEST_ARGS)
 
-test: test-py test-cpp
+# multiact.hpp's C part as C99, linked by g++ for the runtime's C++ standard library.
+CAPI := $(BUILD)/test_c_api
+$(BUILD)/obj/test/c_api.o: test/c_api.c multiact.hpp
+	@mkdir -p $(dir $@)
+	$(CC) -std=c99 -Wall -Wextra -Wpedantic -Werror $(SAN) -I. -c $< -o $@
+$(CAPI): $(BUILD)/obj/test/c_api.o $(LIB)
+	$(CXX) -o $@ $< $(LIB) $(LDFLAGS)
+test-c: $(CAPI) fixtures
+	MULTIACT_FIXTURES=$(FIXDIR) $(CAPI)
+
+test: test-py test-cpp test-c
 
 # The sanitizer build reuses the fixtures of the main build.
 asan: fixtures
