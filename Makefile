@@ -113,9 +113,12 @@ $(FIXDIR)/guidance/.stamp: $(FIXDIR)/mdm/.stamp
 fixtures: $(FIX_STAMPS)
 
 # Small C++ programs that Python tests drive (e.g. numpy reading our files).
+# They use multiact.hpp as an app does, except paramgate_rules, which reads the
+# library's internal rules struct.
+$(BUILD)/test_tools/paramgate_rules: TOOLFLAGS := -Isrc -DMULTIACT_INTERNAL
 $(BUILD)/test_tools/%: test/tools/%.cpp $(LIB)
 	@mkdir -p $(dir $@)
-	$(CXX) $(CXXFLAGS) -I. -o $@ $< $(LIB) $(LDFLAGS)
+	$(CXX) $(CXXFLAGS) -I. $(TOOLFLAGS) -o $@ $< $(LIB) $(LDFLAGS)
 
 test-py: $(TOOL_BIN) $(CLI)
 	$(PY) -m unittest discover -s weights_converter -p 'test_*.py'

@@ -104,8 +104,10 @@ typedef struct multiact_error {
 } multiact_error;
 
 const char* multiact_status_string(multiact_status st);
+// "MAJOR.MINOR.PATCH" of the library that was linked (the macros above are the header's).
 const char* multiact_version_string(void);
-// Compiled kernel set, e.g. "avx2+fma", "avx512", "neon", "scalar".
+// Backend in use: "scalar", "avx2", "avx512", "avx512-vnni", "neon" or "neon-dotprod"
+// (the environment variable MULTIACT_KERNELS=<name> picks a lower usable one, for tests).
 const char* multiact_kernel_name(void);
 
 // ------------------------------------------------------------------ model
@@ -692,18 +694,3 @@ inline result write_paramgate(const char* path, const multiact_paramgate_rules& 
 }  // namespace cxx
 }  // namespace multiact
 #endif  // C++ part
-
-#ifdef __cplusplus
-// Transition (C++ only): the by-value params forms of the three loaders, kept
-// until every caller passes a pointer; new code passes &params or nullptr.
-inline multiact_model* multiact_model_load(const char* path, multiact_model_params params, multiact_error* err) {
-    return multiact_model_load(path, &params, err);
-}
-inline multiact_session* multiact_session_create(const multiact_model* model, multiact_session_params params,
-                                                 multiact_error* err) {
-    return multiact_session_create(model, &params, err);
-}
-inline multiact_evaluator* multiact_evaluator_load(const char* path, multiact_model_params params, multiact_error* err) {
-    return multiact_evaluator_load(path, &params, err);
-}
-#endif  // __cplusplus

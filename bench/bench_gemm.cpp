@@ -1,7 +1,7 @@
 // bench_gemm.cpp — speed of multiact::linear for every weight type on the model's
 // shapes. One JSON object per line:
 //   {"bench":"gemm","impl":"multiact","type":"f32","M":120,"K":512,"N":512,"threads":1,"ms":..,"ms_min":..,
-//    "gflops":..,"note":"kernels avx512+vnni"}   (ms = median of --reps runs after 3 warm-ups)
+//    "gflops":..,"note":"kernels avx512-vnni"}   (ms = median of --reps runs after 3 warm-ups)
 // Usage: bench_gemm [--threads 1,2] [--types f32,f16,bf16,q8_0] [--reps N] [--quick]
 #include <algorithm>
 #include <chrono>

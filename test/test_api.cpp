@@ -319,3 +319,9 @@ TEST_CASE("api: multiact_encode_text returns DistilBERT states of [CLS] prompt [
     CHECK(multiact_encode_text(sg.s, "a person walks forward", h.data(), 3, &n, &err) == MULTIACT_ERR_INVALID_ARG);
     CHECK(n == 6);
 }
+
+TEST_CASE("api: the version string is the header's version macros") {
+    char want[32];
+    std::snprintf(want, sizeof want, "%d.%d.%d", MULTIACT_VERSION_MAJOR, MULTIACT_VERSION_MINOR, MULTIACT_VERSION_PATCH);
+    CHECK(std::string(multiact_version_string()) == want);
+}

@@ -14,18 +14,13 @@ using multiact_test::must_load_npy;
 
 namespace {
 
-multiact_model_params load_params() {
-    multiact_model_params p{};
-    p.use_mmap = 1;
-    p.verify_checksum = 1;
-    return p;
-}
+const multiact_model_params kLoadParams = {1, 1};  // use_mmap, verify_checksum
 
 struct ev_guard {
     multiact_evaluator* ev = nullptr;
     ev_guard() {
         multiact_error err{};
-        ev = multiact_evaluator_load(fixture("evaluator/eval_full.mact").c_str(), load_params(), &err);
+        ev = multiact_evaluator_load(fixture("evaluator/eval_full.mact").c_str(), &kLoadParams, &err);
         if (!ev) FAIL("cannot load evaluator fixture: " << err.message);
     }
     ~ev_guard() { multiact_evaluator_free(ev); }
@@ -187,9 +182,9 @@ TEST_CASE("evaluator: clear errors for bad captions, motion lengths and containe
     CHECK(multiact_eval_motion_embedding(g.ev, feats.data(), 197, emb.data(), &err) == MULTIACT_ERR_INVALID_ARG);
     feats[5] = NAN;
     CHECK(multiact_eval_motion_embedding(g.ev, feats.data(), 20, emb.data(), &err) == MULTIACT_ERR_INVALID_ARG);
-    CHECK(multiact_evaluator_load(fixture("evaluator/wrong.mact").c_str(), load_params(), &err) == nullptr);
+    CHECK(multiact_evaluator_load(fixture("evaluator/wrong.mact").c_str(), &kLoadParams, &err) == nullptr);
     CHECK(err.status == MULTIACT_ERR_MODEL);
     CHECK(std::string(err.message).find("t2m_evaluator") != std::string::npos);
-    CHECK(multiact_evaluator_load(fixture("evaluator/missing.mact").c_str(), load_params(), &err) == nullptr);
+    CHECK(multiact_evaluator_load(fixture("evaluator/missing.mact").c_str(), &kLoadParams, &err) == nullptr);
     CHECK(err.status == MULTIACT_ERR_IO);
 }

@@ -366,17 +366,17 @@ TEST_CASE("paramgate rules file: a model is not rules, rules are not a model") {
 
     const std::string path = "/tmp/test_paramgate_kind_" + std::to_string((long long)getpid()) + ".mact";
     REQUIRE(paramgate_write_file(path.c_str(), sample_rules(), &err) == MULTIACT_OK);
-    CHECK(multiact_model_load(path.c_str(), multiact_model_default_params(), &err) == nullptr);
+    CHECK(multiact_model_load(path.c_str(), nullptr, &err) == nullptr);
     CHECK(err.status == MULTIACT_ERR_MODEL);
     CHECK_MESSAGE(has(err, "'multiact_paramgate', expected 'mdm_trans_dec'"), err.message);
-    CHECK(multiact_evaluator_load(path.c_str(), multiact_model_default_params(), &err) == nullptr);
+    CHECK(multiact_evaluator_load(path.c_str(), nullptr, &err) == nullptr);
     CHECK(has(err, "not a T2M evaluator"));
     std::remove(path.c_str());
 }
 
 TEST_CASE("paramgate rules file: the loader checks the model it was calibrated for") {
     multiact_error err{};
-    multiact_model* m = multiact_model_load(multiact_test::fixture("mdm/small_f32.mact").c_str(), multiact_model_default_params(), &err);
+    multiact_model* m = multiact_model_load(multiact_test::fixture("mdm/small_f32.mact").c_str(), nullptr, &err);
     REQUIRE_MESSAGE(m, err.message);
     multiact_model_info info{};
     REQUIRE(multiact_model_get_info(m, &info) == MULTIACT_OK);
@@ -611,7 +611,7 @@ TEST_CASE("action-detail tokens: classes by rule and lexicon") {
 
 TEST_CASE("action-detail tokens of example prompts (real WordPiece vocabulary)") {
     multiact_error err{};
-    multiact_model* m = multiact_model_load(multiact_test::fixture("mdm/small_f32.mact").c_str(), multiact_model_default_params(), &err);
+    multiact_model* m = multiact_model_load(multiact_test::fixture("mdm/small_f32.mact").c_str(), nullptr, &err);
     REQUIRE_MESSAGE(m, err.message);
     auto words = [&](const char* p) {
         multiact_action_token t[16];
@@ -654,7 +654,7 @@ struct tts_fixture {
     multiact_paramgate gate;
     multiact_error err{};
     explicit tts_fixture(int32_t max_batch) {
-        m = multiact_model_load(multiact_test::fixture("mdm/small_f32.mact").c_str(), multiact_model_default_params(), &err);
+        m = multiact_model_load(multiact_test::fixture("mdm/small_f32.mact").c_str(), nullptr, &err);
         REQUIRE_MESSAGE(m, err.message);
         multiact_model_info info{};
         REQUIRE(multiact_model_get_info(m, &info) == MULTIACT_OK);
@@ -662,7 +662,7 @@ struct tts_fixture {
         sp.max_batch = max_batch;
         sp.max_frames = 40;
         sp.max_guided_layer = 5;
-        s = multiact_session_create(m, sp, &err);
+        s = multiact_session_create(m, &sp, &err);
         REQUIRE_MESSAGE(s, err.message);
         paramgate_rules& g = gate.rules;
         g.model_hash = info.file_hash;
@@ -766,7 +766,7 @@ TEST_CASE("test-time scaling with the T2M evaluator twin picks the lowest-err ca
     // The twins' attention is nearly uniform: a large η makes the candidates differ.
     fx.gate.rules.eta = 200.0f;
     multiact_evaluator* ev =
-        multiact_evaluator_load(multiact_test::fixture("evaluator/eval_full.mact").c_str(), multiact_model_default_params(), &fx.err);
+        multiact_evaluator_load(multiact_test::fixture("evaluator/eval_full.mact").c_str(), nullptr, &fx.err);
     REQUIRE_MESSAGE(ev, fx.err.message);
     multiact_generate_params gp = multiact_generate_default_params();
     gp.n_frames = 40;

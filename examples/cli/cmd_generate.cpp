@@ -203,7 +203,7 @@ int cmd_generate(int argc, char** argv, int first) {
     if (!check_mode_options(o, &why)) return complain(2, "generate: %s", why.c_str());
     const bool use_gate = o.mode == "multiact";
     if (use_gate && !multiact_requested(mo))
-        return complain(2, "generate: --mode multiact needs --paramgate BLOB and --evaluator E");
+        return complain(2, "generate: --mode multiact needs --paramgate FILE and --evaluator E");
     if (!use_gate && multiact_requested(mo))
         return complain(2, "generate: --paramgate/--evaluator/--token-mode need --mode multiact");
     if (use_gate && !check_multiact_options(mo, &why)) return complain(2, "generate: %s", why.c_str());

@@ -10,7 +10,7 @@
 namespace cli {
 
 void add_multiact_options(std::vector<option>* opts, multiact_options* o) {
-    opts->push_back({"--paramgate", "BLOB", "ParamGate rules (paramgate.bin from multiact calibrate): θ per prompt",
+    opts->push_back({"--paramgate", "FILE", "ParamGate rules (paramgate.mact from multiact calibrate): θ per prompt",
                      [o](const char* v, std::string*) { o->paramgate = v; return true; }});
     opts->push_back({"--evaluator", "PATH", "T2M evaluator (.mact) scoring the deviation, needed with --paramgate",
                      [o](const char* v, std::string*) { o->evaluator = v; return true; }});

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "core/util.h"
 #include "eval/eval_metrics.h"
 #include "eval/evaluator.h"
 
@@ -167,12 +168,7 @@ multiact_status eval_diversity(const float* emb, int32_t n, int32_t dim, const i
     if (k <= 0 || n < k) return multiact::fail(err, MULTIACT_ERR_INVALID_ARG, "diversity: %d pairs need at least as many rows (have %d)", k, n);
     std::vector<int32_t> perm((size_t)n), ia((size_t)k), ib((size_t)k);
     uint64_t s = seed;
-    auto next = [&s]() {  // splitmix64
-        uint64_t z = (s += 0x9e3779b97f4a7c15ull);
-        z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-        z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-        return z ^ (z >> 31);
-    };
+    auto next = [&s]() { return multiact::splitmix64_next(&s); };
     for (int draw = 0; draw < 2; draw++) {
         for (int32_t i = 0; i < n; i++) perm[(size_t)i] = i;
         for (int32_t i = 0; i < k; i++) {

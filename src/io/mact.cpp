@@ -1,6 +1,7 @@
 // mact.cpp — reader and validator of the .mact container (layout in mact.h).
 // Nothing in a file is trusted before it is checked: every count, length,
 // offset and shape is bounded by the bytes that are really there.
+#include "core/util.h"
 #include "io/mact.h"
 
 #include <algorithm>
@@ -62,29 +63,6 @@ uint64_t kv_scalar_bytes(uint32_t t) {
     }
 }
 
-bool utf8_ok(const uint8_t* s, uint64_t n) {
-    uint64_t i = 0;
-    while (i < n) {
-        const uint8_t c = s[i];
-        if (c == 0) return false;
-        int extra;
-        uint32_t cp;
-        if (c < 0x80) { i++; continue; }
-        else if ((c & 0xe0) == 0xc0) { extra = 1; cp = c & 0x1f; }
-        else if ((c & 0xf0) == 0xe0) { extra = 2; cp = c & 0x0f; }
-        else if ((c & 0xf8) == 0xf0) { extra = 3; cp = c & 0x07; }
-        else return false;
-        if (i + (uint64_t)extra >= n) return false;
-        for (int k = 1; k <= extra; k++) {
-            if ((s[i + k] & 0xc0) != 0x80) return false;
-            cp = (cp << 6) | (s[i + k] & 0x3f);
-        }
-        static const uint32_t min_cp[4] = {0, 0x80, 0x800, 0x10000};
-        if (cp < min_cp[extra] || cp > 0x10ffff || (cp >= 0xd800 && cp <= 0xdfff)) return false;
-        i += (uint64_t)extra + 1;
-    }
-    return true;
-}
 
 // Bounded reader over the table region [pos, end).
 struct cursor {
@@ -322,7 +300,7 @@ multiact_status mact_file::parse(bool verify_checksum, multiact_error* err) {
         if (c.left() < klen) return fail(err, MULTIACT_ERR_FORMAT, "metadata entry %llu: key runs past the tables", ii);
         mact_kv kv;
         kv.key.assign(reinterpret_cast<const char*>(b + c.pos), klen);
-        if (!utf8_ok(b + c.pos, klen)) return fail(err, MULTIACT_ERR_FORMAT, "metadata entry %llu: key is not UTF-8 without NUL", ii);
+        if (!utf8_valid(b + c.pos, (size_t)klen, false)) return fail(err, MULTIACT_ERR_FORMAT, "metadata entry %llu: key is not UTF-8 without NUL", ii);
         c.pos += klen;
         const char* key = kv.key.c_str();
         uint32_t t;
@@ -392,7 +370,7 @@ multiact_status mact_file::parse(bool verify_checksum, multiact_error* err) {
         if (c.left() < nlen) return fail(err, MULTIACT_ERR_FORMAT, "tensor entry %llu: name runs past the tables", ii);
         mact_tensor tt;
         tt.name.assign(reinterpret_cast<const char*>(b + c.pos), nlen);
-        if (!utf8_ok(b + c.pos, nlen)) return fail(err, MULTIACT_ERR_FORMAT, "tensor entry %llu: name is not UTF-8 without NUL", ii);
+        if (!utf8_valid(b + c.pos, (size_t)nlen, false)) return fail(err, MULTIACT_ERR_FORMAT, "tensor entry %llu: name is not UTF-8 without NUL", ii);
         c.pos += nlen;
         const char* name = tt.name.c_str();
         uint32_t t, ndim;

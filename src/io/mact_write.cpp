@@ -1,5 +1,6 @@
 // mact_write.cpp — the .mact writer (layout in io/mact.h, byte order of
 // weights_converter/mact.py's write_mact).
+#include "core/util.h"
 #include "io/mact_write.h"
 
 #include <algorithm>

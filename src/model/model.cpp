@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "core/util.h"
 #include "guide/guidance.h"
 #include "model/model.h"
 #include "model/motion.h"
@@ -16,22 +17,13 @@ using namespace multiact;
 
 namespace {
 
-uint64_t fnv1a64(uint64_t h, const void* data, size_t n) {
-    const uint8_t* p = static_cast<const uint8_t*>(data);
-    for (size_t i = 0; i < n; i++) {
-        h ^= p[i];
-        h *= 0x100000001b3ull;
-    }
-    return h;
-}
-
 uint64_t container_hash(const mact_file& f) {
     uint8_t b[12];
     const uint32_t crc = f.checksum();
     const uint64_t size = f.file_size();
     for (int i = 0; i < 4; i++) b[i] = (uint8_t)(crc >> (8 * i));
     for (int i = 0; i < 8; i++) b[4 + i] = (uint8_t)(size >> (8 * i));
-    return fnv1a64(0xcbf29ce484222325ull, b, sizeof(b));
+    return fnv1a64(FNV1A64_BASIS, b, sizeof(b));
 }
 
 multiact_status load_into(multiact_model* m, const char* path, const multiact_model_params& params, multiact_error* err) {

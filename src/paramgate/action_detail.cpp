@@ -1,4 +1,5 @@
 // action_detail.cpp — lexicon and rules for the action-detail candidate tokens.
+#include "core/util.h"
 #include "paramgate/action_detail.h"
 
 #include <cstring>
@@ -181,11 +182,8 @@ multiact_status action_tokens(const tokenizer& tok, const char* text, std::vecto
 
 int32_t action_detail_pick(uint64_t seed, int32_t n) {
     if (n <= 1) return 0;
-    uint64_t z = seed + 0x9e3779b97f4a7c15ull;  // splitmix64 finaliser
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-    z ^= z >> 31;
-    return (int32_t)(z % (uint64_t)n);
+    uint64_t state = seed;
+    return (int32_t)(splitmix64_next(&state) % (uint64_t)n);
 }
 
 }  // namespace multiact

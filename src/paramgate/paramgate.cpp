@@ -1,6 +1,7 @@
 // paramgate.cpp — the ParamGate rules as a .mact file (keys in paramgate.h):
 // writer, validating reader, and the two table look-ups (t̂ by thresholds, ℓ
 // by nearest [CLS] neighbour).
+#include "core/util.h"
 #include "paramgate/paramgate.h"
 
 #include <cerrno>

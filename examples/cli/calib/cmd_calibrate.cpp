@@ -81,7 +81,7 @@ int cmd_calibrate(int argc, char** argv, int first) {
          [&](const char* v, std::string*) { o.evaluator = v; return true; }},
         {"--prompts", "FILE", "prompts, one per line ('#' comments, blank lines skipped) (required)",
          [&](const char* v, std::string*) { o.prompts = v; return true; }},
-        {"--out", "DIR", "output folder: dataset.csv, paramgate.bin (prune: prune.csv, prune_scatter.png) (required)",
+        {"--out", "DIR", "output folder: dataset.csv, paramgate.mact (prune: prune.csv, prune_scatter.png) (required)",
          [&](const char* v, std::string*) { o.out = v; return true; }},
         {"--layers", "L,..", "candidate layers S (default 3,4,5)",
          [&](const char* v, std::string* w) { return parse_list("--layers", v, 0, 63, &o.layers, w); }},
@@ -125,7 +125,7 @@ int cmd_calibrate(int argc, char** argv, int first) {
         print_help(stdout, "multiact calibrate --evaluator E --prompts FILE --out DIR [options]",
                    "Generates every (prompt, θ) of Θ = candidates × S × T and the backbone, each on the same seeds\n"
                    "batched together, scores them with the dual MM-dist, writes DIR/dataset.csv (resumable) and the\n"
-                   "fitted DIR/paramgate.bin, and prints the cross-validated ablation rows.",
+                   "fitted DIR/paramgate.mact, and prints the cross-validated ablation rows.",
                    opts);
         return 0;
     }
@@ -431,7 +431,7 @@ int cmd_calibrate(int argc, char** argv, int first) {
     g.eta = (float)o.eta;
     g.iters = (int32_t)o.iters;
     g.token_mode = o.token_mode == "tts" ? MULTIACT_TOKEN_MODE_TTS : MULTIACT_TOKEN_MODE_ACTION_DETAIL;
-    const std::string blob = o.out + "/paramgate.bin";
+    const std::string blob = o.out + "/paramgate.mact";
     std::vector<const char*> ref_prompts;
     const multiact_paramgate_rules rules = g.view(&ref_prompts);
     if (multiact_paramgate_write(blob.c_str(), &rules, &err) != MULTIACT_OK) {
