@@ -226,7 +226,7 @@ multiact_status multiact_generate(multiact_session* session, const char* const* 
                       const multiact_generate_params* params, float* features, float* joints, multiact_error* err);
 
 // ------------------------------------------------------------------ guidance
-// Inference-time attention guidance (MultiAct, paper §3.3) and the baselines
+// Inference-time attention guidance (MultiAct, paper §3.2) and the baselines
 // the paper compares against, on the same seeds as multiact_generate.
 typedef enum multiact_mode {
     MULTIACT_MODE_BACKBONE = 0,  // MDM + CFG, no guidance
@@ -269,7 +269,7 @@ multiact_status multiact_generate_guided(multiact_session* session, const char* 
 
 // ------------------------------------------------------------------ evaluator
 // The T2M text-motion evaluator (Guo et al. 2022) and MultiAct's deviation
-// measure (multiact.md §3). An evaluator holds its own scratch: use one from
+// measure (docs/method.md §3). An evaluator holds its own scratch: use one from
 // one thread at a time.
 typedef struct multiact_evaluator multiact_evaluator;
 
@@ -294,7 +294,7 @@ typedef struct multiact_deviation {
     int32_t suffix_begin;
 } multiact_deviation;
 
-// err(y, x) of multiact.md §3 for n motions (each [n_frames][263], un-normalized)
+// err(y, x) of docs/method.md §3 for n motions (each [n_frames][263], un-normalized)
 // of prompts[i]; out[n].
 multiact_status multiact_eval_deviation(multiact_evaluator* ev, const char* const* prompts, const float* features, int32_t n,
                             int32_t n_frames, multiact_deviation* out, multiact_error* err);
@@ -310,7 +310,7 @@ multiact_status multiact_eval_motion_embeddings(multiact_evaluator* ev, const fl
 // processed-token format, from the built-in tagger), NUL-terminated in out[cap].
 multiact_status multiact_eval_caption_tokens(multiact_evaluator* ev, const char* text, char* out, size_t cap, multiact_error* err);
 
-// Measures of evaluator.md §7 on embeddings [n][dim] (rows of text i and motion i match).
+// Measures of docs/evaluator.md §7 on embeddings [n][dim] (rows of text i and motion i match).
 // R-precision top-1/2/3 over consecutive batches of 32 (a last partial batch is
 // dropped) and MM-dist (mean matched distance) over the same rows.
 multiact_status multiact_eval_matching(const float* text_emb, const float* motion_emb, int32_t n, int32_t dim,
@@ -365,10 +365,10 @@ multiact_status multiact_write_joints_json(const char* path, const float* joints
                                            const char* const* prompts, const uint64_t* seeds, multiact_error* err);
 
 // ------------------------------------------------------------------ paramgate
-// ParamGate (multiact.md §4, paper §4.4): θ = (m, ℓ, t̂) per prompt from a rules
+// ParamGate (docs/method.md §4, paper §4.4): θ = (m, ℓ, t̂) per prompt from a rules
 // blob written by `multiact calibrate`, and generation with it.
 
-// Action-detail candidate tokens (multiact.md §6), listed direction, manner,
+// Action-detail candidate tokens (docs/method.md §6), listed direction, manner,
 // style, verb, body part; within a class in prompt order; each word once.
 typedef enum multiact_token_class {
     MULTIACT_TOKEN_NONE      = 0,  // closed-class or unknown word: never a candidate

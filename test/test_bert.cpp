@@ -1,7 +1,7 @@
 // test_bert.cpp — the DistilBERT encoder against the PyTorch reference
 // (test/ref/distilbert_ref.py, fixtures from test/ref/gen_bert.py).
 //
-// The published check (HF DistilBertModelIntergrationTest, bert.md §2.5) needs
+// The published check (HF DistilBertModelIntergrationTest, docs/backbone.md §5.4) needs
 // the real distilbert-base-uncased weights, which are not available here; the
 // twins below have seeded random weights, so that check is not reproduced.
 #include <doctest/doctest.h>

@@ -1,5 +1,5 @@
 // test_npy.cpp — .npy/results.npy bytes against numpy's documented layout
-// (spec/mdm.md §9.2), atomic writes, and the joints JSON text.
+// (docs/backbone.md §9.2), atomic writes, and the joints JSON text.
 #include <doctest/doctest.h>
 
 #include <dirent.h>
@@ -73,7 +73,7 @@ TEST_CASE("npy: preamble text and 64-byte alignment as numpy writes it") {
     CHECK(a.compare(0, 8, std::string("\x93NUMPY\x01\x00", 8)) == 0);
     CHECK(a.find("{'descr': '<f4', 'fortran_order': False, 'shape': (2, 3), }") == 10);
     CHECK(b.find("'shape': (5,), }") != std::string::npos);
-    // spec/mdm.md §9.2: 128-byte preamble, header length field 118
+    // docs/backbone.md §9.2: 128-byte preamble, header length field 118
     CHECK(c.size() == 128);
     CHECK((unsigned char)c[8] == 118);
     CHECK(c[9] == 0);

@@ -1,5 +1,5 @@
 // test_sampler.cpp — the cosine schedule against the float64 table of
-// spec/mdm.md §7.7, the Philox RNG against Random123's known-answer vectors,
+// docs/backbone.md §7.7, the Philox RNG against Random123's known-answer vectors,
 // the DDPM loop's mechanics on a toy model, and the 50-step CFG sample of the
 // real denoiser against the PyTorch reference (gen_mdm.py, injected noise).
 #include <doctest/doctest.h>
@@ -20,11 +20,11 @@
 using multiact_test::fixture;
 using multiact_test::must_load_npy;
 
-TEST_CASE("schedule: cosine 50-step tables equal spec/mdm.md §7.7") {
+TEST_CASE("schedule: cosine 50-step tables equal docs/backbone.md §7.7") {
     multiact::schedule s;
     multiact_error err{};
     REQUIRE(multiact::schedule_cosine(50, &s, &err) == MULTIACT_OK);
-    // t, beta, abar, posterior variance, log variance (clipped), coef1, coef2, sigma (spec table rows).
+    // t, beta, abar, posterior variance, log variance (clipped), coef1, coef2, sigma (rows of docs/backbone.md §7.7).
     struct row { int t; double beta, abar, var, logvar, c1, c2, sigma; };
     const row rows[] = {
         {0, 0.0017475135338653747, 0.99825248646613463, 0, -6.7361613348922935, 1, 0, 0.0344557059},
@@ -191,7 +191,7 @@ TEST_CASE("sampler: loop order, hook before the model, posterior step by hand, n
     REQUIRE(c.draws.size() == 51);
     for (int d = 0; d < 51; d++) CHECK(c.draws[d] == d);
 
-    // Replay by hand in double from the spec formulas, rounding where float32 does.
+    // Replay by hand in double from the formulas of docs/backbone.md §7.3–7.5, rounding where float32 does.
     std::vector<float> y(5);
     for (int i = 0; i < 5; i++) y[i] = i * 0.01f;  // draw 0
     for (int k = 0; k < 50; k++) {

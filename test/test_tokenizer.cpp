@@ -1,5 +1,5 @@
 // test_tokenizer.cpp — WordPiece tokenizer against BertTokenizerFast: the public
-// test vectors of ../shared/spec/bert.md §1.8 (real bert-base-uncased vocab and
+// test vectors of docs/backbone.md §4.6 (real bert-base-uncased vocab and
 // HF's toy vocab), error cases, and a differential test against Hugging Face's
 // Rust tokenizer (npm `tokenizers`, fixtures from test/ref/gen_tokenizer.py) over
 // test/data/tokenizer_corpus.txt and over every Unicode code point.
@@ -80,7 +80,7 @@ std::string hex(uint32_t c) {
 
 }  // namespace
 
-TEST_CASE("tokenizer: vocab ids of the special and known tokens (bert.md §1.1)") {
+TEST_CASE("tokenizer: vocab ids of the special and known tokens (docs/backbone.md §4.1)") {
     const multiact::tokenizer& t = bert_uncased();
     CHECK(t.vocab_size() == 30522);
     CHECK(t.id_pad() == 0);
@@ -94,7 +94,7 @@ TEST_CASE("tokenizer: vocab ids of the special and known tokens (bert.md §1.1)"
     CHECK(t.token(-1) == nullptr);
 }
 
-TEST_CASE("tokenizer: HF test vectors with the real vocab (bert.md §1.8 A)") {
+TEST_CASE("tokenizer: HF test vectors with the real vocab (docs/backbone.md §4.6 A)") {
     const multiact::tokenizer& t = bert_uncased();
     CHECK(enc(t, "My name is John") == ids_t{101, 2026, 2171, 2003, 2198, 102});
     CHECK(enc(t, "My name is John", false) == ids_t{2026, 2171, 2003, 2198});
@@ -117,7 +117,7 @@ TEST_CASE("tokenizer: HF test vectors with the real vocab (bert.md §1.8 A)") {
     CHECK(enc(t, "sequence builders") == with);
 }
 
-TEST_CASE("tokenizer: transformers.js vectors with the real vocab (bert.md §1.8 C)") {
+TEST_CASE("tokenizer: transformers.js vectors with the real vocab (docs/backbone.md §4.6 C)") {
     const multiact::tokenizer& t = bert_uncased();
     struct vec { const char* in; ids_t ids; };
     const std::vector<vec> cases = {
@@ -161,7 +161,7 @@ TEST_CASE("tokenizer: transformers.js vectors with the real vocab (bert.md §1.8
     CHECK(pieces(t, enc(t, " \tHäLLo!how  \n Are yoU?  ", false)) == split("hall ##o ! how are you ?"));
 }
 
-TEST_CASE("tokenizer: HF toy-vocab vectors (bert.md §1.8 B)") {
+TEST_CASE("tokenizer: HF toy-vocab vectors (docs/backbone.md §4.6 B)") {
     const multiact::tokenizer t = toy({"[UNK]", "[CLS]", "[SEP]", "[PAD]", "[MASK]", "want", "##want", "##ed", "wa", "un",
                                  "runn", "##ing", ",", "low", "lowest"});
     CHECK(enc(t, "UNwant\u00E9d,running", false) == ids_t{9, 6, 7, 12, 10, 11});

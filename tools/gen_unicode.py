@@ -3,7 +3,7 @@
 tables the tokenizer needs to behave exactly as Hugging Face's BertTokenizerFast
 (the Rust `tokenizers` crate, 0.23.x, as shipped in the npm package `tokenizers`
 0.23.2). Each property is taken from the data the Rust code itself uses
-(../shared/spec/bert.md §1.3):
+(docs/backbone.md §4.2):
 
 * control (Cc, Cf, Co), non-spacing mark (Mn) and punctuation (P*): the crate
   unicode_categories 0.1.1 (`unicode_categories = "0.1"` in tokenizers' Cargo.toml),

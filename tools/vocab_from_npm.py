@@ -5,7 +5,7 @@ into bert-base-uncased's vocab.txt (30522 lines, id = line index).
 The package stores pieces SentencePiece-style: "\u2581" marks a word start,
 a piece without it is a "##" continuation, and the bracketed specials
 ([PAD], [UNK], [CLS], [SEP], [MASK], [unusedN]) are kept as they are. Entry 1
-is a bare "\u2581" where the original vocab has [unused0] (../shared/spec/bert.md §1.1).
+is a bare "\u2581" where the original vocab has [unused0] (docs/backbone.md §4.1).
 
 usage: vocab_from_npm.py path/to/vocab.json out/vocab.txt
 """
@@ -16,7 +16,7 @@ import sys
 SPECIAL = re.compile(r"^\[(PAD|UNK|CLS|SEP|MASK|unused\d+)\]$")
 WORD_START = "\u2581"
 
-# Ids confirmed by published test vectors (bert.md §1.1 and §1.8).
+# Ids confirmed by published test vectors (docs/backbone.md §4.1 and §4.6).
 KNOWN = {
     0: "[PAD]", 1: "[unused0]", 100: "[UNK]", 101: "[CLS]", 102: "[SEP]", 103: "[MASK]",
     999: "!", 1010: ",", 1012: ".", 1029: "?", 1996: "the", 2026: "my", 2171: "name",

@@ -97,7 +97,7 @@ _ST_DTYPES = {"F32": "<f4", "F16": "<f2", "F64": "<f8", "I64": "<i8", "I32": "<i
 
 
 def read_safetensors(path):
-    """Own reader of the safetensors layout (bert.md §3.1), with its validation rules."""
+    """Own reader of the safetensors layout (docs/container.md §8.1), with its validation rules."""
     size = os.path.getsize(path)
     with open(path, "rb") as f:
         head = f.read(8)
@@ -304,7 +304,7 @@ def load_mdm(path, which="auto", unsafe=False):
     layers = max(layer_ids) + 1
     pe_len = sd["sequence_pos_encoder.pe"].shape[0] if "sequence_pos_encoder.pe" in sd else 5000
     expected = twins.mdm_keys(D, layers, ff, n_feat, text_dim, pe_len)
-    # The loader rebuilds both positional tables, so a file may lack them (mdm.md §1.3).
+    # The loader rebuilds both positional tables, so a file may lack them (docs/backbone.md §2.3).
     check_keys(sd, expected, where, optional=("sequence_pos_encoder.pe", "embed_timestep.sequence_pos_encoder.pe"))
     hp = {"latent_dim": int(D), "layers": int(layers), "ff_size": int(ff), "n_features": int(n_feat),
           "text_dim": int(text_dim)}
@@ -381,7 +381,7 @@ def convert_mdm(a):
     if "sequence_pos_encoder.pe" in sd:
         d = float(np.abs(sd["sequence_pos_encoder.pe"][:rows] - pe).max())
         print("positional table: rebuilt as MDM's loader does; max |diff| to the checkpoint copy %.3g" % d)
-    guidance = a.guidance if hp["cond_mask_prob"] > 0 else 1.0  # mdm.md §1.1: no CFG without condition dropout
+    guidance = a.guidance if hp["cond_mask_prob"] > 0 else 1.0  # docs/backbone.md §2.1: no CFG without condition dropout
     meta = {
         "general.architecture": "mdm_trans_dec",
         "general.name": a.name or os.path.basename(os.path.dirname(os.path.abspath(a.mdm))),

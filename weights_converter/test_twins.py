@@ -24,14 +24,14 @@ class KeyTables(unittest.TestCase):
     def test_full_size_counts_match_the_specs(self):
         b = twins.SIZES["full"]["bert"]
         bk = twins.bert_keys(b["dim"], b["n_layers"], b["hidden_dim"], b["vocab_size"], b["max_pos"])
-        self.assertEqual(len(bk), 100)  # bert.md §2.3
+        self.assertEqual(len(bk), 100)  # docs/backbone.md §5.3
         self.assertEqual(count(bk), 66362880)
         m = twins.SIZES["full"]["mdm"]
         mk = twins.mdm_keys(m["latent"], m["layers"], m["ff"], m["n_feat"], 768, m["pe_len"])
-        self.assertEqual(count(mk, skip=(".pe",)), 26424583)  # mdm.md §1.2
+        self.assertEqual(count(mk, skip=(".pe",)), 26424583)  # docs/backbone.md §2.2
         self.assertEqual(dict(mk)["sequence_pos_encoder.pe"], (5000, 1, 512))
         self.assertEqual(dict(mk)["seqTransDecoder.layers.7.multihead_attn.in_proj_weight"], (1536, 512))
-        tk = twins.t2m_keys(**twins.SIZES["full"]["t2m"])  # evaluator.md §2.5
+        tk = twins.t2m_keys(**twins.SIZES["full"]["t2m"])  # docs/evaluator.md §2.5
         self.assertEqual(count(tk["movement_encoder"]), 1842688)
         self.assertEqual(count(tk["text_encoder"]), 4100288)
         self.assertEqual(count(tk["motion_encoder"]), 15747584)

@@ -5,12 +5,12 @@ reduced size, so the converter and the C++ loaders can be tested here.
     /usr/bin/python3 weights_converter/twins.py --out build/twins/small --size small --seed 1
 
 writes under OUT:
-    mdm/model000600000.pt + mdm/args.json           MDM checkpoint {'model', 'model_avg'} (mdm.md §4)
+    mdm/model000600000.pt + mdm/args.json           MDM checkpoint {'model', 'model_avg'} (docs/backbone.md §2)
     distilbert-base-uncased/{config.json, vocab.txt, tokenizer_config.json,
-                             pytorch_model.bin [, model.safetensors]}     (bert.md §2.3)
+                             pytorch_model.bin [, model.safetensors]}     (docs/backbone.md §5.3)
     HumanML3D/Mean.npy, HumanML3D/Std.npy           float32 (263,), Std group-averaged
-    t2m/text_mot_match/model/finest.tar             T2M evaluator (evaluator.md §2.5)
-    glove/our_vab_{data.npy,words.pkl,idx.pkl}      (evaluator.md §5.4)
+    t2m/text_mot_match/model/finest.tar             T2M evaluator (docs/evaluator.md §2.5)
+    glove/our_vab_{data.npy,words.pkl,idx.pkl}      (docs/evaluator.md §5.4)
     dataset/t2m_mean.npy, dataset/t2m_std.npy       float64 (263,) evaluator statistics
 """
 import argparse
@@ -42,7 +42,7 @@ SIZES = {
     },
 }
 
-# HumanML3D's 7 feature groups (mdm.md §8.4): one std per group.
+# HumanML3D's 7 feature groups (docs/backbone.md §8.4): one std per group.
 FEATURE_GROUPS = [(0, 1), (1, 3), (3, 4), (4, 67), (67, 193), (193, 259), (259, 263)]
 
 
@@ -70,7 +70,7 @@ class _Init:
 
 # ---------------------------------------------------------------- MDM
 def positional_table(max_len, d):
-    """MDM's PositionalEncoding buffer (mdm.md §3.6): [max_len, 1, d], float32, interleaved sin/cos."""
+    """MDM's PositionalEncoding buffer (docs/backbone.md §3.6): [max_len, 1, d], float32, interleaved sin/cos."""
     pe = torch.zeros(max_len, d)
     position = torch.arange(0, max_len, dtype=torch.float).unsqueeze(1)
     div_term = torch.exp(torch.arange(0, d, 2).float() * (-math.log(10000.0) / d))
@@ -80,7 +80,7 @@ def positional_table(max_len, d):
 
 
 def mdm_keys(latent, layers, ff, n_feat, text_dim, pe_len):
-    """(key, shape) in module registration order (mdm.md §4.2)."""
+    """(key, shape) in module registration order (docs/backbone.md §2.4)."""
     D = latent
     ks = [("input_process.poseEmbedding.weight", (D, n_feat)), ("input_process.poseEmbedding.bias", (D,)),
           ("sequence_pos_encoder.pe", (pe_len, 1, D))]
@@ -186,7 +186,7 @@ def bert_state_dict(init, prefix=True, mlm_head=True, **cfg):
 
 
 def write_safetensors(path, tensors, metadata=None):
-    """Minimal safetensors writer (bert.md §3.1): sorted names, contiguous little-endian data."""
+    """Minimal safetensors writer (docs/container.md §8.1): sorted names, contiguous little-endian data."""
     dtypes = {np.dtype(np.float32): "F32", np.dtype(np.float16): "F16", np.dtype(np.float64): "F64",
               np.dtype(np.int64): "I64", np.dtype(np.int32): "I32"}
     header = {}

@@ -208,7 +208,7 @@ class Scorer:
         return emb
 
     def err(self, prompt, memb):
-        """dual MM-dist of each motion (multiact.md §3), or the whole prompt's MM-dist."""
+        """dual MM-dist of each motion (docs/method.md §3), or the whole prompt's MM-dist."""
         sp = split_prompt(prompt)
         parts = list(sp) if sp else [prompt]
         d = np.stack([np.linalg.norm(memb - self.text([t])[0], axis=1) for t in parts])

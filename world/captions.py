@@ -76,7 +76,7 @@ SNEAKY_LOCO = {"walk_fwd": ["sneaks forward", "tiptoes forward"], "walk_bwd": ["
 HAPPY_LOCO = {"walk_fwd": ["walks forward with a happy bounce", "bounces happily forward"],
               "jog": ["jogs happily", "jogs with a happy bounce"]}
 
-# Lemma and POS of every word the grammar uses (spaCy-like; evaluator.md §5.3 tokens word/POS).
+# Lemma and POS of every word the grammar uses (spaCy-like; docs/evaluator.md §5.3 tokens word/POS).
 _POS = {
     "DET": "a the his her their its both",
     "NOUN": "person man woman someone figure foot leg hand arm head fist ball basketball cup drink circle side sides "
@@ -186,7 +186,7 @@ def caption(spec, params, rng):
 
 
 def split_prompt(p):
-    """The deviation measure's split (multiact.md §3): first " while ", else " as ", else " and "."""
+    """The deviation measure's split (docs/method.md §3): first " while ", else " as ", else " and "."""
     for c in (" while ", " as ", " and "):
         i = p.find(c)
         if i >= 0:

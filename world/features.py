@@ -1,5 +1,5 @@
 """263-d HumanML3D features from joint positions, following the dataset's process_file
-(HumanML3D motion_representation / MDM motion_process.py; mdm.md §8.4):
+(HumanML3D motion_representation / MDM motion_process.py; docs/backbone.md §8.4):
 
   floor to y = 0, root to the xz origin and initial facing to +Z (from the hips and shoulders);
   foot contacts: squared per-frame displacement < 0.002 for joints 7, 10 (left) and 8, 11 (right);
@@ -140,7 +140,7 @@ def process(joints):
 
 
 def recover_from_ric(data):
-    """numpy port of recover_from_ric (mdm.md §8.2), [T,263] -> [T,22,3]."""
+    """numpy port of recover_from_ric (docs/backbone.md §8.2), [T,263] -> [T,22,3]."""
     data = np.asarray(data, dtype=np.float64)
     ang = np.concatenate([[0.0], np.cumsum(data[:-1, 0])])
     q = np.stack([np.cos(ang), np.zeros_like(ang), np.sin(ang), np.zeros_like(ang)], -1)

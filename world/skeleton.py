@@ -1,6 +1,6 @@
 """22-joint HumanML3D skeleton of the demo world (metres, Y up, facing +Z, left = +X).
 
-Joint order, parents and raw offset directions are the dataset's (mdm.md §8.5); the bone
+Joint order, parents and raw offset directions are the dataset's (docs/backbone.md §8.5); the bone
 lengths are ours (an adult of about 1.7 m). Helpers: yaw rotations and analytic two-bone IK.
 """
 import numpy as np

@@ -1,11 +1,11 @@
 """Contrastive training of a small T2M-architecture text/motion evaluator on the world
-(networks as evaluator.md §2: MovementConvEncoder, MotionEncoderBiGRUCo, TextEncoderBiGRUCo).
+(networks as docs/evaluator.md §2: MovementConvEncoder, MotionEncoderBiGRUCo, TextEncoderBiGRUCo).
 
 Word vectors: GloVe-like vectors of our own for the world's lemmas: a window-5 co-occurrence
 matrix over the training captions, PPMI, truncated SVD (k = 48, scaled by sqrt of the singular
 values), mapped to 300-d by a fixed random orthonormal projection; sos/eos/unk get small random
 vectors. Tokens are 'lemma/POS' from captions.LEXICON, wrapped as the dataset does (sos, <= 20
-tokens, eos, unk padding to 22), POS one-hots with the VIP lists (evaluator.md §5.3).
+tokens, eos, unk padding to 22), POS one-hots with the VIP lists (docs/evaluator.md §5.3).
 Motion: features normalized with the evaluator statistics (here the training Mean / group Std,
 float64), lengths cut to a multiple of 4, zero padding to 196, contacts dropped (259 dims).
 Loss: T2M's contrastive loss (margin 10): squared distance for matching pairs, squared hinge
@@ -47,7 +47,7 @@ sys.path.insert(0, HERE)
 sys.path.insert(0, os.path.join(os.path.dirname(HERE), "test", "ref"))
 import captions as C  # noqa: E402
 import dataset  # noqa: E402
-from t2m_ref import POS, VIP  # noqa: E402  (T2M's POS slots and VIP word lists, evaluator.md §5.3)
+from t2m_ref import POS, VIP  # noqa: E402  (T2M's POS slots and VIP word lists, docs/evaluator.md §5.3)
 
 HP = dict(dim_word=300, dim_pos=15, text_hidden=128, motion_hidden=192, coemb=128, movement_hidden=128,
           movement_latent=128, dim_pose=263, max_text_len=20, max_motion_length=196, unit_length=4)
@@ -245,7 +245,7 @@ def motion_batch(X, off, lens, idx, rng, crop=True):
 
 
 def r_precision(model, X, off, lens, T, specs, rng, pool=32, rounds=4):
-    """Top-1/2/3 retrieval rate of the matching caption among `pool` (evaluator.md §7.2)."""
+    """Top-1/2/3 retrieval rate of the matching caption among `pool` (docs/evaluator.md §7.2)."""
     hits = np.zeros(3)
     tot = 0
     keys = [spec_key(s) for s in specs]

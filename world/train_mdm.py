@@ -38,7 +38,7 @@ MAXLEN = 120
 
 
 def to_mdm_keys(model, pe_len=5000):
-    """MDMRef parameters under MDM's state-dict names (mdm.md §4.2), with both pe buffers."""
+    """MDMRef parameters under MDM's state-dict names (docs/backbone.md §2.4), with both pe buffers."""
     D = model.D
     sd = {}
     for k, v in model.state_dict().items():

@@ -1,4 +1,4 @@
-// cmd_eval.cpp — `multiact eval`: MultiAct's deviation (dual MM-dist, multiact.md §3)
+// cmd_eval.cpp — `multiact eval`: MultiAct's deviation (dual MM-dist, docs/method.md §3)
 // of generated motions against a prompt, with the T2M evaluator.
 #include <cstdio>
 #include <cstdlib>

@@ -1,10 +1,19 @@
 // api_model.cpp — the C API of multiact.hpp for status strings, models, text,
 // sessions and the skeleton. Every entry point runs through guarded().
 #include "api/guard.h"
+#include "cpu/isa.h"
 #include "model/model.h"
 #include "model/motion.h"
 
 using namespace multiact;
+
+#define MULTIACT_STR2(x) #x
+#define MULTIACT_STR(x) MULTIACT_STR2(x)
+extern "C" const char* multiact_version_string(void) {
+    return MULTIACT_STR(MULTIACT_VERSION_MAJOR) "." MULTIACT_STR(MULTIACT_VERSION_MINOR) "." MULTIACT_STR(MULTIACT_VERSION_PATCH);
+}
+
+extern "C" const char* multiact_kernel_name(void) { return multiact::isa::active().name; }
 
 extern "C" const char* multiact_status_string(multiact_status st) {
     switch (st) {

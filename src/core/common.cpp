@@ -65,9 +65,3 @@ void dequantize_row_q8_0(const block_q8_0* x, float* y, int64_t n) {
 }
 
 }  // namespace multiact
-
-#define MULTIACT_STR2(x) #x
-#define MULTIACT_STR(x) MULTIACT_STR2(x)
-extern "C" const char* multiact_version_string(void) {
-    return MULTIACT_STR(MULTIACT_VERSION_MAJOR) "." MULTIACT_STR(MULTIACT_VERSION_MINOR) "." MULTIACT_STR(MULTIACT_VERSION_PATCH);
-}

@@ -81,5 +81,3 @@ const backend& active() {
 
 }  // namespace isa
 }  // namespace multiact
-
-extern "C" const char* multiact_kernel_name(void) { return multiact::isa::active().name; }

@@ -1,4 +1,4 @@
-// eval_metrics.cpp — R-precision, MM-dist, FID, diversity (evaluator.md §7).
+// eval_metrics.cpp — R-precision, MM-dist, FID, diversity (docs/evaluator.md §7).
 #include "eval/eval_metrics.h"
 
 #include <algorithm>

@@ -1,6 +1,6 @@
 // eval_metrics.h — the evaluation measures on evaluator embeddings
-// (evaluator.md §7, MDM utils/metrics.py + eval/eval_humanml.py) and the
-// caption split of the dual MM-dist (multiact.md §3).
+// (docs/evaluator.md §7, MDM utils/metrics.py + eval/eval_humanml.py) and the
+// caption split of the dual MM-dist (docs/method.md §3).
 #pragma once
 
 #include "core/common.h"

@@ -1,5 +1,5 @@
 // eval_tagger.cpp — the lexicon-and-rules POS tagger that stands in for
-// spaCy's en_core_web_sm in HumanML3D's process_text (evaluator.md §6.4–6.5).
+// spaCy's en_core_web_sm in HumanML3D's process_text (docs/evaluator.md §6.4–6.5).
 // Closed classes are listed here; open-class words get their possible classes
 // from WordNet (eval_lexicon.inc) and are resolved by a few left-to-right
 // context rules fitted to the shape of motion captions ("a person <verb>s …

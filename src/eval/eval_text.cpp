@@ -1,5 +1,5 @@
 // eval_text.cpp — lexicon, lemmatizer, tokenizer and WordVectorizer input of
-// the evaluator's captions (evaluator.md §5–6). The tagger is in eval_tagger.cpp.
+// the evaluator's captions (docs/evaluator.md §5–6). The tagger is in eval_tagger.cpp.
 #include "eval/eval_text.h"
 
 #include <algorithm>

@@ -1,5 +1,5 @@
 // eval_text.h — caption processing for the T2M evaluator without spaCy
-// (evaluator.md §5–6): HumanML3D's process_text (hyphens deleted, tokens,
+// (docs/evaluator.md §5–6): HumanML3D's process_text (hyphens deleted, tokens,
 // isalpha filter, lemma for NOUN/VERB except 'left') with a lexicon-and-rules
 // tagger and a spaCy-v2-style rule lemmatizer over WordNet data
 // (src/eval_lexicon.inc, tools/gen_lexicon.py), then the WordVectorizer:
@@ -53,7 +53,7 @@ private:
     static void build(table* t, const char* s);
 };
 
-// The lemma spaCy's rule lemmatizer gives a NOUN/VERB (evaluator.md §6.3).
+// The lemma spaCy's rule lemmatizer gives a NOUN/VERB (docs/evaluator.md §6.3).
 std::string lemmatize(const lexicon& lx, const std::string& w, upos pos);
 
 // Lowercase, delete '-', split like spaCy's English tokenizer for the cases

@@ -1,5 +1,5 @@
 // evaluator.cpp — loading and forward passes of the T2M evaluator networks
-// (evaluator.md §2, MDM networks/modules.py). Single-threaded; all scratch
+// (docs/evaluator.md §2, MDM networks/modules.py). Single-threaded; all scratch
 // comes from the evaluator's arena, reserved at load.
 #include "eval/evaluator.h"
 

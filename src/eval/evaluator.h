@@ -1,4 +1,4 @@
-// evaluator.h — the T2M text–motion evaluator (evaluator.md §2–5):
+// evaluator.h — the T2M text–motion evaluator (docs/evaluator.md §2–5):
 // MovementConvEncoder, MotionEncoderBiGRUCo, TextEncoderBiGRUCo loaded from a
 // "t2m_evaluator" container (weights_converter/README.md), the motion input
 // of MDM's pipeline and the caption input of eval_text.h.

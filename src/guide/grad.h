@@ -1,5 +1,5 @@
 // grad.h — the library's reverse-mode autograd, for exactly the path the
-// MultiAct loss needs (multiact.md §2): input projection → positional encoding
+// MultiAct loss needs (docs/method.md §2): input projection → positional encoding
 // → decoder layers 0…ℓ → softmax of layer ℓ's cross-attention. Gradients flow
 // to activations only: weights and the text memory are constants, so they get
 // no gradient buffers. Every node and buffer comes from one arena, sized up

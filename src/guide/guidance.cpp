@@ -10,7 +10,7 @@ namespace multiact {
 
 namespace {
 
-// The conditional pass of sample b through layers 0…last (mdm.md §3.7).
+// The conditional pass of sample b through layers 0…last (docs/backbone.md §3.7).
 // Layers before `last` run whole, exposing their cross-attention maps in
 // probs[l]; layer `last` stops at its cross-attention softmax (probs[last]).
 multiact_status build_forward(tape& T, const mdm_model& m, const mdm_text& text, int32_t b, const guide_step_consts& c,
@@ -210,7 +210,7 @@ multiact_status guide_multiact(const mdm_model& m, pool* p, arena* work, const m
 
 namespace {
 
-// A&E* (peers.md §1.3–1.4 mapped to MDM, §1.6) on the head- and layer-averaged
+// A&E* (docs/method.md §7.2 mapped to MDM, §7.3) on the head- and layer-averaged
 // map avg [T][S]: returns the worst target token's score (max over frames of
 // the smoothed re-softmaxed map) and, if dA is non-null and the loss
 // max(0, 1 − score) is positive, writes d loss / d avg into dA [T][S].

@@ -1,5 +1,5 @@
-// guidance.h — MultiAct attention guidance (paper §3.3, Alg. 1–2;
-// multiact.md §2) and the Attend-and-Excite* baseline (peers.md §1.6), as
+// guidance.h — MultiAct attention guidance (paper §3.2, Alg. 1–2;
+// docs/method.md §2) and the Attend-and-Excite* baseline (docs/method.md §7.3), as
 // edits of x_t before a diffusion step's model evaluation.
 //
 // MultiAct: for layer ℓ and token m, A_ℓ ∈ R^{N×M} is the head-averaged
@@ -27,7 +27,7 @@ struct guide_params {
     int32_t iters = 18;                  // r
 };
 
-// Attend-and-Excite* (peers.md §1.6): all layers averaged, [CLS] dropped,
+// Attend-and-Excite* (docs/method.md §7.3): all layers averaged, [CLS] dropped,
 // ×100 re-softmax, 1-D Gaussian smoothing (k = 3, σ = 0.5, reflect), score =
 // max over frames, loss = max over tokens of max(0, 1 − score).
 struct aande_params {

@@ -1,5 +1,5 @@
 // npy.h — files the library writes: atomic file output, plain .npy arrays,
-// and MDM's results.npy (a pickled dict, byte layout in spec/mdm.md §9.2).
+// and MDM's results.npy (a pickled dict, byte layout in docs/backbone.md §9.2).
 #pragma once
 
 #include <string>

@@ -1,4 +1,4 @@
-// mdm.h — the MDM trans_dec denoiser (mdm.md §3): input Linear F→D plus the
+// mdm.h — the MDM trans_dec denoiser (docs/backbone.md §3): input Linear F→D plus the
 // sinusoidal table, n post-norm TransformerDecoderLayers (self-attention over
 // frames, cross-attention to memory = embed_text(BERT states) + timestep MLP,
 // exact-GELU FFN), no final norm, output Linear D→F.

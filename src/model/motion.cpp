@@ -1,4 +1,4 @@
-// motion.cpp — skeleton tables and recover_from_ric (spec/mdm.md §8.2, §8.5).
+// motion.cpp — skeleton tables and recover_from_ric (docs/backbone.md §8.2, §8.5).
 #include "model/motion.h"
 
 #include <cmath>

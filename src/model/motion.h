@@ -1,5 +1,5 @@
 // motion.h — the HumanML3D 22-joint skeleton and recover_from_ric
-// (MDM motion_process.py; facts in spec/mdm.md §8).
+// (MDM motion_process.py; facts in docs/backbone.md §8).
 #pragma once
 
 #include "core/common.h"

@@ -1,4 +1,4 @@
-// sampler.cpp — p_sample / p_sample_loop of guided-diffusion (mdm.md §7.5–7.6).
+// sampler.cpp — p_sample / p_sample_loop of guided-diffusion (docs/backbone.md §7.5–7.6).
 #include "model/sampler.h"
 
 namespace multiact {

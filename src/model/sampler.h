@@ -1,4 +1,4 @@
-// sampler.h — the DDPM loop of MDM (mdm.md §6–7), kept apart from the model:
+// sampler.h — the DDPM loop of MDM (docs/backbone.md §6–7), kept apart from the model:
 //   x = noise draw 0 (x_T)
 //   for k = 0 .. steps-1, t = steps-1-k:
 //       pre_step(t, x)                may edit x_t in place (MultiAct guidance)

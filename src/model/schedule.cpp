@@ -1,4 +1,4 @@
-// schedule.cpp — cosine betas and posterior tables (mdm.md §7.1–7.3).
+// schedule.cpp — cosine betas and posterior tables (docs/backbone.md §7.1–7.3).
 #include "model/schedule.h"
 
 #include <cmath>

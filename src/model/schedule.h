@@ -1,6 +1,6 @@
-// schedule.h — the Gaussian-diffusion tables of MDM's sampler (mdm.md §7):
+// schedule.h — the Gaussian-diffusion tables of MDM's sampler (docs/backbone.md §7):
 // cosine betas, re-derived as SpacedDiffusion does, and the float64 posterior
-// coefficients. The sampler casts each entry to float32 at use (mdm.md §7.5).
+// coefficients. The sampler casts each entry to float32 at use (docs/backbone.md §7.5).
 #pragma once
 
 #include <vector>
@@ -19,7 +19,7 @@ struct schedule {
 
 // The "cosine" schedule of Nichol & Dhariwal for `steps` steps (1..1000),
 // with beta clipped at 0.999, followed by the respacing re-derivation
-// beta'_i = 1 - abar_i / abar_{i-1} (all steps kept, mdm.md §7.2).
+// beta'_i = 1 - abar_i / abar_{i-1} (all steps kept, docs/backbone.md §7.2).
 multiact_status schedule_cosine(int32_t steps, schedule* s, multiact_error* err);
 
 // Per-step float32 values the sampler uses (cast from the float64 tables, and

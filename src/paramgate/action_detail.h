@@ -1,5 +1,5 @@
 // action_detail.h — the candidate tokens M(y) of a prompt without an LLM
-// (multiact.md §6): a lexicon and a few rules over the prompt's words.
+// (docs/method.md §6): a lexicon and a few rules over the prompt's words.
 //
 // Classes: direction words (forward, backward(s), left, right, up, around,
 // sideways, clockwise, …), manner (adverbs: -ly words, fast, slow, …), style

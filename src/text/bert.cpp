@@ -1,4 +1,4 @@
-// bert.cpp — DistilBERT encoder forward (../shared/spec/bert.md §2.2), the
+// bert.cpp — DistilBERT encoder forward (docs/backbone.md §5.2), the
 // same sequence of operations as HF's modeling_distilbert in eval mode.
 #include "text/bert.h"
 

@@ -1,4 +1,4 @@
-// bert.h — DistilBERT encoder (../shared/spec/bert.md §2): embeddings +
+// bert.h — DistilBERT encoder (docs/backbone.md §5): embeddings +
 // LayerNorm, n post-norm blocks, exact GELU, padding mask; last_hidden_state.
 #pragma once
 

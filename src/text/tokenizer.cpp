@@ -1,5 +1,5 @@
 // tokenizer.cpp — BERT uncased WordPiece with BertTokenizerFast's exact
-// semantics (../shared/spec/bert.md §1.3–1.5): special tokens matched on the raw
+// semantics (docs/backbone.md §4.2–4.4): special tokens matched on the raw
 // text, then per segment clean → CJK spacing → NFD (+ canonical reordering) →
 // drop Mn → per-char lowercase → split on whitespace / isolate punctuation →
 // greedy longest-match WordPiece ("##" continuations, [UNK] for an unmatched or

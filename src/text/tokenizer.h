@@ -1,5 +1,5 @@
 // tokenizer.h — BERT uncased WordPiece, behaving exactly as Hugging Face's
-// BertTokenizerFast (../shared/spec/bert.md §1): clean text, CJK spacing,
+// BertTokenizerFast (docs/backbone.md §4): clean text, CJK spacing,
 // lowercase + NFD accent stripping, whitespace/punctuation split, greedy
 // longest-match WordPiece with "##", [UNK] for unmatched or >100-char words.
 #pragma once

@@ -2,7 +2,7 @@
 math of Hugging Face's modeling_distilbert (v4.2x/4.3x, eval mode): learned
 positions, LayerNorm(eps=1e-12), post-norm blocks, q / sqrt(head_dim) before
 q·kᵀ, masked keys filled with finfo(float32).min, exact GELU, no pooler
-(../shared/spec/bert.md §2.2). The reference the C++ encoder is tested against.
+(docs/backbone.md §5.2). The reference the C++ encoder is tested against.
 
 Weights come either from a .mact container (read back with
 weights_converter.mact.read_mact, i.e. the storage-rounded values the C++ side

@@ -1,4 +1,4 @@
-"""Fixtures for MultiAct attention guidance (multiact.md §2), from PyTorch autograd.
+"""Fixtures for MultiAct attention guidance (docs/method.md §2), from PyTorch autograd.
 
 Reads the MDM layout twins that gen_mdm.py wrote (build/fixtures/mdm/*.mact),
 runs the reference decoder with torch.nn.TransformerDecoderLayer modules up to

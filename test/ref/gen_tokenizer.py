@@ -69,7 +69,7 @@ def escape_line(s):
 
 
 HAND = [
-    # bert.md §1.8 A and C
+    # docs/backbone.md §4.6 A and C
     "My name is John", "I love HuggingFace", "My name is Georges", "Yesterday I saw a [MASK] far away",
     "A, naïve [MASK] AllenNLP sentence.", "sequence builders", "How are you doing?", "You should've done this",
     "The company was founded in 2016.", "A\n'll !!to?'d''d of, can't.", "def main():\n\tpass",

@@ -1,4 +1,4 @@
-"""PyTorch reference of MDM trans_dec + the 50-step CFG DDPM sampler (spec mdm.md §3, §6, §7).
+"""PyTorch reference of MDM trans_dec + the 50-step CFG DDPM sampler (docs/backbone.md §3, §6, §7).
 
 Built from torch.nn.TransformerDecoderLayer (post-norm, batch_first=False,
 dropout 0, exact GELU) exactly as model/mdm.py wires it, with weights taken from

@@ -1,8 +1,8 @@
 """PyTorch reference of the T2M evaluator networks, written from the layer
-descriptions of MDM's networks/modules.py (evaluator.md §2) with torch.nn.GRU,
+descriptions of MDM's networks/modules.py (docs/evaluator.md §2) with torch.nn.GRU,
 nn.Conv1d, nn.Linear, nn.LayerNorm, nn.LeakyReLU; the motion/text input of
-get_co_embeddings (evaluator.md §3-5); the WordVectorizer lookup; and the
-numpy metrics of utils/metrics.py (evaluator.md §7)."""
+get_co_embeddings (docs/evaluator.md §3-5); the WordVectorizer lookup; and the
+numpy metrics of utils/metrics.py (docs/evaluator.md §7)."""
 import numpy as np
 import torch
 import torch.nn as nn

@@ -1,7 +1,8 @@
-// cmd_calibrate.cpp — `multiact calibrate`: builds the dataset D (multiact.md
+// cmd_calibrate.cpp — `multiact calibrate`: builds the dataset D (docs/method.md
 // §5) with every seed of a (prompt, θ) in one batch, resumes from the CSV,
 // fits and writes the ParamGate blob, and prints the cross-validated ablation
-// rows; `--prune` runs the §4.2 pruning analysis over a wide Θ_pre instead.
+// rows; `--prune` runs the paper's §4.2 pruning analysis (docs/method.md §5.3)
+// over a wide Θ_pre instead.
 #include <algorithm>
 #include <chrono>
 #include <csignal>

@@ -1,5 +1,5 @@
 // paramgate_fit.h — fitting the ParamGate rules from the calibration dataset D
-// (multiact.md §5, paper §4.4) and the cross-validated ablation rows.
+// (docs/method.md §5, paper §4.4) and the cross-validated ablation rows.
 #pragma once
 
 #include <string>
