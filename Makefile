@@ -5,12 +5,21 @@
 #   make bench      speed and memory against PyTorch on this machine
 #   make bench-quality  the demo world's ground-truth benchmark (detectors, modes)
 #   make deps       Debian packages that building and testing need
+#   make install    library, header, tool, pkg-config and CMake files under
+#                   $(DESTDIR)$(PREFIX); a portable dispatch build (build-dispatch/)
+#                   unless NATIVE=1 (then this machine's -march=native build)
+#   make test-install  install into $(BUILD)/stage and build test/consumer against it
 #
 # Variables (override on the command line):
 #   ARCH=-march=native   target ISA for the whole build; ARCH= gives a portable
 #                        baseline build that runs the scalar kernels.
-#   MULTIACT_DISPATCH=1  portable build that picks AVX2/AVX-512 kernels at run time.
+#   MULTIACT_DISPATCH=1  portable build (x86-64 baseline, ARCH=-march=x86-64) that
+#                        picks AVX2/AVX-512 kernels at run time; only the per-ISA
+#                        files src/cpu/*_avx2.cpp, *_avx512.cpp get -m flags.
+#   WERROR=1             warnings are errors (CI sets it); warnings stay on without it.
 #   BUILD=build          output folder.
+#   PREFIX=/usr/local DESTDIR=   where make install puts files; NATIVE=1 installs
+#                        the -march=native build instead of the dispatch one.
 # -ffast-math stays off: padded keys are masked with -inf before softmax and
 # the parity tests compare against IEEE arithmetic.
 
@@ -18,18 +27,26 @@ CXX      ?= g++
 AR       ?= ar
 PY       ?= /usr/bin/python3
 BUILD    ?= build
-ARCH     ?= -march=native
 OPT      ?= -O2
 SAN      ?=
-WARN     := -Wall -Wextra -Wpedantic -Wshadow -Werror
+# The ISA is settled before CXXFLAGS (:=) reads it: a dispatch build compiles
+# every file for the x86-64 baseline, except the per-ISA files (ISAFLAGS below).
+ifeq ($(MULTIACT_DISPATCH),1)
+  ifneq ($(filter x86_64-% i686-% i386-%,$(shell $(CXX) -dumpmachine)),)
+    ARCH ?= -march=x86-64 -mtune=generic
+  else
+    ARCH ?=
+  endif
+  DISPATCH_DEF := -DMULTIACT_DISPATCH=1
+else
+  ARCH ?= -march=native
+  DISPATCH_DEF :=
+endif
+WARN     := -Wall -Wextra -Wpedantic -Wshadow $(if $(filter 1,$(WERROR)),-Werror)
 CPPFLAGS := -I. -Isrc
 CXXFLAGS := -std=c++17 $(OPT) $(ARCH) $(WARN) -pthread $(SAN) $(EXTRA_CXXFLAGS)
+CXXFLAGS += $(DISPATCH_DEF)
 LDFLAGS  := -pthread $(SAN)
-
-ifeq ($(MULTIACT_DISPATCH),1)
-  ARCH := 
-  CXXFLAGS += -DMULTIACT_DISPATCH=1
-endif
 
 # The runtime (src/<part>/) is the library; the tool (examples/cli/) uses it and
 # adds drawing (draw/) and the ParamGate fitter (calib/).
