@@ -180,6 +180,46 @@ deps:
 	    g++ make doctest-dev libstb-dev python3-torch python3-numpy python3-pil libopenblas0-openmp
 	command -v npm >/dev/null || DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends nodejs npm
 
+# ---------------------------------------------------------------- install
+# The version comes from multiact.hpp's MULTIACT_VERSION_* macros.
+PREFIX   ?= /usr/local
+DESTDIR  ?=
+version_part = $(shell sed -n 's/^\#define MULTIACT_VERSION_$(1)  *\([0-9][0-9]*\).*/\1/p' multiact.hpp)
+VERSION_MAJOR := $(call version_part,MAJOR)
+VERSION  := $(VERSION_MAJOR).$(call version_part,MINOR).$(call version_part,PATCH)
+# An installed library should run on any x86-64: the dispatch build in its own
+# folder, unless NATIVE=1 asks for this machine's build ($(BUILD)).
+ifeq ($(NATIVE),1)
+  INSTALL_BUILD := $(BUILD)
+  INSTALL_VARS  :=
+else
+  INSTALL_BUILD := build-dispatch
+  INSTALL_VARS  := BUILD=build-dispatch MULTIACT_DISPATCH=1
+endif
+INSTALL_TO := $(DESTDIR)$(PREFIX)
+SUBST = sed -e 's|@VERSION@|$(VERSION)|g' -e 's|@VERSION_MAJOR@|$(VERSION_MAJOR)|g' \
+            -e 's|@SIZEOF_VOID_P@|$(shell echo __SIZEOF_POINTER__ | $(CXX) -E -P -x c++ - | tr -d ' ')|g'
+
+.PHONY: install test-install
+install:
+	@test -n "$(VERSION_MAJOR)" || { echo "install: no MULTIACT_VERSION_MAJOR in multiact.hpp" >&2; exit 1; }
+	$(MAKE) $(INSTALL_VARS) lib cli
+	install -d $(INSTALL_TO)/lib/pkgconfig $(INSTALL_TO)/lib/cmake/multiact $(INSTALL_TO)/include $(INSTALL_TO)/bin
+	install -m 644 $(INSTALL_BUILD)/libmultiact.a $(INSTALL_TO)/lib/
+	install -m 644 multiact.hpp $(INSTALL_TO)/include/
+	install -m 755 $(INSTALL_BUILD)/multiact $(INSTALL_TO)/bin/
+	$(SUBST) cmake/multiact.pc.in > $(INSTALL_TO)/lib/pkgconfig/multiact.pc
+	$(SUBST) cmake/multiactConfig.cmake.in > $(INSTALL_TO)/lib/cmake/multiact/multiactConfig.cmake
+	$(SUBST) cmake/multiactConfigVersion.cmake.in > $(INSTALL_TO)/lib/cmake/multiact/multiactConfigVersion.cmake
+
+# Installs into $(BUILD)/stage and builds test/consumer against it with
+# pkg-config and with CMake (needs cmake and pkg-config; no fixtures).
+STAGE := $(abspath $(BUILD))/stage
+test-install:
+	rm -rf $(STAGE)
+	$(MAKE) install DESTDIR=$(STAGE) PREFIX=/usr/local
+	test/consumer/run.sh $(STAGE)/usr/local
+
 clean:
 	rm -rf build build-asan
 
