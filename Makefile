@@ -13,7 +13,7 @@
 # Variables (override on the command line):
 #   ARCH=-march=native   target ISA for the whole build; ARCH= gives a portable
 #                        baseline build that runs the scalar kernels.
-#   MULTIACT_DISPATCH=1  portable build (x86-64 baseline, ARCH=-march=x86-64) that
+#   MULTIACT_DISPATCH=1  portable build (ARCH=-march=x86-64 -mtune=generic) that
 #                        picks AVX2/AVX-512 kernels at run time; only the per-ISA
 #                        files src/cpu/*_avx2.cpp, *_avx512.cpp get -m flags.
 #   WERROR=1             warnings are errors (CI sets it); warnings stay on without it.
