@@ -149,7 +149,7 @@ test-cpp: $(TESTBIN) fixtures
 CAPI := $(BUILD)/test_c_api
 $(BUILD)/obj/test/c_api.o: test/c_api.c multiact.hpp
 	@mkdir -p $(dir $@)
-	$(CC) -std=c99 -Wall -Wextra -Wpedantic -Werror $(SAN) -I. -c $< -o $@
+	$(CC) -std=c99 -Wall -Wextra -Wpedantic $(if $(filter 1,$(WERROR)),-Werror) $(SAN) -I. -c $< -o $@
 $(CAPI): $(BUILD)/obj/test/c_api.o $(LIB)
 	$(CXX) -o $@ $< $(LIB) $(LDFLAGS)
 test-c: $(CAPI) fixtures
@@ -177,7 +177,7 @@ bench-quality: $(CLI)
 deps:
 	apt-get update -qq
 	DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
-	    g++ make doctest-dev libstb-dev python3-torch python3-numpy python3-pil libopenblas0-openmp
+	    g++ make doctest-dev libstb-dev python3-torch python3-numpy python3-pil libopenblas0-openmp cmake pkg-config
 	command -v npm >/dev/null || DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends nodejs npm
 
 # ---------------------------------------------------------------- install
@@ -221,6 +221,6 @@ test-install:
 	test/consumer/run.sh $(STAGE)/usr/local
 
 clean:
-	rm -rf build build-asan
+	rm -rf build build-asan build-dispatch
 
 -include $(LIB_OBJ:.o=.d) $(CLI_OBJ:.o=.d) $(TEST_OBJ:.o=.d)
