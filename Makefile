@@ -223,4 +223,8 @@ test-install:
 clean:
 	rm -rf build build-asan build-dispatch
 
+# Further targets, one file each: mk/<topic>.mk (cross builds, fuzzing, thread
+# checks, the single-file header).
+include $(sort $(wildcard mk/*.mk))
+
 -include $(LIB_OBJ:.o=.d) $(CLI_OBJ:.o=.d) $(TEST_OBJ:.o=.d)
