@@ -44,7 +44,9 @@ else
 endif
 WARN     := -Wall -Wextra -Wpedantic -Wshadow $(if $(filter 1,$(WERROR)),-Werror)
 CPPFLAGS := -I. -Isrc
-CXXFLAGS := -std=c++17 $(OPT) $(ARCH) $(WARN) -pthread $(SAN) $(EXTRA_CXXFLAGS)
+# No FMA contraction outside the kernels' explicit fma(): the same source then
+# rounds the same on every target (docs/determinism.md).
+CXXFLAGS := -std=c++17 $(OPT) $(ARCH) -ffp-contract=off $(WARN) -pthread $(SAN) $(EXTRA_CXXFLAGS)
 CXXFLAGS += $(DISPATCH_DEF)
 LDFLAGS  := -pthread $(SAN)
 
