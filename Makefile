@@ -159,9 +159,19 @@ test-c: $(CAPI) fixtures
 
 test: test-py test-cpp test-c
 
-# The sanitizer build reuses the fixtures of the main build.
+# The sanitizer build reuses the fixtures of the main build. It skips the cases
+# that repeat a path other cases cover at a larger size, more threads or more
+# storage types (10-20x slower under ASan: about 9 of its 15 minutes): the
+# full-size twins, thread-count and allocation-count repeats, and the q8_0 and
+# f16/bf16 end-to-end runs (the mdm and small-twin cases run those kernels).
+ASAN_SKIP := *full*,guidance: q8_0 storage*,api: end to end with q8_0*,api: same seed gives bit-identical*,\
+  api: the 50-step loop allocates nothing*,guided api: bit-identical for 1 and 2*,guided api: the guided loop allocates*,\
+  mdm: thread count does not change*,linear: real layer shapes*,sampler: 50-step CFG sample with f16*
+comma := ,
+ASAN_ARGS ?= -tce="$(subst $(comma) ,$(comma),$(ASAN_SKIP))"
 asan: fixtures
-	$(MAKE) BUILD=build-asan FIXDIR=$(FIXDIR) OPT="-O1 -g" SAN="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all" test-cpp
+	$(MAKE) BUILD=build-asan FIXDIR=$(FIXDIR) OPT="-O1 -g" SAN="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all" \
+	    TEST_ARGS='$(ASAN_ARGS) $(TEST_ARGS)' test-cpp
 
 bench: $(BENCH_BIN) $(CLI) fixtures
 	$(PY) bench/run.py --build $(BUILD)
