@@ -506,6 +506,79 @@ multiact_status multiact_generate_multiact(multiact_session* session, multiact_e
                                const multiact_multiact_params* mp, float* features, float* joints,
                                multiact_multiact_report* report, multiact_error* err);
 
+// ====================================================================== motion export (rotations, BVH)
+// Joint rotations for rigs and robots, from the joint positions, and BVH files.
+// Frames, units, joint order and the method: docs/motion_export.md. Every
+// function here is a pure function of its arguments (thread-safe, no state).
+//
+// Source: the positions [n_frames][22][3] (what multiact_generate's joints and
+// joints.json hold), not HumanML3D's 6D rotations (features 67..192): the
+// dataset computed those from positions by a swing-only IK, so they carry no
+// twist the positions lack, and the network predicts them separately from the
+// positions, so rotations read from them would not reproduce the positions.
+//
+// Method: hierarchical IK on the 22-joint tree. The pelvis and spine3 take the
+// frame of their children (hip line / collar line, and the spine / neck); every
+// other joint with one child takes the shortest rotation ("swing") of its rest
+// bone onto the bone, in its parent's frame. The hips and shoulders add a twist
+// about the bone that puts the knee / elbow bend on the rest pole (knees bend
+// backward, elbows forward); on a nearly straight limb (bend under ~5-15 deg)
+// the twist holds its previous value, so limbs do not flip. Leaves (head, wrists,
+// feet) keep the identity. Each joint's quaternion stays in the hemisphere of its
+// previous frame (no sign flips).
+
+typedef enum multiact_skeleton {
+    // Rest pose from the motion: bone lengths averaged over its frames (along the
+    // standard rest directions); the pelvis' and spine3's children averaged in
+    // those joints' frames. FK then reproduces the positions up to the motion's
+    // own bone-length variation.
+    MULTIACT_SKELETON_MOTION   = 0,
+    // A fixed adult of about 1.7 m (the demo world's skeleton) in a T-pose: every
+    // bone's direction is reproduced, its length is the standard one.
+    MULTIACT_SKELETON_STANDARD = 1
+} multiact_skeleton;
+
+// joints [n_frames][22][3] (metres, Y up) -> offsets [22][3]: rest offset of each
+// joint from its parent in the parent's frame (the pelvis' is 0; at rest every
+// rotation is the identity, the body faces +Z, its left is +X), rotations
+// [n_frames][22][4]: local unit quaternions (w, x, y, z), joint's frame relative to
+// its parent's (the pelvis' relative to the world), root [n_frames][3]: pelvis
+// position. Caller buffers, no allocation. MULTIACT_ERR_INVALID_ARG for null
+// buffers, n_frames < 1, a non-finite coordinate, a bone of zero length or a
+// degenerate pelvis/spine3 frame (the message names the frame and joints).
+multiact_status multiact_joints_to_rotations(const float* joints, int32_t n_frames, multiact_skeleton skeleton, float* offsets,
+                                             float* rotations, float* root, multiact_error* err);
+// Forward kinematics of the above: joints [n_frames][22][3] (quaternions are normalized first).
+multiact_status multiact_rotations_to_joints(const float* offsets, const float* rotations, const float* root, int32_t n_frames,
+                                             float* joints, multiact_error* err);
+
+typedef enum multiact_units {
+    MULTIACT_UNITS_METRES      = 0,
+    MULTIACT_UNITS_CENTIMETRES = 1
+} multiact_units;
+
+typedef struct multiact_bvh_params {
+    multiact_skeleton skeleton;  // default MULTIACT_SKELETON_MOTION
+    multiact_units    units;     // default MULTIACT_UNITS_METRES
+    // 1: every joint also gets Xposition Yposition Zposition channels holding its
+    // offset from its parent on that frame, so the file reproduces the positions
+    // exactly where the motion's bone lengths vary (generated motions are not
+    // rigid); tools that drop joint translations see the rigid rest skeleton.
+    // Default 0: rotations only below the root.
+    int32_t           stretch;
+} multiact_bvh_params;
+
+multiact_bvh_params multiact_bvh_default_params(void);
+// One motion joints [n_frames][22][3] as BVH: 20 fps (Frame Time 0.05), Y up, the
+// 22 HumanML3D/SMPL joint names, rest pose = the offsets above, root channels
+// Xposition Yposition Zposition Zrotation Xrotation Yrotation, every other joint
+// Zrotation Xrotation Yrotation (degrees, R = Rz Rx Ry; each angle unwrapped to
+// the previous frame's), with stretch Xposition Yposition Zposition before them.
+// Written whole or not at all. params may be NULL.
+multiact_status multiact_write_bvh(const char* path, const float* joints, int32_t n_frames, const multiact_bvh_params* params,
+                                   multiact_error* err);
+// ====================================================================== end of motion export
+
 #ifdef __cplusplus
 }  // extern "C"
 #endif
@@ -689,6 +762,29 @@ public:
 inline result write_paramgate(const char* path, const multiact_paramgate_rules& rules) {
     multiact_error e{};
     return detail::make_result(multiact_paramgate_write(path, &rules, &e), e);
+}
+
+// ---- motion export (rotations, BVH): see the C section of that name
+struct rotations {
+    std::vector<float> offsets;    // [22][3]
+    std::vector<float> rotations;  // [n_frames][22][4] (w, x, y, z)
+    std::vector<float> root;       // [n_frames][3]
+};
+// joints [n_frames][22][3] (n_frames = joints.size() / 66).
+inline result joints_to_rotations(const std::vector<float>& joints, multiact_skeleton skeleton, rotations* out) {
+    multiact_error e{};
+    const size_t T = joints.size() / (MULTIACT_N_JOINTS * 3);
+    out->offsets.assign(MULTIACT_N_JOINTS * 3, 0.0f);
+    out->rotations.assign(T * MULTIACT_N_JOINTS * 4, 0.0f);
+    out->root.assign(T * 3, 0.0f);
+    return detail::make_result(multiact_joints_to_rotations(joints.data(), (int32_t)T, skeleton, out->offsets.data(),
+                                                            out->rotations.data(), out->root.data(), &e),
+                               e);
+}
+inline result write_bvh(const char* path, const std::vector<float>& joints, const multiact_bvh_params* params = nullptr) {
+    multiact_error e{};
+    const int32_t T = (int32_t)(joints.size() / (MULTIACT_N_JOINTS * 3));
+    return detail::make_result(multiact_write_bvh(path, joints.data(), T, params, &e), e);
 }
 
 }  // namespace cxx

@@ -26,6 +26,7 @@ struct gen_options {
     double      seconds = -1, guidance = 2.5;
     uint64_t    seed = 10;
     bool        render = true;
+    multiact_bvh_params bvh = multiact_bvh_default_params();
     // Guidance (see multiact_guidance_params); the *_set flags catch options the mode ignores.
     std::string mode = "backbone", word, attention_out;
     std::vector<long long> tokens, attention_steps;
@@ -43,6 +44,13 @@ const char* const ABOUT =
     "  joints.json     joint positions in metres, Y up, 20 fps\n"
     "  filmstrip.png   key frames side by side, one row per sample\n"
     "  sampleNN.gif    the animation of each sample\n"
+    "  sampleNN.bvh    each sample for animation tools (Blender, three.js, ...): the 22\n"
+    "                  HumanML3D/SMPL joints (pelvis, left_hip, ..., right_wrist), Y up,\n"
+    "                  facing +Z, 20 fps, metres (--bvh-units cm: centimetres); local\n"
+    "                  rotations by IK from the positions, Euler ZXY in degrees, rest\n"
+    "                  pose a T-pose with the motion's average bone lengths\n"
+    "                  (--bvh-skeleton standard: a fixed adult; --bvh-stretch: exact\n"
+    "                  positions through per-joint offsets; docs/motion_export.md)\n"
     "With --attention-out ADIR, the head-averaged cross-attention of one decoder layer\n"
     "(conditional pass) at the chosen steps, into ADIR:\n"
     "  attention_sNN.npy   [steps, frames, tokens] float32, steps as in steps.txt\n"
@@ -153,6 +161,22 @@ int cmd_generate(int argc, char** argv, int first) {
              o.out = v;
              return true;
          }},
+        {"--bvh-units", "U", "units of sampleNN.bvh: m (default) or cm",
+         [&](const char* v, std::string* w) {
+             if (std::string(v) == "m") o.bvh.units = MULTIACT_UNITS_METRES;
+             else if (std::string(v) == "cm") o.bvh.units = MULTIACT_UNITS_CENTIMETRES;
+             else { *w = std::string("--bvh-units: '") + v + "' is not m or cm"; return false; }
+             return true;
+         }},
+        {"--bvh-skeleton", "S", "rest pose of sampleNN.bvh: motion (default: its average bone lengths) or standard (a fixed 1.7 m adult)",
+         [&](const char* v, std::string* w) {
+             if (std::string(v) == "motion") o.bvh.skeleton = MULTIACT_SKELETON_MOTION;
+             else if (std::string(v) == "standard") o.bvh.skeleton = MULTIACT_SKELETON_STANDARD;
+             else { *w = std::string("--bvh-skeleton: '") + v + "' is not motion or standard"; return false; }
+             return true;
+         }},
+        {"--bvh-stretch", nullptr, "sampleNN.bvh also carries each joint's offset per frame (exact positions; bones stretch)",
+         [&](const char*, std::string*) { o.bvh.stretch = 1; return true; }},
         {"--no-render", nullptr, "skip filmstrip.png, the GIFs and the heatmap PNGs",
          [&](const char*, std::string*) { o.render = false; return true; }},
         {"--mode", "M", "backbone (default), fixed (MultiAct, one θ), aande (Attend-and-Excite*) or multiact (θ from ParamGate: --paramgate, --evaluator)",
@@ -294,6 +318,7 @@ int cmd_generate(int argc, char** argv, int first) {
         generation g;
         g.prompt = o.prompt;
         g.n_frames = T;
+        g.bvh = o.bvh;
         for (int32_t i = 0; i < n; i++) g.seeds.push_back(o.seed + (uint64_t)i);
         const int rc = run_multiact(model, mo, o.prompt, g.seeds, T, (float)o.guidance, threads, &g.features, &g.joints);
         multiact_model_free(model);
@@ -327,6 +352,7 @@ int cmd_generate(int argc, char** argv, int first) {
     generation g;
     g.prompt = o.prompt;
     g.n_frames = T;
+    g.bvh = o.bvh;
     for (int32_t i = 0; i < n; i++) g.seeds.push_back(o.seed + (uint64_t)i);
     g.features.resize((size_t)n * T * MULTIACT_N_FEATURES);
     g.joints.resize((size_t)n * T * MULTIACT_N_JOINTS * 3);

@@ -31,6 +31,16 @@ multiact_status write_outputs(const std::string& dir, const generation& g, bool 
     const std::string js = dir + "/joints.json";
     if ((st = multiact_write_joints_json(js.c_str(), g.joints.data(), n, T, texts.data(), g.seeds.data(), err)) != MULTIACT_OK) return st;
     written->push_back(js);
+
+    // Rotations for rigs: sampleNN.bvh, rest pose from the motion (docs/motion_export.md).
+    const size_t per = (size_t)T * MULTIACT_N_JOINTS * 3;
+    for (int32_t s = 0; s < n; s++) {
+        char name[32];
+        std::snprintf(name, sizeof name, "/sample%02d.bvh", (int)s);
+        const std::string path = dir + name;
+        if ((st = multiact_write_bvh(path.c_str(), g.joints.data() + s * per, T, &g.bvh, err)) != MULTIACT_OK) return st;
+        written->push_back(path);
+    }
     if (!render) return MULTIACT_OK;
 
     cli::image img;
@@ -39,7 +49,6 @@ multiact_status write_outputs(const std::string& dir, const generation& g, bool 
     if ((st = write_png(png.c_str(), img, err)) != MULTIACT_OK) return st;
     written->push_back(png);
 
-    const size_t per = (size_t)T * MULTIACT_N_JOINTS * 3;
     for (int32_t s = 0; s < n; s++) {
         char name[32];
         std::snprintf(name, sizeof name, "/sample%02d.gif", (int)s);
