@@ -17,7 +17,10 @@ const holder = new THREE.Object3D();
 holder.skeleton = result.skeleton;  // the mixer resolves ".bones[name]" through it
 holder.add(bones[0]);
 const mixer = new THREE.AnimationMixer(holder);
-mixer.clipAction(result.clip).play();
+const action = mixer.clipAction(result.clip);
+action.setLoop(THREE.LoopOnce, 1);  // the last frame is the clip's end, not a wrap to its start
+action.clampWhenFinished = true;
+action.play();
 
 const text = fs.readFileSync(bvhPath, "utf8");
 const nFrames = parseInt(/Frames:\s*(\d+)/.exec(text)[1], 10);
