@@ -766,19 +766,19 @@ inline result write_paramgate(const char* path, const multiact_paramgate_rules& 
 
 // ---- motion export (rotations, BVH): see the C section of that name
 struct rotations {
-    std::vector<float> offsets;    // [22][3]
-    std::vector<float> rotations;  // [n_frames][22][4] (w, x, y, z)
-    std::vector<float> root;       // [n_frames][3]
+    std::vector<float> offsets;  // [22][3]
+    std::vector<float> quats;    // [n_frames][22][4] (w, x, y, z)
+    std::vector<float> root;     // [n_frames][3]
 };
 // joints [n_frames][22][3] (n_frames = joints.size() / 66).
 inline result joints_to_rotations(const std::vector<float>& joints, multiact_skeleton skeleton, rotations* out) {
     multiact_error e{};
     const size_t T = joints.size() / (MULTIACT_N_JOINTS * 3);
     out->offsets.assign(MULTIACT_N_JOINTS * 3, 0.0f);
-    out->rotations.assign(T * MULTIACT_N_JOINTS * 4, 0.0f);
+    out->quats.assign(T * MULTIACT_N_JOINTS * 4, 0.0f);
     out->root.assign(T * 3, 0.0f);
     return detail::make_result(multiact_joints_to_rotations(joints.data(), (int32_t)T, skeleton, out->offsets.data(),
-                                                            out->rotations.data(), out->root.data(), &e),
+                                                            out->quats.data(), out->root.data(), &e),
                                e);
 }
 inline result write_bvh(const char* path, const std::vector<float>& joints, const multiact_bvh_params* params = nullptr) {

@@ -169,7 +169,7 @@ int main(int argc, char** argv) {
     for (int t = 0; t < T; t++) {
         quat L[22];
         for (int j = 0; j < 22; j++) {
-            const float* q = &rot.rotations[((size_t)t * 22 + j) * 4];
+            const float* q = &rot.quats[((size_t)t * 22 + j) * 4];
             L[j] = {q[0], q[1], q[2], q[3]};
         }
         retarget(L, &ang[(size_t)t * 21]);
