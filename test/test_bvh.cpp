@@ -250,7 +250,7 @@ TEST_CASE("bvh: structure, and the file read back reproduces the positions (m an
                     for (size_t c = 0; c < b.data[0].size(); c++)
                         if (stretch == 0 && c >= 3) jump = std::fmax(jump, std::fabs(b.data[(size_t)f][c] - b.data[(size_t)f - 1][c]));
             }
-            MESSAGE("units ", units ? "cm" : "m", " stretch ", stretch, ": max position error ", worst, " m; largest Euler step ", jump,
+            MESSAGE("units ", std::string(units ? "cm" : "m"), " stretch ", stretch, ": max position error ", worst, " m; largest Euler step ", jump,
                     " deg");
             CHECK(worst <= 1e-4);
             if (!stretch) CHECK(jump < 180.0);
