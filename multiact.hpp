@@ -518,7 +518,8 @@ multiact_status multiact_generate_multiact(multiact_session* session, multiact_e
 // positions, so rotations read from them would not reproduce the positions.
 //
 // Method: hierarchical IK on the 22-joint tree. The pelvis and spine3 take the
-// frame of their children (hip line / collar line, and the spine / neck); every
+// rotation that best fits their rest child directions onto their children (hips
+// and spine1 / collars and neck; least squares, Horn's quaternion method); every
 // other joint with one child takes the shortest rotation ("swing") of its rest
 // bone onto the bone, in its parent's frame. The hips and shoulders add a twist
 // about the bone that puts the knee / elbow bend on the rest pole (knees bend

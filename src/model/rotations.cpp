@@ -158,6 +158,57 @@ void swing(const double* a, const double* b, double q[4]) {
     for (int k = 0; k < 4; k++) q[k] /= n;
 }
 
+// The rotation q minimizing sum |q a_i - b_i|^2 over unit a_i, b_i (Horn 1987,
+// "Closed-form solution of absolute orientation using unit quaternions"): the
+// eigenvector of the largest eigenvalue of his 4x4 matrix N, by Jacobi rotations.
+void fit_rotation(const double a_in[3][3], const double b_in[3][3], double q[4]) {
+    double S[3][3] = {};
+    for (int i = 0; i < 3; i++) {
+        const double na = norm(a_in[i]), nb = norm(b_in[i]);
+        for (int r = 0; r < 3; r++)
+            for (int c = 0; c < 3; c++) S[r][c] += a_in[i][r] / na * b_in[i][c] / nb;
+    }
+    double N[4][4] = {
+        {S[0][0] + S[1][1] + S[2][2], S[1][2] - S[2][1], S[2][0] - S[0][2], S[0][1] - S[1][0]},
+        {S[1][2] - S[2][1], S[0][0] - S[1][1] - S[2][2], S[0][1] + S[1][0], S[2][0] + S[0][2]},
+        {S[2][0] - S[0][2], S[0][1] + S[1][0], -S[0][0] + S[1][1] - S[2][2], S[1][2] + S[2][1]},
+        {S[0][1] - S[1][0], S[2][0] + S[0][2], S[1][2] + S[2][1], -S[0][0] - S[1][1] + S[2][2]}};
+    double V[4][4] = {{1, 0, 0, 0}, {0, 1, 0, 0}, {0, 0, 1, 0}, {0, 0, 0, 1}};
+    for (int sweep = 0; sweep < 64; sweep++) {
+        double off_diag = 0;
+        for (int p = 0; p < 4; p++)
+            for (int r = p + 1; r < 4; r++) off_diag += N[p][r] * N[p][r];
+        if (off_diag < 1e-30) break;
+        for (int p = 0; p < 4; p++)
+            for (int r = p + 1; r < 4; r++) {
+                if (std::fabs(N[p][r]) < 1e-300) continue;
+                const double th = (N[r][r] - N[p][p]) / (2 * N[p][r]);
+                const double t = (th >= 0 ? 1.0 : -1.0) / (std::fabs(th) + std::sqrt(th * th + 1));
+                const double c = 1 / std::sqrt(t * t + 1), s = t * c;
+                for (int k = 0; k < 4; k++) {  // columns p, r
+                    const double kp = N[k][p], kr = N[k][r];
+                    N[k][p] = c * kp - s * kr;
+                    N[k][r] = s * kp + c * kr;
+                }
+                for (int k = 0; k < 4; k++) {  // rows p, r
+                    const double pk = N[p][k], rk = N[r][k];
+                    N[p][k] = c * pk - s * rk;
+                    N[r][k] = s * pk + c * rk;
+                }
+                for (int k = 0; k < 4; k++) {
+                    const double kp = V[k][p], kr = V[k][r];
+                    V[k][p] = c * kp - s * kr;
+                    V[k][r] = s * kp + c * kr;
+                }
+            }
+    }
+    int best = 0;
+    for (int i = 1; i < 4; i++)
+        if (N[i][i] > N[best][best]) best = i;
+    const double n = std::sqrt(V[0][best] * V[0][best] + V[1][best] * V[1][best] + V[2][best] * V[2][best] + V[3][best] * V[3][best]);
+    for (int k = 0; k < 4; k++) q[k] = V[k][best] / n;
+}
+
 double wrap_pi(double a) {
     const double two_pi = 6.283185307179586;
     a = std::fmod(a, two_pi);
@@ -262,17 +313,6 @@ multiact_status joints_to_rotations(const float* joints, int32_t T, multiact_ske
             for (int c : {f.left, f.right, f.up})
                 for (int k = 0; k < 3; k++) off[c][k] = vec[c][k] / T;
     }
-    double rest_frame[2][4];  // each frame joint's frame at rest (the identity for MOTION)
-    for (int i = 0; i < 2; i++) {
-        const frame_joint& f = FRAME_JOINTS[i];
-        double lr[3], up[3];
-        for (int k = 0; k < 3; k++) {
-            lr[k] = off[f.left][k] - off[f.right][k];
-            up[k] = off[f.up][k];
-        }
-        if (!make_frame(lr, up, rest_frame[i]))
-            return fail(err, MULTIACT_ERR_INTERNAL, "%s: the rest frame of %s is degenerate", fn, joint_names[f.joint]);
-    }
     for (int j = 0; j < N_JOINTS; j++)
         for (int k = 0; k < 3; k++) offsets_out[j * 3 + k] = (float)off[j][k];
 
@@ -294,14 +334,15 @@ multiact_status joints_to_rotations(const float* joints, int32_t T, multiact_ske
             int first = -1;
             const int nc = child_count(j, &first);
             const int fi = j == FRAME_JOINTS[0].joint ? 0 : j == FRAME_JOINTS[1].joint ? 1 : -1;
-            if (fi >= 0) {  // G = F_t * F_rest^-1, L = Gp^-1 * G
+            if (fi >= 0) {  // G: the best fit of the rest child directions onto the children; L = Gp^-1 * G
                 const frame_joint& f = FRAME_JOINTS[fi];
-                double lr[3], up[3], F[4], Ri[4], Gj[4];
-                sub(P + f.left * 3, P + f.right * 3, lr);
-                sub(P + f.up * 3, P + f.joint * 3, up);
-                make_frame(lr, up, F);
-                conj(rest_frame[fi], Ri);
-                quat_mul(F, Ri, Gj);
+                const int cs[3] = {f.left, f.right, f.up};
+                double rest[3][3], cur[3][3], Gj[4];
+                for (int i = 0; i < 3; i++) {
+                    sub(P + cs[i] * 3, P + f.joint * 3, cur[i]);
+                    for (int k = 0; k < 3; k++) rest[i][k] = off[cs[i]][k];
+                }
+                fit_rotation(rest, cur, Gj);
                 quat_mul(Gpi, Gj, L);
             } else if (nc == 1) {  // swing of the rest bone onto the bone, in the parent's frame
                 const int c = first;

@@ -103,20 +103,22 @@ def _frame(lr, up):
 def predicted_direction_error(J, offsets, names):
     """[T,21] angle (degrees) a rigid file with these rest offsets must show on each bone:
     0 for bones of single-child joints (their swing is exact); for the children of the
-    pelvis and spine3, the angle between the child's offset on that frame in the
-    joint's frame and its rest offset in the rest frame (the IK maps one onto the other)."""
+    pelvis and spine3, the residual of the best rotation of the rest child directions
+    onto the frame's (least squares on unit vectors, here by SVD: Kabsch's method)."""
     off = np.array([offsets[n] for n in names])
     out = np.zeros((J.shape[0], 21))
     for j, l, r, u in FRAME_JOINTS:
-        F = _frame(J[:, l] - J[:, r], J[:, u] - J[:, j])
-        F0 = _frame(off[l] - off[r], off[u])
-        for c in (l, r, u):
-            local = np.einsum("tki,tk->ti", F, J[:, c] - J[:, j])
-            rest = F0.T @ off[c]
-            cos = (local * rest).sum(-1) / (np.linalg.norm(local, axis=-1) * np.linalg.norm(rest))
-            out[:, c - 1] = np.degrees(np.arccos(np.clip(cos, -1, 1)))
+        cs = (l, r, u)
+        A = np.stack([off[c] / np.linalg.norm(off[c]) for c in cs])
+        for t in range(J.shape[0]):
+            Bm = np.stack([J[t, c] - J[t, j] for c in cs])
+            Bm /= np.linalg.norm(Bm, axis=-1, keepdims=True)
+            U, _, Vt = np.linalg.svd(A.T @ Bm)
+            D = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T @ U.T))])
+            R = Vt.T @ D @ U.T
+            got = A @ R.T
+            out[t, [c - 1 for c in cs]] = np.degrees(np.arccos(np.clip((got * Bm).sum(-1), -1, 1)))
     return out
-
 
 def direction_report(J, got, bvh_paths, names):
     """(limb max, frame-offset max, predicted max, max |got - predicted|) in degrees over samples."""
