@@ -189,8 +189,9 @@ bench-quality: $(CLI)
 deps:
 	apt-get update -qq
 	DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
-	    g++ make doctest-dev libstb-dev python3-torch python3-numpy python3-pil libopenblas0-openmp cmake pkg-config
+	    g++ make doctest-dev libstb-dev python3-torch python3-numpy python3-pil libopenblas0-openmp cmake pkg-config blender
 	command -v npm >/dev/null || DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends nodejs npm
+	$(MAKE) three
 
 # ---------------------------------------------------------------- install
 # The version comes from multiact.hpp's MULTIACT_VERSION_* macros.

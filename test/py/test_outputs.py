@@ -252,7 +252,7 @@ class EndToEnd(unittest.TestCase):
         self.assertIn("24 frames (1.20 s at 20 fps), 2 samples, seeds 7..8", self.proc.stdout)
         names = sorted(os.listdir(self.out))
         self.assertEqual(names, ["features.npy", "filmstrip.png", "joints.json", "results.npy", "results.txt",
-                                 "results_len.txt", "sample00.gif", "sample01.gif"])
+                                 "results_len.txt", "sample00.bvh", "sample00.gif", "sample01.bvh", "sample01.gif"])
 
     def test_results_match_features_through_torch_recover_from_ric(self):
         import sys
