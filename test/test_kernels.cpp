@@ -382,7 +382,7 @@ TEST_CASE("gemm_nt / gemm_nn: scalar vs double reference, SIMD vs scalar bit for
     for (auto* p : pools) multiact::pool_free(p);
 }
 
-TEST_CASE("dot_f32 and dot_q8_0 vs scalar twins on tails") {
+TEST_CASE("dot_f32 and dot_q8_0 equal their scalar twins bit for bit on tails") {
     for (int64_t n : {0, 1, 2, 3, 5, 7, 8, 15, 16, 17, 31, 33, 63, 65, 127, 1000, 1024}) {
         auto x = rand_vec((size_t)n, (uint64_t)n + 1), y = rand_vec((size_t)n, (uint64_t)n + 2);
         double ref = 0, mag = 0;
@@ -393,8 +393,12 @@ TEST_CASE("dot_f32 and dot_q8_0 vs scalar twins on tails") {
         const double bound = (n + 1) * std::ldexp(1.0, -24) * mag + 1e-30;
         INFO("n ", n);
         CHECK(std::fabs(multiact::dot_f32(n, x.data(), y.data()) - ref) <= bound);
-        for (auto* kt : tables()) CHECK(std::fabs(kt->dot_f32(n, x.data(), y.data()) - ref) <= bound);
-        CHECK(std::fabs(multiact::dot_f32_scalar(n, x.data(), y.data()) - ref) <= bound);
+        const float oracle = multiact::dot_f32_scalar(n, x.data(), y.data());
+        CHECK(std::fabs(oracle - ref) <= bound);
+        for (auto* kt : tables()) {
+            const float d = kt->dot_f32(n, x.data(), y.data());
+            CHECK(std::memcmp(&d, &oracle, 4) == 0);  // 16 lanes on every backend
+        }
     }
     for (int64_t n : {32, 64, 96, 256, 1024, 3072}) {
         auto x = rand_vec((size_t)n, (uint64_t)n + 3, 3.0f), y = rand_vec((size_t)n, (uint64_t)n + 4, 0.1f);

@@ -3,6 +3,7 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <random>
 #include <vector>
@@ -49,7 +50,9 @@ double max_rel1(const float* a, const float* b, size_t n) {
     return m;
 }
 
-const int64_t kSizes[] = {1, 3, 7, 15, 16, 17, 31, 33, 263, 512, 1023};
+const int64_t kSizes[] = {1, 2, 3, 4, 7, 8, 15, 16, 17, 31, 32, 33, 63, 64, 65, 263, 512, 1000, 1023};
+
+bool same_bits(const float* a, const float* b, size_t n) { return std::memcmp(a, b, n * sizeof(float)) == 0; }
 
 }  // namespace
 
@@ -248,7 +251,7 @@ TEST_CASE("ops: elementwise helpers (hand-derived)") {
     CHECK(y == std::vector<float>{-0.5f, 12, 80, 1, -2, 116});
 }
 
-TEST_CASE("ops: every SIMD twin matches the scalar oracle on odd sizes and tails") {
+TEST_CASE("ops: every SIMD twin equals the scalar oracle bit for bit on odd sizes and tails") {
     std::mt19937 g(7);
     auto isas = simd_isas();
     MESSAGE("SIMD sets tested: " << isas.size() << " (active " << std::string(multiact::isa::active().name) << ")");
@@ -268,7 +271,7 @@ TEST_CASE("ops: every SIMD twin matches the scalar oracle on odd sizes and tails
                 isa->softmax_row(b.data(), n, 0.37f, masked ? mask.data() : nullptr);
                 CHECK(b[n] == x[n]);
                 worst_sm = std::fmax(worst_sm, max_abs_diff(a.data(), b.data(), n));
-                CHECK(max_abs_diff(a.data(), b.data(), n) <= 1e-6);
+                CHECK(same_bits(a.data(), b.data(), (size_t)n));
                 for (int64_t k = 0; k < n; k++)
                     if (masked && mask[k]) CHECK(b[k] == 0.0f);
             }
@@ -280,10 +283,13 @@ TEST_CASE("ops: every SIMD twin matches the scalar oracle on odd sizes and tails
             isa->layer_norm_row(xs.data(), n, gam.data(), bet.data(), 1e-5f, b.data());
             CHECK(b[n] == 42.0f);
             worst_ln = std::fmax(worst_ln, max_abs_diff(a.data(), b.data(), n));
-            CHECK(max_abs_diff(a.data(), b.data(), n) <= 1e-5);
+            CHECK(same_bits(a.data(), b.data(), (size_t)n));
             sc->layer_norm_row(xs.data(), n, nullptr, nullptr, 1e-12f, a.data());
             isa->layer_norm_row(xs.data(), n, nullptr, nullptr, 1e-12f, b.data());
-            CHECK(max_abs_diff(a.data(), b.data(), n) <= 1e-5);
+            CHECK(same_bits(a.data(), b.data(), (size_t)n));
+            sc->layer_norm_row(xs.data(), n, gam.data(), nullptr, 1e-5f, a.data());
+            isa->layer_norm_row(xs.data(), n, gam.data(), nullptr, 1e-5f, b.data());
+            CHECK(same_bits(a.data(), b.data(), (size_t)n));
             // gelu / silu over a wide range
             auto v = randv(g, n + 1, -12, 12);
             std::vector<float> ga = v, gb = v, sa = v, sb = v;
@@ -295,8 +301,31 @@ TEST_CASE("ops: every SIMD twin matches the scalar oracle on odd sizes and tails
             CHECK(sb[n] == v[n]);
             worst_ge = std::fmax(worst_ge, max_rel1(gb.data(), ga.data(), n));
             worst_si = std::fmax(worst_si, max_rel1(sb.data(), sa.data(), n));
-            CHECK(max_rel1(gb.data(), ga.data(), n) <= 1e-6);
-            CHECK(max_rel1(sb.data(), sa.data(), n) <= 1e-6);
+            CHECK(same_bits(ga.data(), gb.data(), (size_t)n));
+            CHECK(same_bits(sa.data(), sb.data(), (size_t)n));
+            // dot_f32 (16 lanes) on the same lengths
+            const float da = sc->dot_f32(n, v.data(), xs.data()), db = isa->dot_f32(n, v.data(), xs.data());
+            CHECK(std::memcmp(&da, &db, 4) == 0);
+        }
+        // special values: -inf scores, huge and tiny inputs, signed zeros
+        {
+            const float inf = std::numeric_limits<float>::infinity();
+            std::vector<float> sp = {-inf, 0.0f, -0.0f, 88.5f, -88.5f, 1e-30f, -1e-30f, 30.0f, -30.0f, 1e20f, -1e20f,
+                                     3.4e38f, -3.4e38f, 0.875f * 1.41421356f, -0.875f * 1.41421356f, 1e-40f, 7.0f};
+            for (int64_t n : {(int64_t)sp.size(), (int64_t)5}) {
+                std::vector<float> a = sp, b = sp;
+                sc->softmax_row(a.data(), n, 1.0f, nullptr);
+                isa->softmax_row(b.data(), n, 1.0f, nullptr);
+                CHECK(same_bits(a.data(), b.data(), (size_t)n));
+            }
+            std::vector<float> ga = sp, gb = sp, sa = sp, sb = sp;
+            ga.erase(ga.begin()), gb.erase(gb.begin()), sa.erase(sa.begin()), sb.erase(sb.begin());  // finite only
+            sc->gelu(ga.data(), (int64_t)ga.size());
+            isa->gelu(gb.data(), (int64_t)gb.size());
+            sc->silu(sa.data(), (int64_t)sa.size());
+            isa->silu(sb.data(), (int64_t)sb.size());
+            CHECK(same_bits(ga.data(), gb.data(), ga.size()));
+            CHECK(same_bits(sa.data(), sb.data(), sa.size()));
         }
         // conv tiles on odd channel counts (tails of the 16-channel block)
         for (int64_t ci : {1, 3, 17, 33}) {
@@ -307,10 +336,10 @@ TEST_CASE("ops: every SIMD twin matches the scalar oracle on odd sizes and tails
             std::vector<float> a(Lo * co), b(Lo * co);
             multiact::isa::conv1d_with(*sc, nullptr, x.data(), L, ci, w.data(), bias.data(), co, K, s, p, a.data());
             multiact::isa::conv1d_with(*isa, nullptr, x.data(), L, ci, w.data(), bias.data(), co, K, s, p, b.data());
-            CHECK(max_abs_diff(a.data(), b.data(), a.size()) <= 1e-5);
+            CHECK(same_bits(a.data(), b.data(), a.size()));
         }
     }
-    MESSAGE("worst SIMD-vs-scalar: softmax abs " << worst_sm << ", layer_norm abs " << worst_ln << ", gelu rel1 "
+    MESSAGE("worst SIMD-vs-scalar (0 = bit-identical): softmax abs " << worst_sm << ", layer_norm abs " << worst_ln << ", gelu rel1 "
                                                  << worst_ge << ", silu rel1 " << worst_si);
 }
 

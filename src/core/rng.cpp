@@ -1,7 +1,10 @@
-// rng.cpp — Philox4x32-10 and the Box–Muller transform described in rng.h.
+// rng.cpp — Philox4x32-10 and the Box–Muller transform described in rng.h;
+// log and sin/cos are the library's own (core/mathf.h), identical on every target.
 #include "core/rng.h"
 
 #include <cmath>
+
+#include "core/mathf.h"
 
 namespace multiact {
 
@@ -31,7 +34,6 @@ void philox4x32_10(const uint32_t ctr[4], const uint32_t key[2], uint32_t out[4]
 
 void rng_normal(uint64_t seed, uint32_t draw, int64_t first, int64_t n, float* out) {
     const uint32_t key[2] = {(uint32_t)seed, (uint32_t)(seed >> 32)};
-    const double two_pi = 6.283185307179586;
     int64_t i = first;
     const int64_t end = first + n;
     while (i < end) {
@@ -41,10 +43,11 @@ void rng_normal(uint64_t seed, uint32_t draw, int64_t first, int64_t n, float* o
         philox4x32_10(ctr, key, w);
         float z[4];
         for (int pair = 0; pair < 2; pair++) {
-            const double r = std::sqrt(-2.0 * std::log(unit_open(w[2 * pair])));
-            const double a = two_pi * unit_open(w[2 * pair + 1]);
-            z[2 * pair] = (float)(r * std::cos(a));
-            z[2 * pair + 1] = (float)(r * std::sin(a));
+            const double r = std::sqrt(-2.0 * mathf::log_d(unit_open(w[2 * pair])));
+            double s, c;  // of a = 2 pi u
+            mathf::sincos_2pi_d(unit_open(w[2 * pair + 1]), &s, &c);
+            z[2 * pair] = (float)(r * c);
+            z[2 * pair + 1] = (float)(r * s);
         }
         for (int64_t j = i - 4 * b; j < 4 && i < end; j++, i++) out[i - first] = z[j];
     }

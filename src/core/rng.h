@@ -7,7 +7,8 @@
 //   stream (seed, draw): key = {seed & 0xffffffff, seed >> 32};
 //   block b = philox4x32_10(ctr = {b, draw, 0x4d41524e ("MARN"), 0}, key) -> 4 words w0..w3;
 //   u(w) = (w + 0.5) / 2^32 in (0, 1), in double;
-//   r = sqrt(-2 ln u(w0)), a = 2 pi u(w1):  z[4b] = r cos a, z[4b+1] = r sin a;
+//   r = sqrt(-2 ln u(w0)), a = 2 pi u(w1):  z[4b] = r cos a, z[4b+1] = r sin a
+//   (mathf::log_d and mathf::sincos_2pi_d, not libm);
 //   likewise (w2, w3) -> z[4b+2], z[4b+3]; each rounded to float.
 // The sampler uses draw 0 for x_T and draw 1 + k for the noise after loop step k.
 #pragma once

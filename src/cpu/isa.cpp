@@ -1,6 +1,7 @@
 // isa.cpp — CPU feature detection and the choice of backend (see isa.h).
 #include "cpu/isa.h"
 
+#include <atomic>
 #include <cstdlib>
 #include <cstring>
 
@@ -74,10 +75,15 @@ const backend& pick(const char* want) {
     return *u[n - 1];
 }
 
+static std::atomic<const backend*> g_forced{nullptr};
+
 const backend& active() {
     static const backend* const b = &pick(std::getenv("MULTIACT_KERNELS"));
-    return *b;
+    const backend* f = g_forced.load(std::memory_order_acquire);
+    return f ? *f : *b;
 }
+
+void force_backend(const backend& b) { g_forced.store(&b, std::memory_order_release); }
 
 }  // namespace isa
 }  // namespace multiact

@@ -19,9 +19,22 @@
 //                 gemm_nn: c = accumulate ? c + acc : acc
 //   q8_0:         acc = 0; for block b in order: isum = sum of int8 products (exact int32),
 //                 acc = fma(float(isum), d_x[b] * d_w[b], acc);  y = acc + bias
-// A SIMD kernel vectorizes across output elements, never across k. The row
-// kernels (softmax, layer norm, gelu, silu) are not bit-identical to the
-// scalar oracle; each backend's are deterministic and tested within tolerances.
+// A SIMD kernel vectorizes across output elements, never across k.
+//
+// Canonical arithmetic of the row kernels (also followed exactly by every
+// backend: bit-identical to the scalar oracle, for finite inputs):
+//   reductions over a row use ROW_LANES = 16 virtual lanes whatever the vector
+//   width: lane j = element j, j + 16, j + 32, ... in order, starting at 0 (sum)
+//   or -inf (max); then lane j combined with j + 8, j + 4, j + 2, j + 1 (lower
+//   operand first); max(a, b) = a > b ? a : b.
+//   softmax: v = mask ? -inf : x * scale; m = max16(v) (all -inf: zeros);
+//            e = mathf::exp(v - m); x = e * (1 / sum16(e))
+//   layer norm: mean = sum16(x) / n; var = sum16 of fma(d, d, .), d = x - mean,
+//            / n; y = fma((x - mean) * (1 / sqrt(var + eps)), gamma or 1, beta or 0)
+//   dot_f32: sum16 of fma(x, y, .)
+//   gelu, silu: mathf::gelu, mathf::silu (core/mathf.h), per element
+//   conv_tile: each output lane a = fma(w, x, a) in the order k, then i
+//   quantize_row_q8_0: d = max|x| / 127, q = round half away from zero of x * (1 / d)
 #pragma once
 
 #include "core/common.h"
@@ -50,6 +63,8 @@ namespace isa {
 // Output channels per conv1d tile and output steps per tile call.
 constexpr int CONV_OB = 16;
 constexpr int CONV_TB = 4;
+// Virtual lanes of every row reduction (canonical arithmetic above).
+constexpr int ROW_LANES = 16;
 
 struct backend {
     const char* name;
@@ -96,6 +111,8 @@ const backend& active();
 int usable_backends(const backend* out[kMaxBackends]);
 // The choice for a MULTIACT_KERNELS value (null: none): that usable backend, else the best one.
 const backend& pick(const char* want);
+// Tests only: make b the backend in use (while no other thread runs kernels).
+void force_backend(const backend& b);
 
 extern const backend be_scalar;
 #if MULTIACT_BUILD_AVX2

@@ -1,8 +1,10 @@
 // isa_scalar.cpp — the scalar backend: plain C++ oracles of every kernel,
-// always compiled; the SIMD backends are tested against it.
+// always compiled; the SIMD backends equal it bit for bit (the canonical
+// arithmetic of isa.h).
 #include <cmath>
 #include <limits>
 
+#include "core/mathf.h"
 #include "cpu/isa.h"
 #include "cpu/kernels.h"
 
@@ -33,10 +35,13 @@ float dot_q8_0_scalar(int64_t n, const block_q8_0* x, const block_q8_0* y) {
     return acc;
 }
 
+// 16 lanes, as the row reductions (isa.h).
 float dot_f32_scalar(int64_t n, const float* x, const float* y) {
-    float acc = 0.0f;
-    for (int64_t i = 0; i < n; i++) acc = std::fma(x[i], y[i], acc);
-    return acc;
+    float a[isa::ROW_LANES] = {};
+    for (int64_t i = 0; i < n; i++) a[i % isa::ROW_LANES] = std::fma(x[i], y[i], a[i % isa::ROW_LANES]);
+    for (int h = isa::ROW_LANES / 2; h >= 1; h /= 2)
+        for (int j = 0; j < h; j++) a[j] = a[j] + a[j + h];
+    return a[0];
 }
 
 namespace isa {
@@ -45,7 +50,26 @@ namespace {
 void linear_fp_scalar(const weight& W, const float* bias, const float* x, int64_t ldx, int64_t M, float* y,
                       int64_t ldy, int64_t n0, int64_t n1) {
     const int64_t K = W.cols;
-    for (int64_t m = 0; m < M; m++) {
+    int64_t m = 0;
+    for (; m + 4 <= M; m += 4) {  // four rows share each converted weight: four independent chains
+        const float* xm = x + m * ldx;
+        for (int64_t n = n0; n < n1; n++) {
+            float a0 = 0.0f, a1 = 0.0f, a2 = 0.0f, a3 = 0.0f;
+            for (int64_t k = 0; k < K; k++) {
+                const float w = weight_at(W, n, k);
+                a0 = std::fma(xm[k], w, a0);
+                a1 = std::fma(xm[ldx + k], w, a1);
+                a2 = std::fma(xm[2 * ldx + k], w, a2);
+                a3 = std::fma(xm[3 * ldx + k], w, a3);
+            }
+            const float b = bias ? bias[n] : 0.0f;
+            y[m * ldy + n] = bias ? a0 + b : a0;
+            y[(m + 1) * ldy + n] = bias ? a1 + b : a1;
+            y[(m + 2) * ldy + n] = bias ? a2 + b : a2;
+            y[(m + 3) * ldy + n] = bias ? a3 + b : a3;
+        }
+    }
+    for (; m < M; m++) {
         const float* xm = x + m * ldx;
         for (int64_t n = n0; n < n1; n++) {
             float acc = 0.0f;
@@ -63,7 +87,11 @@ void q8_prepare_scalar(const float* x, int64_t ldx, int64_t K, int64_t m0, int64
 void gemm_nt_rect_scalar(int64_t m0, int64_t m1, int64_t n0, int64_t n1, int64_t K, float alpha, const float* A,
                          int64_t lda, const float* B, int64_t ldb, float* C, int64_t ldc) {
     for (int64_t i = m0; i < m1; i++)
-        for (int64_t j = n0; j < n1; j++) C[i * ldc + j] = alpha * dot_f32_scalar(K, A + i * lda, B + j * ldb);
+        for (int64_t j = n0; j < n1; j++) {
+            float acc = 0.0f;
+            for (int64_t k = 0; k < K; k++) acc = std::fma(A[i * lda + k], B[j * ldb + k], acc);
+            C[i * ldc + j] = alpha * acc;
+        }
 }
 
 void gemm_nn_rect_scalar(int64_t m0, int64_t m1, int64_t n0, int64_t n1, int64_t K, const float* A, int64_t lda,
@@ -77,53 +105,67 @@ void gemm_nn_rect_scalar(int64_t m0, int64_t m1, int64_t n0, int64_t n1, int64_t
 }
 
 // ================================================================ row kernels
+// The canonical row arithmetic of isa.h, written out plainly: 16 lanes, element
+// k in lane k % 16, folded j + 8, j + 4, j + 2, j + 1.
+
+constexpr int NL = ROW_LANES;
+
+float fold_sum(float* a) {
+    for (int h = NL / 2; h >= 1; h /= 2)
+        for (int j = 0; j < h; j++) a[j] = a[j] + a[j + h];
+    return a[0];
+}
+
+float fold_max(float* a) {
+    for (int h = NL / 2; h >= 1; h /= 2)
+        for (int j = 0; j < h; j++) a[j] = a[j] > a[j + h] ? a[j] : a[j + h];
+    return a[0];
+}
 
 void softmax_row_scalar(float* x, int64_t n, float scale, const uint8_t* mask) {
     const float ninf = -std::numeric_limits<float>::infinity();
-    float mx = ninf;
+    float m[NL];
+    for (float& v : m) v = ninf;
     for (int64_t k = 0; k < n; k++) {
         const float v = (mask && mask[k]) ? ninf : x[k] * scale;
         x[k] = v;
-        if (v > mx) mx = v;
+        m[k % NL] = m[k % NL] > v ? m[k % NL] : v;
     }
+    const float mx = fold_max(m);
     if (!(mx > ninf)) {  // every key masked (or -inf): zeros, never NaN
         for (int64_t k = 0; k < n; k++) x[k] = 0.0f;
         return;
     }
-    float sum = 0.0f;
+    float s[NL] = {};
     for (int64_t k = 0; k < n; k++) {
-        const float e = std::exp(x[k] - mx);
+        const float e = mathf::exp_f(x[k] - mx);
         x[k] = e;
-        sum += e;
+        s[k % NL] += e;
     }
-    const float inv = 1.0f / sum;
+    const float inv = 1.0f / fold_sum(s);
     for (int64_t k = 0; k < n; k++) x[k] *= inv;
 }
 
 void layer_norm_row_scalar(const float* x, int64_t n, const float* gamma, const float* beta, float eps, float* y) {
-    float s = 0.0f;
-    for (int64_t i = 0; i < n; i++) s += x[i];
-    const float mean = s / (float)n;
-    float v = 0.0f;
+    float s[NL] = {};
+    for (int64_t i = 0; i < n; i++) s[i % NL] += x[i];
+    const float mean = fold_sum(s) / (float)n;
+    float q[NL] = {};
     for (int64_t i = 0; i < n; i++) {
         const float d = x[i] - mean;
-        v += d * d;
+        q[i % NL] = std::fma(d, d, q[i % NL]);
     }
-    const float rstd = 1.0f / std::sqrt(v / (float)n + eps);
-    for (int64_t i = 0; i < n; i++) {
-        float t = (x[i] - mean) * rstd;
-        if (gamma) t *= gamma[i];
-        if (beta) t += beta[i];
-        y[i] = t;
-    }
+    const float rstd = 1.0f / std::sqrt(fold_sum(q) / (float)n + eps);
+    for (int64_t i = 0; i < n; i++)
+        y[i] = std::fma((x[i] - mean) * rstd, gamma ? gamma[i] : 1.0f, beta ? beta[i] : 0.0f);
 }
 
 void gelu_row_scalar(float* x, int64_t n) {
-    for (int64_t i = 0; i < n; i++) x[i] = 0.5f * x[i] * (1.0f + std::erf(x[i] * 0.70710678118654752f));
+    for (int64_t i = 0; i < n; i++) x[i] = mathf::gelu_f(x[i]);
 }
 
 void silu_row_scalar(float* x, int64_t n) {
-    for (int64_t i = 0; i < n; i++) x[i] = x[i] / (1.0f + std::exp(-x[i]));
+    for (int64_t i = 0; i < n; i++) x[i] = mathf::silu_f(x[i]);
 }
 
 void conv_tile_scalar(const float* Wp, int64_t nk, int64_t cc, const float* const* xr, int nt, float* acc) {
@@ -133,7 +175,7 @@ void conv_tile_scalar(const float* Wp, int64_t nk, int64_t cc, const float* cons
             const float* xv = xr[t * nk + k];
             const float* w = Wp + k * cc * CONV_OB;
             for (int64_t i = 0; i < cc; i++)
-                for (int j = 0; j < CONV_OB; j++) a[j] += w[i * CONV_OB + j] * xv[i];
+                for (int j = 0; j < CONV_OB; j++) a[j] = std::fma(w[i * CONV_OB + j], xv[i], a[j]);
         }
         for (int j = 0; j < CONV_OB; j++) acc[t * CONV_OB + j] = a[j];
     }

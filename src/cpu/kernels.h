@@ -35,6 +35,7 @@ void gemm_nn_f32_scalar(int64_t M, int64_t N, int64_t K, const float* A, int64_t
                         int64_t ldb, float* C, int64_t ldc, bool accumulate);
 
 // ---- vector primitives
+// sum_i x[i] y[i] with 16 lane sums (the row reductions' canonical order, cpu/isa.h).
 float dot_f32(int64_t n, const float* x, const float* y);
 float dot_f32_scalar(int64_t n, const float* x, const float* y);
 // Q8_0 · Q8_0 over n elements (n % 32 == 0): int32 per block, scaled by d_x*d_y, summed in f32.

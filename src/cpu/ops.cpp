@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "core/mathf.h"
 #include "cpu/isa.h"
 #include "cpu/ops.h"
 
@@ -147,9 +148,9 @@ void conv1d(pool* p, const float* x, int64_t L_in, int64_t C_in, const float* W,
 // ---------------------------------------------------------------- GRU
 void gru_combine(const float* gi, const float* gh, const float* h, int64_t H, float* h_out) {
     for (int64_t j = 0; j < H; j++) {
-        const float r = 1.0f / (1.0f + std::exp(-(gi[j] + gh[j])));
-        const float z = 1.0f / (1.0f + std::exp(-(gi[H + j] + gh[H + j])));
-        const float nn = std::tanh(gi[2 * H + j] + r * gh[2 * H + j]);
+        const float r = mathf::sigmoid_f(gi[j] + gh[j]);
+        const float z = mathf::sigmoid_f(gi[H + j] + gh[H + j]);
+        const float nn = mathf::tanh_f(gi[2 * H + j] + r * gh[2 * H + j]);
         h_out[j] = (1.0f - z) * nn + z * h[j];
     }
 }

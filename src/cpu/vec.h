@@ -5,9 +5,11 @@
 // A traits type V provides: f (vector), m (lane mask), W (lanes);
 // zero/set1/load/store; load_n/store_n (the first n lanes, any n; other lanes
 // read as 0, memory past them untouched); first_n(n); add/sub/mul/div/fma
-// (a*b+c)/max/min/abs; lt/gt/ge; sel(m, a, b) = m ? a : b; rint (nearest
-// even); pow2i(n) = 2^n for integral n in [-126, 127]; keys(W mask bytes) =
-// lanes whose byte is non-zero; hsum/hmax (fixed lane order); load_f16 /
+// (a*b+c)/max/min (a > b ? a : b, a < b ? a : b: x86's rule on every ISA)/abs;
+// lt/gt/ge; sel(m, a, b) = m ? a : b; rint (nearest even); pow2i(n) = 2^n for
+// integral n in [-126, 127]; keys(W mask bytes) = lanes whose byte is non-zero;
+// hsum/hmax folding halves (lane j with j + W/2, then j + W/4, ... down to
+// lanes 0 and 1, lower operand first), the order of mathf.h's lane; load_f16 /
 // load_bf16 (W halves widened to f32, exactly); transpose(r[W]) (in place).
 #pragma once
 
@@ -225,8 +227,9 @@ struct neon {
     MULTIACT_VI f mul(f a, f b) { return vmulq_f32(a, b); }
     MULTIACT_VI f div(f a, f b) { return vdivq_f32(a, b); }
     MULTIACT_VI f fma(f a, f b, f c) { return vfmaq_f32(c, a, b); }
-    MULTIACT_VI f max(f a, f b) { return vmaxq_f32(a, b); }
-    MULTIACT_VI f min(f a, f b) { return vminq_f32(a, b); }
+    // x86's MAXPS/MINPS rule (a > b ? a : b), not FMAX: NaN and signed zeros pick the same operand.
+    MULTIACT_VI f max(f a, f b) { return vbslq_f32(vcgtq_f32(a, b), a, b); }
+    MULTIACT_VI f min(f a, f b) { return vbslq_f32(vcltq_f32(a, b), a, b); }
     MULTIACT_VI f abs(f a) { return vabsq_f32(a); }
     MULTIACT_VI m lt(f a, f b) { return vcltq_f32(a, b); }
     MULTIACT_VI m gt(f a, f b) { return vcgtq_f32(a, b); }
@@ -241,8 +244,17 @@ struct neon {
         const uint32_t w[4] = {b[0], b[1], b[2], b[3]};
         return vtstq_u32(vld1q_u32(w), vld1q_u32(w));
     }
-    MULTIACT_VI float hsum(f a) { return vaddvq_f32(a); }
-    MULTIACT_VI float hmax(f a) { return vmaxvq_f32(a); }
+    // Halves folded (lane j with j + 2, then j + 1), as on x86; not FADDP's pairwise order.
+    MULTIACT_VI float hsum(f a) {
+        const float32x2_t p = vadd_f32(vget_low_f32(a), vget_high_f32(a));
+        return vget_lane_f32(p, 0) + vget_lane_f32(p, 1);
+    }
+    MULTIACT_VI float hmax(f a) {
+        const float32x2_t lo = vget_low_f32(a), hi = vget_high_f32(a);
+        const float32x2_t p = vbsl_f32(vcgt_f32(lo, hi), lo, hi);
+        const float p0 = vget_lane_f32(p, 0), p1 = vget_lane_f32(p, 1);
+        return p0 > p1 ? p0 : p1;
+    }
     MULTIACT_VI f load_f16(const uint16_t* p) { return vcvt_f32_f16(vreinterpret_f16_u16(vld1_u16(p))); }
     MULTIACT_VI f load_bf16(const uint16_t* p) { return vreinterpretq_f32_u32(vshll_n_u16(vld1_u16(p), 16)); }
     MULTIACT_VI void transpose(f r[4]) {

@@ -1,5 +1,5 @@
-// vec_gemm.h — the f32/f16/bf16 GEMM driver (linear, gemm_nt, gemm_nn) and
-// dot_f32, written once over a vector traits type V (vec.h); each
+// vec_gemm.h — the f32/f16/bf16 GEMM driver (linear, gemm_nt, gemm_nn),
+// written once over a vector traits type V (vec.h); each
 // isa_<isa>.cpp instantiates gemm<V, NV, MR, KC> with its tile sizes.
 //
 // Weight panels of NR = NV * V::W rows x KC k are transposed (widened to f32)
@@ -202,20 +202,6 @@ template <class V, int NV, int MR, int KC> struct gemm {
         }
     }
 };
-
-// Two lane-parallel FMA chains, a fixed lane reduction, then a serial tail
-// (not the canonical order: dot_f32 is tested against a bound, not bits).
-template <class V> float dot_f32(int64_t n, const float* x, const float* y) {
-    typename V::f a0 = V::zero(), a1 = V::zero();
-    int64_t i = 0;
-    for (; i + 2 * V::W <= n; i += 2 * V::W) {
-        a0 = V::fma(V::load(x + i), V::load(y + i), a0);
-        a1 = V::fma(V::load(x + i + V::W), V::load(y + i + V::W), a1);
-    }
-    float acc = V::hsum(V::add(a0, a1));
-    for (; i < n; i++) acc = std::fma(x[i], y[i], acc);
-    return acc;
-}
 
 }  // namespace vec
 }  // namespace multiact

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <initializer_list>
 
+#include "core/mathf.h"
 #include "cpu/kernels.h"
 #include "cpu/ops.h"
 #include "model/attention.h"
@@ -269,8 +270,6 @@ void tape::backward(gvar* out, const float* dout) {
     }
 }
 
-static inline double phi_cdf(double x) { return 0.5 * (1.0 + std::erf(x * 0.70710678118654752440)); }
-static inline double phi_pdf(double x) { return 0.39894228040143267794 * std::exp(-0.5 * x * x); }
 
 // dS = P ⊙ (dP − rowsum(dP ⊙ P)), in place over dP.
 static void softmax_backward_rows(const float* P, float* dP, int64_t rows, int64_t n) {
@@ -369,8 +368,7 @@ void tape::backward_node(gnode& n) {
             if (!dx) return;
             for (int64_t r = 0; r < x->rows; r++)
                 for (int64_t c = 0; c < x->cols; c++) {
-                    const double v = x->val[r * x->ld + c];
-                    dx[r * x->ld + c] += (float)(gy[r * n.out->ld + c] * (phi_cdf(v) + v * phi_pdf(v)));
+                    dx[r * x->ld + c] += gy[r * n.out->ld + c] * mathf::gelu_grad_f(x->val[r * x->ld + c]);
                 }
             break;
         }

@@ -4,6 +4,7 @@
 
 #include <cmath>
 
+#include "core/mathf.h"
 #include "cpu/kernels.h"
 
 namespace multiact {
@@ -228,13 +229,13 @@ float aande_score(const float* avg, int32_t T, int32_t S, const uint8_t* kmask, 
         for (int32_t j = 0; j < S; j++)
             if (kept(j)) mx = std::fmax(mx, 100.0f * a[j]);
         for (int32_t j = 0; j < S; j++) {
-            o[j] = kept(j) ? std::exp(100.0f * a[j] - mx) : 0.0f;
+            o[j] = kept(j) ? mathf::exp_f(100.0f * a[j] - mx) : 0.0f;
             sum += o[j];
         }
         for (int32_t j = 0; j < S; j++) o[j] /= sum;
     }
     // Gaussian k = 3, weights ∝ exp(−((x − μ)/(2σ))²) with σ = 0.5, normalized; reflect padding.
-    const float g1 = std::exp(-1.0f), gs = 1.0f + 2.0f * g1;
+    const float g1 = 0.36787944117144233f, gs = 1.0f + 2.0f * g1;  // e^-1
     const float wgt[3] = {g1 / gs, 1.0f / gs, g1 / gs};
     auto refl = [T](int32_t i) { return i < 0 ? (T > 1 ? 1 : 0) : (i >= T ? (T > 1 ? T - 2 : 0) : i); };
     float worst = INFINITY;

@@ -3,6 +3,8 @@
 
 #include <cmath>
 
+#include "core/mathf.h"
+
 namespace multiact {
 
 const char* const joint_names[N_JOINTS] = {
@@ -65,7 +67,9 @@ void recover_from_ric(const float* features, int32_t n_frames, float* joints) {
         if (t > 0) ang_acc += (double)features[(size_t)(t - 1) * N_FEATURES + 0];
         const float ang = (float)ang_acc;
         // qinv(q) = q * (1, -1, -1, -1) with q = (cos a, 0, sin a, 0).
-        const float qi[4] = {std::cos(ang) * 1.0f, 0.0f * -1.0f, std::sin(ang) * -1.0f, 0.0f * -1.0f};
+        float sa, ca;
+        mathf::sincos_f(ang, &sa, &ca);  // own sin/cos, rounded once: the same on every target
+        const float qi[4] = {ca * 1.0f, 0.0f * -1.0f, sa * -1.0f, 0.0f * -1.0f};
 
         float rp[3] = {0.0f, 0.0f, 0.0f};
         if (t > 0) {

@@ -3,13 +3,16 @@
 
 #include <cmath>
 
+#include "core/mathf.h"
+
 namespace multiact {
 
 namespace {
-// abar(tau) = cos^2((tau + 0.008) / 1.008 * pi / 2), Python math in float64.
+// abar(tau) = cos^2((tau + 0.008) / 1.008 * pi / 2), Python math in float64; cos correctly
+// rounded (mathf::cos_cr), as glibc's is on these arguments, on every target.
 double cosine_abar(double tau) {
     const double pi = 3.141592653589793;
-    const double c = std::cos((tau + 0.008) / 1.008 * pi / 2.0);
+    const double c = mathf::cos_cr((tau + 0.008) / 1.008 * pi / 2.0);
     return c * c;
 }
 }  // namespace
@@ -59,7 +62,7 @@ multiact_status schedule_cosine(int32_t steps, schedule* s, multiact_error* err)
     // log of [var[1], var[1], var[2], ...]: the t = 0 entry (0) is replaced by var[1].
     for (size_t i = 0; i < n; i++) {
         const double v = i == 0 ? (n > 1 ? s->posterior_variance[1] : s->posterior_variance[0]) : s->posterior_variance[i];
-        s->posterior_log_variance_clipped[i] = std::log(v);
+        s->posterior_log_variance_clipped[i] = mathf::log_d(v);
     }
     return MULTIACT_OK;
 }
@@ -68,7 +71,8 @@ step_coefs schedule_step(const schedule& s, int32_t t) {
     step_coefs c;
     c.coef1 = (float)s.coef1[(size_t)t];
     c.coef2 = (float)s.coef2[(size_t)t];
-    c.sigma = std::exp(0.5f * (float)s.posterior_log_variance_clipped[(size_t)t]);
+    // torch.exp(0.5 * log_variance) in float32, rounded once from double.
+    c.sigma = (float)mathf::exp_d((double)(0.5f * (float)s.posterior_log_variance_clipped[(size_t)t]));
     return c;
 }
 

@@ -1,0 +1,58 @@
+# mk/cross.mk — the aarch64 cross build and its runs under qemu-user
+# (docs/determinism.md §6: the same bits on x86-64 and aarch64).
+#   make cross-aarch64    library, CLI, examples and the test binary for aarch64
+#                         (NEON with the dot-product extension) in $(CROSS_BUILD)/
+#   make test-aarch64     a subset of the doctest suite under qemu-aarch64: the
+#                         NEON kernels against the scalar oracle, the own maths,
+#                         small-twin parity with PyTorch, determinism
+#   make cross-identical  one demo motion generated natively (best backend and
+#                         MULTIACT_KERNELS=scalar) and under qemu-aarch64;
+#                         features.npy must be the same bytes (cmp)
+# Needs g++-aarch64-linux-gnu, libc6-dev-arm64-cross and qemu-user.
+
+CROSS_CXX    ?= aarch64-linux-gnu-g++
+CROSS_AR     ?= aarch64-linux-gnu-ar
+CROSS_ARCH   ?= -march=armv8.2-a+dotprod
+CROSS_BUILD  ?= build-aarch64
+QEMU_AARCH64 ?= qemu-aarch64 -L /usr/aarch64-linux-gnu
+
+# GCC 12 for aarch64 stops with an internal compiler error in
+# vect_transform_reduction on these two test files; they are compiled without
+# the loop vectorizer on that target only.
+ifeq ($(MULTIACT_CROSS),aarch64)
+$(BUILD)/obj/test/test_guidance.o $(BUILD)/obj/test/test_paramgate.o: ISAFLAGS += -fno-tree-vectorize
+endif
+
+CROSS_VARS := CXX=$(CROSS_CXX) AR=$(CROSS_AR) ARCH= EXTRA_CXXFLAGS="$(CROSS_ARCH)" BUILD=$(CROSS_BUILD) \
+              MULTIACT_CROSS=aarch64 MULTIACT_DISPATCH= WERROR=$(WERROR)
+
+# The subset run under emulation: doctest -tc patterns, ? for a space.
+comma := ,
+empty :=
+space := $(empty) $(empty)
+AARCH64_TESTS ?= kernels* linear* gemm* dot_f32* quantize* ops:* mathf* determinism* schedule* rng* motion* \
+    sampler:?50-step?CFG?sample,?small?twins* api:?end?to?end?equals?PyTorch?(DistilBERT* \
+    api:?same?seed?gives?bit-identical* guided?api:?bit-identical* mdm:?thread?count*
+AARCH64_TC = $(subst $(space),$(comma),$(strip $(AARCH64_TESTS)))
+
+# The demo motion of cross-identical (README's prompt; MultiAct guidance too).
+CROSS_PROMPT ?= a person walks backward while waving his right hand
+CROSS_GEN    ?= generate --no-render --frames 40 --seed 10 --threads 2 --mode fixed --word backward --layer 5 --tstop 47 --eta 20
+CROSS_OUT    := $(BUILD)/cross-identical
+
+.PHONY: cross-aarch64 test-aarch64 cross-identical
+cross-aarch64:
+	$(MAKE) $(CROSS_VARS) lib cli examples $(CROSS_BUILD)/test_multiact
+
+test-aarch64: cross-aarch64 fixtures
+	MULTIACT_FIXTURES=$(FIXDIR) $(QEMU_AARCH64) $(CROSS_BUILD)/test_multiact -tc='$(AARCH64_TC)'
+
+cross-identical: cli cross-aarch64
+	rm -rf $(CROSS_OUT)
+	$(CLI) $(CROSS_GEN) --out $(CROSS_OUT)/native "$(CROSS_PROMPT)" > /dev/null
+	MULTIACT_KERNELS=scalar $(CLI) $(CROSS_GEN) --out $(CROSS_OUT)/scalar "$(CROSS_PROMPT)" > /dev/null
+	$(QEMU_AARCH64) $(CROSS_BUILD)/multiact $(CROSS_GEN) --out $(CROSS_OUT)/aarch64 "$(CROSS_PROMPT)" > /dev/null
+	@sha256sum $(CROSS_OUT)/native/features.npy $(CROSS_OUT)/scalar/features.npy $(CROSS_OUT)/aarch64/features.npy
+	cmp $(CROSS_OUT)/native/features.npy $(CROSS_OUT)/scalar/features.npy
+	cmp $(CROSS_OUT)/native/features.npy $(CROSS_OUT)/aarch64/features.npy
+	@echo "cross-identical: features.npy identical (native best, native scalar, aarch64 under qemu)"
