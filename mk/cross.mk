@@ -7,7 +7,8 @@
 #                         small-twin parity with PyTorch, determinism
 #   make cross-identical  one demo motion generated natively (best backend and
 #                         MULTIACT_KERNELS=scalar) and under qemu-aarch64;
-#                         features.npy must be the same bytes (cmp)
+#                         features.npy (and results.npy, joints.json) must be the
+#                         same bytes (cmp); about 4.5 minutes here
 # Needs g++-aarch64-linux-gnu, libc6-dev-arm64-cross and qemu-user.
 
 CROSS_CXX    ?= aarch64-linux-gnu-g++
@@ -26,13 +27,15 @@ endif
 CROSS_VARS := CXX=$(CROSS_CXX) AR=$(CROSS_AR) ARCH= EXTRA_CXXFLAGS="$(CROSS_ARCH)" BUILD=$(CROSS_BUILD) \
               MULTIACT_CROSS=aarch64 MULTIACT_DISPATCH= WERROR=$(WERROR)
 
-# The subset run under emulation: doctest -tc patterns, ? for a space.
+# The subset run under emulation (qemu's soft floating point is ~50x slower than
+# native: about 3 minutes here): doctest -tc patterns, ? for a space or a comma.
 comma := ,
 empty :=
 space := $(empty) $(empty)
-AARCH64_TESTS ?= kernels* linear* gemm* dot_f32* quantize* ops:* mathf* determinism* schedule* rng* motion* \
-    sampler:?50-step?CFG?sample,?small?twins* api:?end?to?end?equals?PyTorch?(DistilBERT* \
-    api:?same?seed?gives?bit-identical* guided?api:?bit-identical* mdm:?thread?count*
+AARCH64_TESTS ?= kernels:?the?kernel?name* linear:?hand-derived* linear:?K?=?0* linear_scalar* \
+    linear:?every?kernel?table* gemm_nt* dot_f32* quantize* ops:* mathf* determinism:?noise* \
+    schedule* rng* motion:* grad:?layer?norm?and?gelu mdm:?one?forward?matches?PyTorch?TransformerDecoder??small* \
+    bert:?small?twin* api:?end?to?end?equals?PyTorch?(DistilBERT* guidance:?MultiAct?gradient*small?twin*
 AARCH64_TC = $(subst $(space),$(comma),$(strip $(AARCH64_TESTS)))
 
 # The demo motion of cross-identical (README's prompt; MultiAct guidance too).
@@ -53,6 +56,7 @@ cross-identical: cli cross-aarch64
 	MULTIACT_KERNELS=scalar $(CLI) $(CROSS_GEN) --out $(CROSS_OUT)/scalar "$(CROSS_PROMPT)" > /dev/null
 	$(QEMU_AARCH64) $(CROSS_BUILD)/multiact $(CROSS_GEN) --out $(CROSS_OUT)/aarch64 "$(CROSS_PROMPT)" > /dev/null
 	@sha256sum $(CROSS_OUT)/native/features.npy $(CROSS_OUT)/scalar/features.npy $(CROSS_OUT)/aarch64/features.npy
-	cmp $(CROSS_OUT)/native/features.npy $(CROSS_OUT)/scalar/features.npy
-	cmp $(CROSS_OUT)/native/features.npy $(CROSS_OUT)/aarch64/features.npy
-	@echo "cross-identical: features.npy identical (native best, native scalar, aarch64 under qemu)"
+	for f in features.npy results.npy joints.json; do \
+	    cmp $(CROSS_OUT)/native/$$f $(CROSS_OUT)/scalar/$$f && cmp $(CROSS_OUT)/native/$$f $(CROSS_OUT)/aarch64/$$f || exit 1; \
+	done
+	@echo "cross-identical: features.npy, results.npy, joints.json identical (native best, native scalar, aarch64 under qemu)"

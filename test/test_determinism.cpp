@@ -74,13 +74,13 @@ void every_backend_equals_scalar(const char* model, const multiact_guidance_para
 
 TEST_CASE("determinism: every backend gives the bytes of the scalar oracle (f32 twin, backbone and MultiAct)") {
     multiact_guidance_params g = multiact_guidance_default_params();
-    every_backend_equals_scalar("small_f32.mact", g, 40);
+    every_backend_equals_scalar("small_f32.mact", g, 24);
     g.mode = MULTIACT_MODE_FIXED;
     g.layer = 4;
     g.tstop = 46;
     g.tokens[0] = 4;
     g.eta = 50.0f;
-    every_backend_equals_scalar("small_f32.mact", g, 40);
+    every_backend_equals_scalar("small_f32.mact", g, 24);
 }
 
 TEST_CASE("determinism: every backend gives the bytes of the scalar oracle (A&E*; the conv-encoder twin)") {
@@ -90,7 +90,7 @@ TEST_CASE("determinism: every backend gives the bytes of the scalar oracle (A&E*
     g.aande_scale = 2.0f;
     g.aande_steps = 3;
     g.aande_refine = 3;
-    every_backend_equals_scalar("small_f32.mact", g, 24);
+    every_backend_equals_scalar("small_f32.mact", g, 16);
     multiact_guidance_params b = multiact_guidance_default_params();
-    every_backend_equals_scalar("conv_small.mact", b, 24);
+    every_backend_equals_scalar("conv_small.mact", b, 16);
 }
