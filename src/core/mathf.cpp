@@ -1,8 +1,9 @@
 // mathf.cpp — double-precision log, exp, sin/cos of the library (mathf.h):
-// Taylor or atanh series with exactly known coefficients, Cody-Waite
-// reductions with split constants, explicit fma; nothing from libm but sqrt-
-// class exact operations. Constants: pi/2 in 33 + 33 + 53 bits, ln 2 in 42 + 53
-// bits (so k * hi is exact for the k that occur).
+// Taylor or atanh series whose coefficients are exact rationals (each rounded
+// once, at compile time), Cody-Waite reductions with split constants, explicit
+// fma; from libm only exact operations (fma, fabs, copysign). Constants: pi/2
+// in 33 + 33 + 53 bits, ln 2 in 42 + 53 bits (so k * hi is exact for the k
+// that occur), computed with mpmath at 120 bits.
 #include "core/mathf.h"
 
 namespace multiact {

@@ -8,10 +8,10 @@
 // float) or a SIMD traits type of cpu/vec.h, which has the same interface. The
 // scalar and the vector versions are therefore one text, evaluated with the
 // same operations in the same order: bit-identical lane for lane.
-// Accuracy (measured by test/test_mathf.cpp against long double):
-//   exp  <= 1.05 ulp on [-87.3, 88]; 0 below -87.3365, +inf above 88.7228,
-//        e^88 on (88, 88.7228] (no subnormal results)
-//   phi, gelu (0.5 x erfc(-x / sqrt 2)), silu, sigmoid, tanh: see the test.
+// Maximum errors (test/test_mathf.cpp and docs/determinism.md §2.3): exp 1.05 ulp
+// on [-87.3, 88] (0 below -87.3365, +inf above 88.7228, e^88 on (88, 88.7228]);
+// phi 7.8 ulp; gelu 6.2 ulp; silu, sigmoid 2.0 ulp; tanh 1.3 ulp; gelu_grad
+// 1.1e-7 relative to max(1, |value|).
 #pragma once
 
 #include <cmath>

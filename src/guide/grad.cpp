@@ -270,7 +270,6 @@ void tape::backward(gvar* out, const float* dout) {
     }
 }
 
-
 // dS = P ⊙ (dP − rowsum(dP ⊙ P)), in place over dP.
 static void softmax_backward_rows(const float* P, float* dP, int64_t rows, int64_t n) {
     for (int64_t i = 0; i < rows; i++) {
