@@ -9,6 +9,8 @@
 #                   $(DESTDIR)$(PREFIX); a portable dispatch build (build-dispatch/)
 #                   unless NATIVE=1 (then this machine's -march=native build)
 #   make test-install  install into $(BUILD)/stage and build test/consumer against it
+#   make cross-aarch64 / test-aarch64 / cross-identical   aarch64 build, its tests under
+#                   qemu, the demo motion byte-identical across targets (mk/cross.mk)
 #
 # Variables (override on the command line):
 #   ARCH=-march=native   target ISA for the whole build; ARCH= gives a portable
@@ -234,7 +236,7 @@ test-install:
 	test/consumer/run.sh $(STAGE)/usr/local
 
 clean:
-	rm -rf build build-asan build-dispatch
+	rm -rf build build-asan build-dispatch build-aarch64
 
 # Further targets, one file each: mk/<topic>.mk (cross builds, fuzzing, thread
 # checks, the single-file header).
