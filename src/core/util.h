@@ -5,6 +5,8 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
+#include <string>
 
 namespace multiact {
 
@@ -82,6 +84,12 @@ inline int utf8_encode(uint32_t c, char* out) {
     out[2] = (char)(0x80 | ((c >> 6) & 0x3F));
     out[3] = (char)(0x80 | (c & 0x3F));
     return 4;
+}
+
+// ---------------------------------------------------------------- strings
+inline bool ends_with(const std::string& s, const char* suffix) {
+    const size_t n = std::strlen(suffix);
+    return s.size() >= n && s.compare(s.size() - n, n, suffix) == 0;
 }
 
 }  // namespace multiact

@@ -7,6 +7,7 @@
 // HumanML3D's texts (his/DET, is/AUX, before/ADP, while/SCONJ, something/PRON).
 #include <cstring>
 
+#include "core/util.h"
 #include "eval/eval_text.h"
 
 namespace multiact {
@@ -81,11 +82,6 @@ bool closed_tag(const std::string& w, upos* p) {
 }
 bool is_contextual(const std::string& w) { return IN_LIST(w, k_particles) || IN_LIST(w, k_ambiguous); }
 bool is_open(const std::string& w) { upos p; return !closed_tag(w, &p) && !is_contextual(w); }
-
-bool ends_with(const std::string& s, const char* suf) {
-    const size_t n = std::strlen(suf);
-    return s.size() >= n && s.compare(s.size() - n, n, suf) == 0;
-}
 
 // Inflection class of a verb form: 0 base, 1 -s, 2 -ed / irregular past, 3 -ing.
 int inflection(const std::string& w, const std::string& lemma) {

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 
+#include "core/util.h"
 #include "eval/eval_lexicon.inc"
 
 namespace multiact {
@@ -86,11 +87,6 @@ std::string lexicon::noun_exception(const std::string& w) const { return entry_v
 std::string lexicon::verb_exception(const std::string& w) const { return entry_value(vexc_.find(w)); }
 
 // ------------------------------------------------------------------ lemmatizer
-static bool ends_with(const std::string& s, const char* suf) {
-    const size_t n = std::strlen(suf);
-    return s.size() >= n && s.compare(s.size() - n, n, suf) == 0;
-}
-
 std::string lemmatize(const lexicon& lx, const std::string& w, upos pos) {
     // spaCy v2 rules (en_lemma_rules.json), in file order.
     static const char* const noun_rules[][2] = {{"s", ""}, {"ses", "s"}, {"ves", "f"}, {"xes", "x"}, {"zes", "z"},

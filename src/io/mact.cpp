@@ -22,7 +22,7 @@ namespace multiact {
 namespace {
 
 constexpr uint32_t kVersion = 1;
-constexpr uint64_t kHeaderBytes = 64;
+constexpr uint64_t kHeaderBytes = MACT_HEADER_BYTES;
 constexpr uint32_t kMaxKeyLen = 255;
 constexpr uint32_t kMaxNameLen = 127;
 constexpr uint64_t kMinKvBytes = 4 + 1 + 4 + 1;                  // key_len, key, type, u8 value

@@ -115,6 +115,8 @@ private:
 
 constexpr uint32_t TYPES_ALL = (1u << TYPE_F32) | (1u << TYPE_F16) | (1u << TYPE_BF16) | (1u << TYPE_Q8_0);
 constexpr uint32_t TYPES_F32 = 1u << TYPE_F32;
+// The fixed header before the metadata (docs/container.md §2).
+constexpr uint64_t MACT_HEADER_BYTES = 64;
 
 // CRC-32 (ISO-HDLC, as zlib.crc32): crc = crc32_update(0, data, n) for one buffer.
 uint32_t crc32_update(uint32_t crc, const void* data, size_t n);

@@ -12,8 +12,6 @@ namespace multiact {
 
 namespace {
 
-constexpr uint64_t kHeaderBytes = 64;
-
 void put_le(std::vector<uint8_t>* b, uint64_t v, int nbytes) {
     for (int i = 0; i < nbytes; i++) b->push_back((uint8_t)(v >> (8 * i)));
 }
@@ -120,7 +118,7 @@ multiact_status mact_writer::serialize(std::vector<uint8_t>* out, multiact_error
         return fail(err, MULTIACT_ERR_INVALID_ARG, "mact writer: alignment %u is not a power of two in [8, 2^20]", align_);
     if (!too_long_.empty())
         return fail(err, MULTIACT_ERR_INVALID_ARG, "mact writer: metadata '%s': a string longer than 4 GiB", too_long_.c_str());
-    std::vector<uint8_t> b(kHeaderBytes, 0);
+    std::vector<uint8_t> b(MACT_HEADER_BYTES, 0);
     for (size_t i = 0; i < kv_.size(); i++) {
         const kv_entry& e = kv_[i];
         if (!name_ok(e.key, 255))
@@ -200,7 +198,7 @@ multiact_status mact_writer::serialize(std::vector<uint8_t>* out, multiact_error
     set_le(h + 32, data_offset, 8);
     set_le(h + 40, data_size, 8);
     set_le(h + 48, file_size, 8);
-    set_le(h + 56, crc32_update(0, h + kHeaderBytes, (size_t)(file_size - kHeaderBytes)), 4);
+    set_le(h + 56, crc32_update(0, h + MACT_HEADER_BYTES, (size_t)(file_size - MACT_HEADER_BYTES)), 4);
     *out = std::move(b);
     return MULTIACT_OK;
 }

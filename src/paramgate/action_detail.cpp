@@ -71,11 +71,6 @@ template <size_t N> bool in(const char* const (&list)[N], const std::string& w) 
     return false;
 }
 
-bool ends_with(const std::string& w, const char* s) {
-    const size_t n = std::strlen(s);
-    return w.size() >= n && w.compare(w.size() - n, n, s) == 0;
-}
-
 bool is_vowel(char c) { return c == 'a' || c == 'e' || c == 'i' || c == 'o' || c == 'u'; }
 
 // The lexicon verb an inflected form comes from, or "".
