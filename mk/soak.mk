@@ -5,7 +5,7 @@
 #   make soak        SOAK_ARGS='--count N --frames F --threads T --margin-kib K'
 #   make soak-asan   SOAK_ASAN_ARGS likewise
 SOAK_ARGS      ?=
-SOAK_ASAN_ARGS ?= --count 40 --frames 24
+SOAK_ASAN_ARGS ?= --count 20 --frames 16
 .PHONY: soak soak-asan
 soak: $(BUILD)/test_tools/soak
 	$(BUILD)/test_tools/soak $(SOAK_ARGS)

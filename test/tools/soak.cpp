@@ -76,8 +76,10 @@ mem read_mem() {
     }
     std::fclose(f);
 #if defined(__GLIBC__) && (__GLIBC__ > 2 || (__GLIBC__ == 2 && __GLIBC_MINOR__ >= 33))
-    const struct mallinfo2 mi = mallinfo2();
-    m.heap_kib = (long)((mi.uordblks + mi.hblkhd) / 1024);
+    if (!kAsan) {  // ASan's allocator does not fill mallinfo
+        const struct mallinfo2 mi = mallinfo2();
+        m.heap_kib = (long)((mi.uordblks + mi.hblkhd) / 1024);
+    }
 #endif
     return m;
 }
@@ -226,8 +228,10 @@ int main(int argc, char** argv) {
         if ((i + 1) % s.o.every == 0 || i + 1 == s.o.count) {
             const mem m = read_mem();
             const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-            std::printf("soak: %4d motions  VmRSS %7.1f MiB  VmHWM %7.1f MiB  heap in use %7.1f MiB  %6.1f s\n", i + 1,
-                        m.rss_kib / 1024.0, m.hwm_kib / 1024.0, m.heap_kib / 1024.0, sec);
+            char heap[32] = "-";
+            if (m.heap_kib >= 0) std::snprintf(heap, sizeof heap, "%.1f MiB", m.heap_kib / 1024.0);
+            std::printf("soak: %4d motions  VmRSS %7.1f MiB  VmHWM %7.1f MiB  heap in use %s  %6.1f s\n", i + 1,
+                        m.rss_kib / 1024.0, m.hwm_kib / 1024.0, heap, sec);
             std::fflush(stdout);
         }
     }
