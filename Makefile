@@ -11,6 +11,9 @@
 #   make test-install  install into $(BUILD)/stage and build test/consumer against it
 #   make cross-aarch64 / test-aarch64 / cross-identical   aarch64 build, its tests under
 #                   qemu, the demo motion byte-identical across targets (mk/cross.mk)
+#   make single     dist/multiact.hpp: the library as one header (docs/distribution.md)
+#   make test-single / tsan / soak / soak-asan / test-emulated-x86   shipping checks
+#                   (docs/distribution.md)
 #
 # Variables (override on the command line):
 #   ARCH=-march=native   target ISA for the whole build; ARCH= gives a portable
@@ -236,7 +239,7 @@ test-install:
 	test/consumer/run.sh $(STAGE)/usr/local
 
 clean:
-	rm -rf build build-asan build-dispatch build-aarch64
+	rm -rf build build-asan build-dispatch build-aarch64 build-tsan dist
 
 # Further targets, one file each: mk/<topic>.mk (cross builds, fuzzing, thread
 # checks, the single-file header).
