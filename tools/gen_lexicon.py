@@ -5,7 +5,10 @@ WordNet 3.0 as Debian's wordnet-base package installs it (/usr/share/wordnet,
 or a folder given with --wordnet, e.g. one unpacked with
 `apt-get download wordnet-base && dpkg-deb -x wordnet-base_*.deb wn`).
 
-Sections (each one C string of '\n'-separated entries, sorted bytewise):
+Sections (each an array of C strings, '\n'-separated entries sorted bytewise; a
+piece ends on an entry boundary and stays under PIECE characters, below the
+4095 that C requires compilers to accept, so clang's -Woverlength-strings and
+any compiler's literal limit are met; eval_text.cpp reads the pieces in order):
   MULTIACT_LEX_WORDS   word:classes   classes from {n, v, a, r}; the class with the most
                  sense-tagged uses (index.* tagsense_cnt; ties n > v > a > r) is upper case.
                  Alphabetic lowercase single words of the four indexes that are verbs or have
@@ -47,17 +50,30 @@ def read_exc(path):
     return out
 
 
+PIECE = 4000
+
+
 def c_string(name, entries):
-    lines = ["static const char %s[] =" % name]
-    cur = ""
+    pieces, cur = [], ""
     for e in entries:
-        cur += e + "\\n"
-        if len(cur) > 100:
-            lines.append('    "%s"' % cur)
+        if len(cur) + len(e) + 1 > PIECE:
+            pieces.append(cur)
             cur = ""
+        cur += e + "\n"
     if cur:
-        lines.append('    "%s"' % cur)
-    lines[-1] += ";"
+        pieces.append(cur)
+    lines = ["static const char* const %s[] = {" % name]
+    for piece in pieces:
+        row = ""
+        for e in piece.split("\n")[:-1]:
+            row += e + "\\n"
+            if len(row) > 100:
+                lines.append('    "%s"' % row)
+                row = ""
+        if row:
+            lines.append('    "%s"' % row)
+        lines[-1] += ","
+    lines.append("};")
     return "\n".join(lines)
 
 

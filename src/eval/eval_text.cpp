@@ -24,16 +24,16 @@ static int key_cmp(const char* entry, const std::string& key) {
     return 1;
 }
 
-void lexicon::build(table* t, const char* s) {
-    t->base = s;
-    for (const char* p = s; *p; ) {
-        t->at.push_back((uint32_t)(p - s));
-        while (*p && *p != '\n') p++;
-        if (*p) p++;
+void lexicon::build(table* t, const char* const* pieces, size_t n) {
+    for (size_t i = 0; i < n; i++) {
+        for (const char* p = pieces[i]; *p; ) {
+            t->at.push_back(p);
+            while (*p && *p != '\n') p++;
+            if (*p) p++;
+        }
     }
     // Sorted by the generator; order by key here too so that a hand edit cannot break lookups.
-    std::sort(t->at.begin(), t->at.end(), [s](uint32_t a, uint32_t b) {
-        const char* x = s + a; const char* y = s + b;
+    std::sort(t->at.begin(), t->at.end(), [](const char* x, const char* y) {
         while (*x != ':' && *x == *y) { x++; y++; }
         const unsigned cx = *x == ':' ? 0u : (unsigned char)*x, cy = *y == ':' ? 0u : (unsigned char)*y;
         return cx < cy;
@@ -44,8 +44,8 @@ const char* lexicon::table::find(const std::string& key) const {
     size_t lo = 0, hi = at.size();
     while (lo < hi) {
         const size_t mid = (lo + hi) / 2;
-        const int c = key_cmp(base + at[mid], key);
-        if (c == 0) return base + at[mid] + key.size() + 1;
+        const int c = key_cmp(at[mid], key);
+        if (c == 0) return at[mid] + key.size() + 1;
         if (c < 0) lo = mid + 1; else hi = mid;
     }
     return nullptr;

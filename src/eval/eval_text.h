@@ -45,12 +45,13 @@ public:
 
 private:
     struct table {
-        const char* base = nullptr;
-        std::vector<uint32_t> at;  // entry starts, sorted by key
+        std::vector<const char*> at;  // entry starts, sorted by key
         const char* find(const std::string& key) const;  // -> text after ':' or null
     };
     table words_, nexc_, vexc_;
-    static void build(table* t, const char* s);
+    // pieces: the generated strings of one table, entries split at piece ends.
+    template <size_t N> static void build(table* t, const char* const (&pieces)[N]) { build(t, pieces, N); }
+    static void build(table* t, const char* const* pieces, size_t n);
 };
 
 // The lemma spaCy's rule lemmatizer gives a NOUN/VERB (docs/evaluator.md §6.3).
