@@ -448,6 +448,10 @@ multiact_status mact_file::parse(bool verify_checksum, multiact_error* err) {
                             (unsigned long long)(ts[i]->offset - data_offset), (unsigned long long)ts[i]->nbytes);
     }
 
+#ifdef MULTIACT_FUZZ_NO_CHECKSUM
+    // Fuzzing builds only (docs/fuzzing.md): mutated files get past the CRC to the checks after it.
+    verify_checksum = false;
+#endif
     if (verify_checksum) {
         const uint32_t crc = crc32_update(0, b + kHeaderBytes, (size_t)(size - kHeaderBytes));
         if (crc != stored_crc)

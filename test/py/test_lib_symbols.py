@@ -45,6 +45,8 @@ def offenders(syms):
             continue  # an inline or template function of ours, demangled with its return type
         if weak and (name.startswith("DW.ref.") or "std::" in name or "__gnu_cxx::" in name):
             continue  # the C++ runtime's template instantiations and unwinding references
+        if weak and name == "__clang_call_terminate":
+            continue  # clang's helper for an exception leaving a noexcept function (one per object, merged)
         foreign.add(f"{kind} {name}")
     return tool, sorted(foreign)
 
