@@ -32,12 +32,14 @@ void lexicon::build(table* t, const char* const* pieces, size_t n) {
             if (*p) p++;
         }
     }
-    // Sorted by the generator; order by key here too so that a hand edit cannot break lookups.
-    std::sort(t->at.begin(), t->at.end(), [](const char* x, const char* y) {
+    // Sorted by the generator (then one linear check); sorted by key here otherwise, so that a
+    // hand edit cannot break lookups.
+    const auto by_key = [](const char* x, const char* y) {
         while (*x != ':' && *x == *y) { x++; y++; }
         const unsigned cx = *x == ':' ? 0u : (unsigned char)*x, cy = *y == ':' ? 0u : (unsigned char)*y;
         return cx < cy;
-    });
+    };
+    if (!std::is_sorted(t->at.begin(), t->at.end(), by_key)) std::sort(t->at.begin(), t->at.end(), by_key);
 }
 
 const char* lexicon::table::find(const std::string& key) const {
