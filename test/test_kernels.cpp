@@ -10,6 +10,10 @@
 #include <string>
 #include <vector>
 
+#if defined(__x86_64__) || defined(__i386__)
+#include <cpuid.h>
+#endif
+
 #include "cpu/isa.h"
 #include "cpu/kernels.h"
 #include "test_util.h"
@@ -116,7 +120,9 @@ static std::string expected_kernel_name() {
     std::string e = "scalar";
 #if MULTIACT_BUILD_AVX2
     __builtin_cpu_init();
-    if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") && __builtin_cpu_supports("f16c")) e = "avx2";
+    unsigned a, b, c, d;  // F16C: CPUID.1:ECX bit 29 (clang 14's __builtin_cpu_supports lacks "f16c")
+    const bool f16c = __get_cpuid(1, &a, &b, &c, &d) && (c & (1u << 29));
+    if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") && f16c) e = "avx2";
 #endif
 #if MULTIACT_BUILD_AVX512
     if (e == "avx2" && __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&

@@ -21,6 +21,11 @@ static bool os_saves(uint64_t mask) {
     __asm__ __volatile__("xgetbv" : "=a"(lo), "=d"(hi) : "c"(0));
     return ((((uint64_t)hi << 32) | lo) & mask) == mask;
 }
+// F16C from CPUID.1:ECX bit 29: clang 14's __builtin_cpu_supports has no "f16c".
+static bool has_f16c() {
+    unsigned a, b, c, d;
+    return __get_cpuid(1, &a, &b, &c, &d) && (c & (1u << 29));
+}
 #endif
 
 static features detect() {
@@ -28,7 +33,7 @@ static features detect() {
 #if MULTIACT_X86
     __builtin_cpu_init();
     f.avx2 = os_saves(0x6) &&  // XMM | YMM
-             __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") && __builtin_cpu_supports("f16c");
+             __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") && has_f16c();
     f.avx512 = f.avx2 && os_saves(0xe6) &&  // + opmask, ZMM_Hi256, Hi16_ZMM
                __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
                __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512dq");
