@@ -18,7 +18,10 @@ FUZZ_FLAGS   := -std=c++17 -O1 -g $(ARCH) -ffp-contract=off $(WARN) -pthread $(F
 FUZZ_LIB_OBJ   := $(LIB_SRC:%.cpp=$(FUZZ_BUILD)/obj/%.o)
 FUZZ_NOCRC_OBJ := $(filter-out $(FUZZ_BUILD)/obj/src/io/mact.o,$(FUZZ_LIB_OBJ)) $(FUZZ_BUILD)/obj/src/io/mact_nocrc.o
 FUZZ_CLI_OBJ   := $(CLI_PART:%.cpp=$(FUZZ_BUILD)/obj/%.o)
-FUZZ_BINS      := $(foreach t,$(FUZZ_TARGETS),$(FUZZ_BUILD)/fuzz_$(t) $(FUZZ_BUILD)/fuzz_$(t)_nocrc)
+# Targets that read a container also get a twin that skips the checksum.
+FUZZ_CONTAINER := model evaluator paramgate
+FUZZ_BINS      := $(foreach t,$(FUZZ_TARGETS),$(FUZZ_BUILD)/fuzz_$(t) \
+                    $(if $(filter $(t),$(FUZZ_CONTAINER)),$(FUZZ_BUILD)/fuzz_$(t)_nocrc))
 
 .PHONY: fuzz fuzz-build clean-fuzz
 fuzz-build: $(FUZZ_BINS) $(FUZZ_BUILD)/make_seeds

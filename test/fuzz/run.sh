@@ -55,7 +55,10 @@ for t in "$@"; do
         args) dict=args; len=1024 ;;
         *) echo "run.sh: unknown target $t" >&2; exit 2 ;;
     esac
-    for v in "" _nocrc; do
+    # Only the container targets have a checksum-off twin (prompt and args read no container).
+    variants=""
+    [ -x "$B/fuzz_${t}_nocrc" ] && variants=_nocrc
+    for v in "" $variants; do
         name=$t$v
         mkdir -p "$B/corpus/$name" "$B/crashes/$name"
         log=$B/logs/$name.log
