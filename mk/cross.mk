@@ -9,6 +9,7 @@
 #                         MULTIACT_KERNELS=scalar) and under qemu-aarch64;
 #                         features.npy (and results.npy, joints.json) must be the
 #                         same bytes (cmp); about 4.5 minutes here
+#   make install-aarch64  make install of that build (DESTDIR, PREFIX as there)
 # Needs g++-aarch64-linux-gnu, libc6-dev-arm64-cross and qemu-user.
 
 CROSS_CXX    ?= aarch64-linux-gnu-g++
@@ -60,3 +61,9 @@ cross-identical: cli cross-aarch64
 	    cmp $(CROSS_OUT)/native/$$f $(CROSS_OUT)/scalar/$$f && cmp $(CROSS_OUT)/native/$$f $(CROSS_OUT)/aarch64/$$f || exit 1; \
 	done
 	@echo "cross-identical: features.npy, results.npy, joints.json identical (native best, native scalar, aarch64 under qemu)"
+
+# Installs the aarch64 build (library, header, tool, pkg-config and CMake files)
+# under $(DESTDIR)$(PREFIX), e.g. a robot's sysroot.
+.PHONY: install-aarch64
+install-aarch64:
+	$(MAKE) $(CROSS_VARS) NATIVE=1 install
