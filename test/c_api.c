@@ -88,6 +88,9 @@ int main(void) {
     CHECK(strstr(err.message, "n_frames") != NULL);
     CHECK(multiact_session_create(NULL, NULL, &err) == NULL && err.status == MULTIACT_ERR_INVALID_ARG);
     CHECK(strcmp(multiact_status_string(MULTIACT_ERR_INTERNAL), "internal error") == 0);
+    /* An enum value outside its constants, which C allows: rejected by name. */
+    CHECK(multiact_joints_to_rotations(joints, 1, (multiact_skeleton)7, NULL, NULL, NULL, &err) == MULTIACT_ERR_INVALID_ARG);
+    CHECK(strstr(err.message, "skeleton 7") != NULL);
 
     multiact_session_free(s);
     multiact_model_free(m);

@@ -249,11 +249,8 @@ TEST_CASE("rotations: bad input gives INVALID_ARG with a message") {
     CHECK(std::string(e.message).find("null") != std::string::npos);
     CHECK(multiact_joints_to_rotations(J.data(), 0, MULTIACT_SKELETON_MOTION, off.data(), q.data(), r.data(), &e) ==
           MULTIACT_ERR_INVALID_ARG);
-    multiact_skeleton bad;
-    const int32_t seven = 7;
-    std::memcpy(&bad, &seven, sizeof bad);
-    CHECK(multiact_joints_to_rotations(J.data(), 2, bad, off.data(), q.data(), r.data(), &e) == MULTIACT_ERR_INVALID_ARG);
-    CHECK(std::string(e.message).find("skeleton 7") != std::string::npos);
+    // An out-of-range skeleton passed by value is checked from C (test/c_api.c):
+    // in C++ the call itself would load an invalid enum value.
     CHECK(multiact_joints_to_rotations(J.data(), 2, MULTIACT_SKELETON_MOTION, J.data() + 66, q.data(), r.data(), &e) ==
           MULTIACT_ERR_INVALID_ARG);  // offsets inside joints
     std::vector<float> nan = J;
