@@ -19,10 +19,11 @@ CROSS_BUILD  ?= build-aarch64
 QEMU_AARCH64 ?= qemu-aarch64 -L /usr/aarch64-linux-gnu
 
 # GCC 12 for aarch64 stops with an internal compiler error in
-# vect_transform_reduction on these two test files; they are compiled without
-# the loop vectorizer on that target only.
+# vect_transform_reduction on test files (test_guidance, test_paramgate,
+# test_rotations so far); the tests are compiled without the loop vectorizer on
+# that target only (the library is not affected).
 ifeq ($(MULTIACT_CROSS),aarch64)
-$(BUILD)/obj/test/test_guidance.o $(BUILD)/obj/test/test_paramgate.o: ISAFLAGS += -fno-tree-vectorize
+$(BUILD)/obj/test/%.o: ISAFLAGS += -fno-tree-vectorize
 endif
 
 CROSS_VARS := CXX=$(CROSS_CXX) AR=$(CROSS_AR) ARCH= EXTRA_CXXFLAGS="$(CROSS_ARCH)" BUILD=$(CROSS_BUILD) \
