@@ -1,7 +1,20 @@
 // test_arena.cpp — arenas hand out aligned blocks and report exhaustion.
 #include <doctest/doctest.h>
 
+#include <cstdio>
+#include <cstdlib>
+#include <unistd.h>
+
 #include "core/arena.h"
+
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define MULTIACT_TEST_ASAN 1
+#endif
+#endif
+#ifndef MULTIACT_TEST_ASAN
+#define MULTIACT_TEST_ASAN 0
+#endif
 
 TEST_CASE("arena: aligned blocks, peak, exhaustion returns null") {
     multiact::arena a;
@@ -28,6 +41,50 @@ TEST_CASE("arena: aligned blocks, peak, exhaustion returns null") {
     multiact::arena_free(&a);
     CHECK(a.base == nullptr);
 }
+
+#if defined(__linux__)
+// Resident pages of this process (/proc/self/statm, second field).
+static long resident_pages() {
+    FILE* f = std::fopen("/proc/self/statm", "r");
+    long size = 0, rss = -1;
+    if (f) {
+        if (std::fscanf(f, "%ld %ld", &size, &rss) != 2) rss = -1;
+        std::fclose(f);
+    }
+    return rss;
+}
+
+TEST_CASE("arena: a large block's pages go back to the system when it is freed") {
+    // 16 MiB (under glibc's 32 MiB cap on its dynamic mmap threshold), every
+    // page touched: resident memory rises by about that much and falls back
+    // after arena_free, however often it is repeated (docs/distribution.md §3;
+    // through aligned_alloc the second round's block stayed resident).
+    const size_t n = (size_t)16 << 20;
+    const long page = sysconf(_SC_PAGESIZE);
+    const long before = resident_pages();
+    REQUIRE(before > 0);
+    for (int round = 0; round < 3; round++) {
+        multiact::arena a;
+        multiact_error err{};
+        REQUIRE(multiact::arena_init(&a, n, &err) == MULTIACT_OK);
+        // A heap block made after the arena and kept past its free, as an
+        // application's would be: the arena is then not at the top of the heap.
+        void* pin = std::malloc(4096);
+        uint8_t* p = static_cast<uint8_t*>(a.alloc(n));
+        REQUIRE(p != nullptr);
+        CHECK(reinterpret_cast<uintptr_t>(p) % 64 == 0);
+        for (size_t i = 0; i < n; i += (size_t)page) p[i] = (uint8_t)(i >> 12);
+        CHECK(resident_pages() - before >= (long)(n / (size_t)page) * 9 / 10);
+        multiact::arena_free(&a);
+        CHECK(a.base == nullptr);
+        // Under AddressSanitizer the block comes from its allocator, whose quarantine keeps it.
+#if !defined(__SANITIZE_ADDRESS__) && !MULTIACT_TEST_ASAN
+        CHECK(resident_pages() - before < (long)(n / (size_t)page) / 10);
+#endif
+        std::free(pin);
+    }
+}
+#endif
 
 TEST_CASE("arena_size: sums 64-aligned blocks and flags overflow") {
     multiact::arena_size s;

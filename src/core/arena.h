@@ -13,6 +13,7 @@ struct arena {
     size_t   used = 0;
     size_t   peak = 0;
     bool     owns = false;
+    bool     mapped = false;  // owned block from mmap (POSIX, cap >= ARENA_MMAP_MIN)
 
     // 64-byte aligned block of n bytes, or nullptr when the arena is exhausted.
     void* alloc(size_t n, size_t align = 64);
@@ -41,7 +42,10 @@ struct arena_size {
     }
 };
 
-// Reserves cap bytes (one aligned heap allocation) or adopts caller memory.
+// Blocks of at least this many bytes are mapped pages on POSIX systems.
+constexpr size_t ARENA_MMAP_MIN = (size_t)1 << 20;
+
+// Reserves cap bytes (one aligned block) or adopts caller memory.
 multiact_status arena_init(arena* a, size_t cap, multiact_error* err);
 void      arena_init_external(arena* a, void* mem, size_t cap);
 void      arena_free(arena* a);
