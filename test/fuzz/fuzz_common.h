@@ -89,4 +89,24 @@ private:
     std::string path_;
 };
 
+// The input as a file, loaded by load(path, params, err) as an exact-size heap
+// copy (no mmap: AddressSanitizer sees any read past the end); a failed load
+// must leave a proper error, a loaded object is used, then released.
+template <class Load, class Use, class Release>
+int load_and_use(const uint8_t* data, size_t size, const char* call, Load load, Use use, Release release) {
+    static input_file file;
+    const char* path = file.write(data, size);
+    multiact_model_params p = multiact_model_default_params();
+    p.use_mmap = 0;
+    multiact_error err{};
+    auto* obj = load(path, &p, &err);
+    if (!obj) {
+        expect_error(err.status, err, call);
+        return 0;
+    }
+    use(obj);
+    release(obj);
+    return 0;
+}
+
 }  // namespace multiact_fuzz

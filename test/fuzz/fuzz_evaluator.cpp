@@ -40,19 +40,7 @@ void use(multiact_evaluator* ev) {
 }  // namespace evaluator_target
 
 int evaluator(const uint8_t* data, size_t size) {
-    static input_file file;
-    const char* path = file.write(data, size);
-    multiact_model_params p = multiact_model_default_params();
-    p.use_mmap = 0;  // an exact-size heap copy: AddressSanitizer sees any read past the end
-    multiact_error err{};
-    multiact_evaluator* ev = multiact_evaluator_load(path, &p, &err);
-    if (!ev) {
-        expect_error(err.status, err, "multiact_evaluator_load");
-        return 0;
-    }
-    evaluator_target::use(ev);
-    multiact_evaluator_free(ev);
-    return 0;
+    return load_and_use(data, size, "multiact_evaluator_load", multiact_evaluator_load, evaluator_target::use, multiact_evaluator_free);
 }
 
 }  // namespace multiact_fuzz

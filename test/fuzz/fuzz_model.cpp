@@ -48,19 +48,7 @@ void use(multiact_model* m) {
 }  // namespace model_target
 
 int model(const uint8_t* data, size_t size) {
-    static input_file file;
-    const char* path = file.write(data, size);
-    multiact_model_params p = multiact_model_default_params();
-    p.use_mmap = 0;  // an exact-size heap copy: AddressSanitizer sees any read past the end
-    multiact_error err{};
-    multiact_model* m = multiact_model_load(path, &p, &err);
-    if (!m) {
-        expect_error(err.status, err, "multiact_model_load");
-        return 0;
-    }
-    model_target::use(m);
-    multiact_model_free(m);
-    return 0;
+    return load_and_use(data, size, "multiact_model_load", multiact_model_load, model_target::use, multiact_model_free);
 }
 
 }  // namespace multiact_fuzz

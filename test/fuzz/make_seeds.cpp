@@ -60,11 +60,18 @@ void add_matrix(mact_writer* w, const std::string& name, type t, int64_t rows, i
     const auto b = matrix_bytes(t, rows, cols);
     w->add_tensor(name.c_str(), t, {rows, cols}, b.data(), b.size());
 }
+
 void add_f32(mact_writer* w, const std::string& name, std::initializer_list<int64_t> shape, float base = 0.0f) {
     int64_t n = 1;
     for (int64_t s : shape) n *= s;
     const auto b = f32_bytes(n, base);
     w->add_tensor(name.c_str(), TYPE_F32, std::vector<int64_t>(shape), b.data(), b.size());
+}
+
+// A Linear layer: prefix + "weight" [rows, cols] of type t and prefix + "bias" [rows].
+void add_linear(mact_writer* w, const std::string& prefix, type t, int64_t rows, int64_t cols) {
+    add_matrix(w, prefix + "weight", t, rows, cols);
+    add_f32(w, prefix + "bias", {rows});
 }
 
 bool save(const mact_writer& w, const std::string& path) {
@@ -108,32 +115,21 @@ bool write_model(const std::string& path, type t, int64_t D) {
     w.add_str_array("tokenizer.vocab", vocab);
     w.add_bool("tokenizer.do_lower_case", true);
     const std::string m = "mdm.", l0 = "mdm.seqTransDecoder.layers.0.";
-    add_matrix(&w, m + "input_process.poseEmbedding.weight", t, L, F);
-    add_f32(&w, m + "input_process.poseEmbedding.bias", {L});
-    add_matrix(&w, l0 + "self_attn.in_proj_weight", t, 3 * L, L);
-    add_f32(&w, l0 + "self_attn.in_proj_bias", {3 * L});
-    add_matrix(&w, l0 + "self_attn.out_proj.weight", t, L, L);
-    add_f32(&w, l0 + "self_attn.out_proj.bias", {L});
-    add_matrix(&w, l0 + "multihead_attn.in_proj_weight", t, 3 * L, L);
-    add_f32(&w, l0 + "multihead_attn.in_proj_bias", {3 * L});
-    add_matrix(&w, l0 + "multihead_attn.out_proj.weight", t, L, L);
-    add_f32(&w, l0 + "multihead_attn.out_proj.bias", {L});
-    add_matrix(&w, l0 + "linear1.weight", t, FF, L);
-    add_f32(&w, l0 + "linear1.bias", {FF});
-    add_matrix(&w, l0 + "linear2.weight", t, L, FF);
-    add_f32(&w, l0 + "linear2.bias", {L});
+    add_linear(&w, m + "input_process.poseEmbedding.", t, L, F);
+    add_linear(&w, l0 + "self_attn.in_proj_", t, 3 * L, L);
+    add_linear(&w, l0 + "self_attn.out_proj.", t, L, L);
+    add_linear(&w, l0 + "multihead_attn.in_proj_", t, 3 * L, L);
+    add_linear(&w, l0 + "multihead_attn.out_proj.", t, L, L);
+    add_linear(&w, l0 + "linear1.", t, FF, L);
+    add_linear(&w, l0 + "linear2.", t, L, FF);
     for (const char* n : {"norm1", "norm2", "norm3"}) {
         add_f32(&w, l0 + n + ".weight", {L}, 1.0f);
         add_f32(&w, l0 + n + ".bias", {L});
     }
-    add_matrix(&w, m + "embed_timestep.time_embed.0.weight", t, L, L);
-    add_f32(&w, m + "embed_timestep.time_embed.0.bias", {L});
-    add_matrix(&w, m + "embed_timestep.time_embed.2.weight", t, L, L);
-    add_f32(&w, m + "embed_timestep.time_embed.2.bias", {L});
-    add_matrix(&w, m + "embed_text.weight", t, L, D);
-    add_f32(&w, m + "embed_text.bias", {L});
-    add_matrix(&w, m + "output_process.poseFinal.weight", t, F, L);
-    add_f32(&w, m + "output_process.poseFinal.bias", {F});
+    add_linear(&w, m + "embed_timestep.time_embed.0.", t, L, L);
+    add_linear(&w, m + "embed_timestep.time_embed.2.", t, L, L);
+    add_linear(&w, m + "embed_text.", t, L, D);
+    add_linear(&w, m + "output_process.poseFinal.", t, F, L);
     add_f32(&w, m + "sequence_pos_encoder.pe", {P, 1, L});
     const std::string b = "bert.", bl = "bert.transformer.layer.0.";
     add_matrix(&w, b + "embeddings.word_embeddings.weight", t, V, D);
@@ -141,13 +137,10 @@ bool write_model(const std::string& path, type t, int64_t D) {
     add_f32(&w, b + "embeddings.LayerNorm.weight", {D}, 1.0f);
     add_f32(&w, b + "embeddings.LayerNorm.bias", {D});
     for (const char* n : {"q_lin", "k_lin", "v_lin", "out_lin"}) {
-        add_matrix(&w, bl + "attention." + n + ".weight", t, D, D);
-        add_f32(&w, bl + "attention." + n + ".bias", {D});
+        add_linear(&w, bl + "attention." + n + ".", t, D, D);
     }
-    add_matrix(&w, bl + "ffn.lin1.weight", t, H, D);
-    add_f32(&w, bl + "ffn.lin1.bias", {H});
-    add_matrix(&w, bl + "ffn.lin2.weight", t, D, H);
-    add_f32(&w, bl + "ffn.lin2.bias", {D});
+    add_linear(&w, bl + "ffn.lin1.", t, H, D);
+    add_linear(&w, bl + "ffn.lin2.", t, D, H);
     for (const char* n : {"sa_layer_norm", "output_layer_norm"}) {
         add_f32(&w, bl + n + ".weight", {D}, 1.0f);
         add_f32(&w, bl + n + ".bias", {D});
@@ -179,8 +172,7 @@ bool write_evaluator(const std::string& path) {
     add_f32(&w, mv + "main.0.bias", {MVH});
     add_f32(&w, mv + "main.3.weight", {MVL, MVH, 4});
     add_f32(&w, mv + "main.3.bias", {MVL});
-    add_matrix(&w, mv + "out_net.weight", TYPE_F32, MVL, MVL);
-    add_f32(&w, mv + "out_net.bias", {MVL});
+    add_linear(&w, mv + "out_net.", TYPE_F32, MVL, MVL);
     auto gru = [&](const std::string& p, int64_t in, int64_t H) {
         for (const char* sfx : {"", "_reverse"}) {
             add_matrix(&w, p + "gru.weight_ih_l0" + sfx, TYPE_F16, 3 * H, in);
@@ -191,21 +183,16 @@ bool write_evaluator(const std::string& path) {
         add_f32(&w, p + "hidden", {2, 1, H});
     };
     auto head = [&](const std::string& p, int64_t in, int64_t mid, int64_t out) {
-        add_matrix(&w, p + "output_net.0.weight", TYPE_F32, mid, in);
-        add_f32(&w, p + "output_net.0.bias", {mid});
+        add_linear(&w, p + "output_net.0.", TYPE_F32, mid, in);
         add_f32(&w, p + "output_net.1.weight", {mid}, 1.0f);
         add_f32(&w, p + "output_net.1.bias", {mid});
-        add_matrix(&w, p + "output_net.3.weight", TYPE_BF16, out, mid);
-        add_f32(&w, p + "output_net.3.bias", {out});
+        add_linear(&w, p + "output_net.3.", TYPE_BF16, out, mid);
     };
-    add_matrix(&w, te + "pos_emb.weight", TYPE_F32, W, POS);
-    add_f32(&w, te + "pos_emb.bias", {W});
-    add_matrix(&w, te + "input_emb.weight", TYPE_F32, TH, W);
-    add_f32(&w, te + "input_emb.bias", {TH});
+    add_linear(&w, te + "pos_emb.", TYPE_F32, W, POS);
+    add_linear(&w, te + "input_emb.", TYPE_F32, TH, W);
     gru(te, TH, TH);
     head(te, 2 * TH, CO, CO);
-    add_matrix(&w, me + "input_emb.weight", TYPE_F32, MH, MVL);
-    add_f32(&w, me + "input_emb.bias", {MH});
+    add_linear(&w, me + "input_emb.", TYPE_F32, MH, MVL);
     gru(me, MH, MH);
     head(me, 2 * MH, MH, CO);
     add_f32(&w, "t2m.glove.vectors", {(int64_t)words.size(), W});
