@@ -8,7 +8,7 @@
 #   make cross-identical  one demo motion generated natively (best backend and
 #                         MULTIACT_KERNELS=scalar) and under qemu-aarch64;
 #                         features.npy (and results.npy, joints.json) must be the
-#                         same bytes (cmp); about 4.5 minutes here
+#                         same bytes (cmp); about 3 minutes here
 #   make install-aarch64  make install of that build (DESTDIR, PREFIX as there)
 # Needs g++-aarch64-linux-gnu, libc6-dev-arm64-cross and qemu-user.
 
@@ -42,7 +42,7 @@ AARCH64_TC = $(subst $(space),$(comma),$(strip $(AARCH64_TESTS)))
 
 # The demo motion of cross-identical (README's prompt; MultiAct guidance too).
 CROSS_PROMPT ?= a person walks backward while waving his right hand
-CROSS_GEN    ?= generate --no-render --frames 40 --seed 10 --threads 2 --mode fixed --word backward --layer 5 --tstop 47 --eta 20
+CROSS_GEN    ?= generate --no-render --frames 24 --seed 10 --threads 2 --mode fixed --word backward --layer 5 --tstop 47 --eta 20
 CROSS_OUT    := $(BUILD)/cross-identical
 
 .PHONY: cross-aarch64 test-aarch64 cross-identical

@@ -50,17 +50,31 @@ $CC -std=c99 -Wall -Wextra -Wpedantic $werror -fsyntax-only header_only.c
 cp header_only.c header_only.cpp
 $CXX -std=c++17 -Wall -Wextra -Wpedantic $werror -fsyntax-only header_only.cpp
 
+# The independent compiles run two at a time (JOBS, default 2): each is one
+# large translation unit.
+JOBS=${JOBS:-2}
+pids=""
+bg() {  # bg LABEL COMMAND...: timed in the background; join waits for all
+    timed "$@" &
+    pids="$pids $!"
+    [ "$(echo $pids | wc -w)" -lt "$JOBS" ] || join
+}
+join() {
+    for p in $pids; do wait "$p" || { echo "FAIL single: a compile failed" >&2; exit 1; }; done
+    pids=""
+}
 # shellcheck disable=SC2086
-timed "implementation, $CXX ${ARCH:-(no -march)}" $CXX $flags $ARCH -c impl.cpp -o impl.o
+bg "implementation, $CXX ${ARCH:-(no -march)}" $CXX $flags $ARCH -c impl.cpp -o impl.o
 # shellcheck disable=SC2086
-timed "implementation, $CXX, x86-64 baseline" $CXX $flags -c impl.cpp -o impl_base.o
+bg "implementation, $CXX, x86-64 baseline" $CXX $flags -c impl.cpp -o impl_base.o
 if command -v clang++ >/dev/null 2>&1; then
     # shellcheck disable=SC2086
-    timed "implementation, clang++ ${ARCH:-} (syntax only)" clang++ $flags $ARCH -fsyntax-only impl.cpp
+    bg "implementation, clang++ ${ARCH:-} (syntax only)" clang++ $flags $ARCH -fsyntax-only impl.cpp
 fi
 # shellcheck disable=SC2086
-timed "print_joints.cpp holding the implementation (syntax)" \
+bg "print_joints.cpp holding the implementation (syntax)" \
     $CXX $flags $ARCH -DMULTIACT_IMPLEMENTATION -fsyntax-only print_joints.cpp
+join
 
 # shellcheck disable=SC2086
 $CXX $flags $ARCH print_joints.cpp impl.o -o print_joints
@@ -82,8 +96,11 @@ cli_src=$(find cli -name '*.cpp' | sort)
 t0=$(date +%s.%N)
 for f in $cli_src; do
     # shellcheck disable=SC2086
-    $CXX $flags $ARCH -I. -c "$f" -o "${f%.cpp}.o"
+    $CXX $flags $ARCH -I. -c "$f" -o "${f%.cpp}.o" &
+    pids="$pids $!"
+    [ "$(echo $pids | wc -w)" -lt "$JOBS" ] || join
 done
+join
 # shellcheck disable=SC2086
 $CXX $flags $ARCH -o multiact $(for f in $cli_src; do echo "${f%.cpp}.o"; done) impl.o
 awk -v a="$t0" -v b="$(date +%s.%N)" -v l="the CLI ($(echo "$cli_src" | wc -l) files)" \
