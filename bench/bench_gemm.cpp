@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <cstdint>
 #include <cstring>
 #include <string>
 #include <vector>
@@ -118,12 +119,18 @@ int main(int argc, char** argv) {
                 W.rows = s.N;
                 W.cols = s.K;
                 W.data = wb.data();
+                // Pre-packed at load, as the models run it (kernels.h linear_pack), when the backend has a form.
+                std::vector<uint8_t> pk(multiact::linear_pack_bytes(W) + 64);
+                void* pkd = reinterpret_cast<void*>((reinterpret_cast<uintptr_t>(pk.data()) + 63) & ~(uintptr_t)63);
+                if (pk.size() > 64) multiact::linear_pack(W, pkd);
+                for (int packed = 0; packed < (pk.size() > 64 ? 2 : 1); packed++)
                 for (int64_t M : Ms) {
                     std::vector<uint8_t> scratch(multiact::linear_scratch_bytes(W, M) + 1);
                     std::vector<double> ms;
                     for (int r = 0; r < reps + 3; r++) {
                         auto t0 = std::chrono::steady_clock::now();
-                        multiact::linear(p, W, bias.data(), x.data(), s.K, M, y.data(), s.N, scratch.data());
+                        multiact::linear_packed(p, W, packed ? pkd : nullptr, bias.data(), x.data(), s.K, M, y.data(),
+                                                s.N, scratch.data());
                         auto t1 = std::chrono::steady_clock::now();
                         if (r >= 3) ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
                     }
@@ -132,9 +139,9 @@ int main(int argc, char** argv) {
                     const double gflops = 2.0 * (double)M * (double)s.K * (double)s.N / (med * 1e6);
                     std::printf("{\"bench\":\"gemm\",\"impl\":\"multiact\",\"type\":\"%s\",\"M\":%lld,\"K\":%lld,"
                                 "\"N\":%lld,\"threads\":%d,\"ms\":%.4f,\"ms_min\":%.4f,\"gflops\":%.2f,"
-                                "\"note\":\"kernels %s\"}\n",
+                                "\"note\":\"kernels %s%s\"}\n",
                                 tn.c_str(), (long long)M, (long long)s.K, (long long)s.N, nt, med, ms[0], gflops,
-                                multiact_kernel_name());
+                                multiact_kernel_name(), packed ? ", weights packed at load" : "");
                     std::fflush(stdout);
                 }
             }

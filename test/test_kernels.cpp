@@ -315,6 +315,55 @@ TEST_CASE("linear: real layer shapes match the scalar oracle and are thread-coun
     for (auto* p : pools) multiact::pool_free(p);
 }
 
+TEST_CASE("linear_packed: weights packed at load give the scalar oracle's bits, any thread count, any backend") {
+    struct shape { int64_t M, K, N; };
+    const shape shapes[] = {{240, 512, 1536}, {37, 1024, 263}, {7, 64, 40}, {1, 512, 16}};
+    multiact_error err{};
+    multiact::pool* p2 = multiact::pool_create(2, &err);
+    multiact::pool* p3 = multiact::pool_create(3, &err);
+    REQUIRE((p2 && p3));
+    const multiact::isa::backend& keep = multiact::isa::active();
+    for (const multiact::isa::backend* kt : tables()) {
+        multiact::isa::force_backend(*kt);
+        INFO("backend ", kt->name);
+        for (multiact::type t : kAllTypes) {
+            for (const shape& s : shapes) {
+                INFO("type ", multiact::type_name(t), " M ", s.M, " K ", s.K, " N ", s.N);
+                auto x = rand_vec((size_t)(s.M * s.K), (uint64_t)(s.K + 7 * s.N));
+                auto Wm = rand_vec((size_t)(s.N * s.K), (uint64_t)(s.K + s.N), 0.05f);
+                auto bias = rand_vec((size_t)s.N, 9);
+                test_weight tw = make_weight(t, s.N, s.K, Wm);
+                const size_t pb = multiact::linear_pack_bytes(tw.w);
+                // Only Q8_0 on a backend with a packed layout has one (the others run linear).
+                if (t != multiact::TYPE_Q8_0 || !kt->q8_pack_bytes) CHECK(pb == 0);
+                std::vector<uint8_t> store(pb + 64);
+                void* pk = store.data() + (64 - reinterpret_cast<uintptr_t>(store.data()) % 64) % 64;
+                if (pb) multiact::linear_pack(tw.w, pk);
+                std::vector<uint8_t> scratch(multiact::linear_scratch_bytes(tw.w, s.M) + 1);
+                std::vector<float> ref((size_t)(s.M * s.N), -7.0f), y;
+                multiact::linear_scalar(tw.w, bias.data(), x.data(), s.K, s.M, ref.data(), s.N, scratch.data());
+                for (multiact::pool* p : {(multiact::pool*)nullptr, p2, p3}) {
+                    y.assign(ref.size(), -7.0f);
+                    multiact::linear_packed(p, tw.w, pb ? pk : nullptr, bias.data(), x.data(), s.K, s.M, y.data(), s.N,
+                                            scratch.data());
+                    CHECK(same_bits(ref.data(), y.data(), ref.size()));
+                }
+                if (pb) {
+                    // Data packed by another backend is never read as this one's: linear runs instead.
+                    multiact::isa::force_backend(multiact::isa::be_scalar);
+                    y.assign(ref.size(), -7.0f);
+                    multiact::linear_packed(p2, tw.w, pk, bias.data(), x.data(), s.K, s.M, y.data(), s.N, scratch.data());
+                    CHECK(same_bits(ref.data(), y.data(), ref.size()));
+                    multiact::isa::force_backend(*kt);
+                }
+            }
+        }
+    }
+    multiact::isa::force_backend(keep);
+    multiact::pool_free(p2);
+    multiact::pool_free(p3);
+}
+
 TEST_CASE("gemm_nt / gemm_nn: scalar vs double reference, SIMD vs scalar bit for bit, any thread count") {
     struct shape { int64_t M, N, K; };
     // the last two are big enough to be split across threads (by columns, then by rows)

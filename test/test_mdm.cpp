@@ -3,11 +3,16 @@
 // on the same container weights and the same text states (fixtures of gen_mdm.py).
 #include <doctest/doctest.h>
 
+#include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <vector>
 
 #include "core/arena.h"
 #include "io/mact.h"
+#include "cpu/kernels.h"
+#include "cpu/ops.h"
+#include "model/attention.h"
 #include "model/mdm.h"
 #include "core/pool.h"
 #include "test_util.h"
@@ -166,4 +171,88 @@ TEST_CASE("mdm: load rejects a container whose metadata and tensors disagree") {
     // The small twin read with the wrong prefix has no MDM metadata at all.
     CHECK(multiact::mdm_load(f, "bert.", &m, &err) == MULTIACT_ERR_MODEL);
     CHECK(std::string(err.message).find("bert.latent_dim") != std::string::npos);
+}
+
+// The exact skips of mdm.h against the full computation they replace, layer by
+// layer on the small twin: (1) keys/values of the memory E + te projected in
+// full vs the per-prompt K_txt/V_txt plus W_v te; (2) the unconditional branch
+// (text states zero: every memory row is embed_text.bias + te) through the
+// whole attention vs the one vector out_proj(uncond_v + W_v te).
+TEST_CASE("mdm: the per-prompt keys/values and the constant unconditional cross-attention equal the full computation") {
+    multiact::mact_file f;
+    multiact_error err{};
+    REQUIRE(f.open(fixture("mdm/small_f32.mact").c_str(), true, true, &err) == MULTIACT_OK);
+    multiact::mdm_model m;
+    REQUIRE_MESSAGE(multiact::mdm_load(f, "mdm.", &m, &err) == MULTIACT_OK, err.message);
+    const multiact::mdm_hparams& hp = m.hp;
+    multiact_test::npy Hn = must_load_npy(fixture("mdm/fwd_H_" + std::to_string(hp.text_dim) + ".npy"));
+    multiact_test::npy pad = must_load_npy(fixture("mdm/fwd_pad.npy"));
+    const int B = (int)Hn.shape[0], N = (int)Hn.shape[1], T = 17;
+    const int64_t D = hp.latent_dim, hd = D / hp.n_heads, BN = (int64_t)B * N, BT = (int64_t)B * T;
+    std::vector<float> Hv = Hn.f32();
+    std::vector<uint8_t> padv(pad.bytes.begin(), pad.bytes.end());
+
+    multiact::arena keep, scratch;
+    REQUIRE(multiact::arena_init(&keep, multiact::mdm_text_bytes(hp, B, N) + 64, &err) == MULTIACT_OK);
+    REQUIRE(multiact::arena_init(&scratch, multiact::mdm_text_scratch_bytes(hp, B, N) + (1 << 20), &err) == MULTIACT_OK);
+    multiact::mdm_text text;
+    REQUIRE(multiact::mdm_encode_text(m, nullptr, &keep, &scratch, Hv.data(), padv.data(), B, N, &text, &err) == MULTIACT_OK);
+    std::vector<float> te((size_t)D);
+    REQUIRE(multiact::mdm_timestep_embedding(m, nullptr, &scratch, 37, te.data(), &err) == MULTIACT_OK);
+
+    std::vector<uint8_t> ks(1 << 20);
+    std::vector<float> E((size_t)(BN * D)), memc((size_t)(BN * D)), memu((size_t)(BN * D)), kv((size_t)(BN * 2 * D));
+    multiact::linear(nullptr, m.embed_text, m.embed_text_b, Hv.data(), hp.text_dim, BN, E.data(), D, ks.data());
+    for (int64_t r = 0; r < BN; r++)
+        for (int64_t i = 0; i < D; i++) {
+            memc[(size_t)(r * D + i)] = E[(size_t)(r * D + i)] + te[(size_t)i];
+            memu[(size_t)(r * D + i)] = m.embed_text_b[i] + te[(size_t)i];
+        }
+    std::vector<float> hq((size_t)(BT * D)), q((size_t)(BT * D)), o((size_t)(BT * D)), full((size_t)(BT * D)),
+        fast((size_t)(BT * D)), vte((size_t)D), urow((size_t)(2 * D)), scores((size_t)(T * N));
+    for (size_t i = 0; i < hq.size(); i++) hq[i] = std::sin(0.37f * (float)i) * 1.5f;
+
+    auto attend = [&](const float* K, const float* V, float* out) {
+        multiact::attention_args a;
+        a.n_seq = B; a.heads = hp.n_heads; a.head_dim = hd; a.Tq = T; a.Tk = N;
+        a.q = q.data(); a.ldq = D; a.q_seq = T * D;
+        a.k = K; a.ldk = 2 * D; a.k_seq = N * 2 * D;
+        a.v = V; a.ldv = 2 * D; a.v_seq = N * 2 * D;
+        a.o = out; a.ldo = D; a.o_seq = T * D;
+        a.mask = padv.data(); a.mask_seq = N;
+        a.scores = scores.data(); a.n_slots = 1; a.slot_floats = T * N; a.scale = 1.0f / std::sqrt((float)hd);
+        multiact::attention(nullptr, a);
+    };
+    auto rel = [&](const std::vector<float>& a, const std::vector<float>& b, size_t n) {
+        return max_abs_diff(a.data(), b.data(), n) / multiact_test::max_abs(a.data(), n);
+    };
+    double worst_c = 0, worst_u = 0;
+    for (int l = 0; l < hp.n_layers; l++) {
+        const multiact::mdm_layer& L = m.layers[l];
+        multiact::linear(nullptr, L.ca_q, L.ca_q_b, hq.data(), D, BT, q.data(), D, ks.data());
+        multiact::linear(nullptr, L.ca_v, nullptr, te.data(), D, 1, vte.data(), D, ks.data());
+        // (1) conditional: full memory vs the per-prompt part + W_v te
+        multiact::linear(nullptr, L.ca_kv, L.ca_kv_b, memc.data(), D, BN, kv.data(), 2 * D, ks.data());
+        attend(kv.data(), kv.data() + D, o.data());
+        multiact::linear(nullptr, L.ca_out, L.ca_out_b, o.data(), D, BT, full.data(), D, ks.data());
+        attend(text.kv[l], text.kv[l] + D, o.data());
+        multiact::add_row_broadcast(o.data(), BT, D, vte.data());
+        multiact::linear(nullptr, L.ca_out, L.ca_out_b, o.data(), D, BT, fast.data(), D, ks.data());
+        const double ec = rel(full, fast, full.size());
+        // (2) unconditional: the whole attention over identical rows vs one vector
+        multiact::linear(nullptr, L.ca_kv, L.ca_kv_b, memu.data(), D, BN, kv.data(), 2 * D, ks.data());
+        attend(kv.data(), kv.data() + D, o.data());
+        multiact::linear(nullptr, L.ca_out, L.ca_out_b, o.data(), D, BT, full.data(), D, ks.data());
+        for (int64_t i = 0; i < D; i++) urow[(size_t)i] = m.uncond_v[(size_t)(l * D + i)] + vte[(size_t)i];
+        multiact::linear(nullptr, L.ca_out, L.ca_out_b, urow.data(), D, 1, urow.data() + D, D, ks.data());
+        for (int64_t r = 0; r < BT; r++) std::memcpy(&fast[(size_t)(r * D)], urow.data() + D, (size_t)D * sizeof(float));
+        const double eu = rel(full, fast, full.size());
+        CHECK(ec <= 1e-6);
+        CHECK(eu <= 1e-6);
+        worst_c = std::fmax(worst_c, ec);
+        worst_u = std::fmax(worst_u, eu);
+    }
+    std::printf("[mdm] exact skips vs full cross-attention: cond rel %.3g, uncond rel %.3g\n", worst_c, worst_u);
+    multiact::arena_free(&keep);
+    multiact::arena_free(&scratch);
 }

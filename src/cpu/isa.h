@@ -93,6 +93,14 @@ struct backend {
     // acc[t][j] = sum_{k < nk} sum_{i < cc} Wp[(k * cc + i) * CONV_OB + j] * xr[t * nk + k][i]
     // for t < nt (1..CONV_TB), j < CONV_OB; each lane sums in the order k, then i.
     void (*conv_tile)(const float* Wp, int64_t nk, int64_t cc, const float* const* xr, int nt, float* acc);
+    // ---- optional: Q8_0 weights pre-packed once (at load) into this backend's
+    // panel layout; null when the backend reads block_q8_0 rows directly.
+    // q8_pack_bytes: 0 = no packed form for this shape. linear_q8_packed takes
+    // n0 a multiple of 16 and gives the bits of linear_q8.
+    size_t (*q8_pack_bytes)(int64_t rows, int64_t cols);
+    void (*q8_pack)(const weight& W, void* dst);
+    void (*linear_q8_packed)(const weight& W, const void* packed, const float* bias, const void* xq, int64_t M,
+                             float* y, int64_t ldy, int64_t n0, int64_t n1);
 };
 
 // What this CPU (and its OS) can run; detected once.

@@ -182,6 +182,9 @@ const backend be_avx2 = {
     vec::gelu_row<V>,
     vec::silu_row<V>,
     vec::conv_tile<V>,
+    nullptr,
+    nullptr,
+    nullptr,
 };
 
 }  // namespace isa

@@ -92,39 +92,39 @@ void q8u_prepare(const float* x, int64_t ldx, int64_t K, int64_t m0, int64_t m1,
 // ---------------------------------------------------------------- Q8_0 x Q8_0 with VPDPBUSD
 // Activations are q + 128 as u8 (q8u_layout); the int32 accumulator of each
 // block starts at -128 * sum(w) so it ends at the exact signed dot product.
-// Packed weight block for 16 * QV rows: qs as [8 groups][rows][4 bytes], then
-// f32 scales [rows], then int32 corrections [rows].
+// Packed weights, per group of 16 rows and per block of 32 k (QG bytes): qs as
+// [8 k-quads][16 rows][4 bytes], then f32 scales [16], then int32 corrections
+// [16]. A whole matrix packs once (q8_pack, at load) as [row group][block];
+// unpacked weights are packed per call, a chunk of QKB blocks at a time.
 #define MULTIACT_VNNI __attribute__((target("avx512vnni")))
 
 // Tile shapes measured on the target (Zen-class AVX-512): 2 x 6 beat 3 x 4, 4 x 3, 1 x 12, 2 x 8.
-constexpr int QV = 2;                        // vectors (16 weight rows each) per panel
+constexpr int QV = 2;                        // row groups (16 weight rows each) per panel
 constexpr int QROWS = 16 * QV;
 constexpr int QMR = 6;                       // activation rows per tile
-constexpr int QBLK = QV * (512 + 64 + 64);   // packed bytes per block
-constexpr int QKB = 16;                      // blocks per packed chunk (20 KiB)
+constexpr int QG = 512 + 64 + 64;            // packed bytes per (group, block)
+constexpr int QKB = 16;                      // blocks per chunk of the per-call packing
 
-MULTIACT_VNNI void pack_q8_panel(const uint8_t* W, int64_t rs, int64_t n, int64_t nv, int64_t b0, int64_t nbc,
-                           uint8_t* panel) {
+// Blocks [b0, b0 + nbc) of rows [n, n + nv) (nv <= 16; missing rows are zero) into dst[b * QG].
+MULTIACT_VNNI void pack_q8_group(const uint8_t* W, int64_t rs, int64_t n, int64_t nv, int64_t b0, int64_t nbc,
+                                 uint8_t* dst) {
     const __m512i idx = _mm512_mullo_epi32(_mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15),
                                            _mm512_set1_epi32((int)rs));
     const __m512i ones = _mm512_set1_epi8(1), zero = _mm512_setzero_si512();
-    #pragma GCC unroll 16
-    for (int v = 0; v < QV; v++) {
-        const __mmask16 rm = tail_mask(nv - 16 * v);
-        for (int64_t b = 0; b < nbc; b++) {
-            uint8_t* pb = panel + b * QBLK;
-            const uint8_t* base = W + (n + 16 * v) * rs + (b0 + b) * (int64_t)sizeof(block_q8_0);
-            __m512i s = zero;
-            #pragma GCC unroll 16
-            for (int g = 0; g < 8; g++) {
-                const __m512i wg = _mm512_mask_i32gather_epi32(zero, rm, idx, base + 2 + 4 * g, 1);
-                _mm512_store_si512(reinterpret_cast<__m512i*>(pb + (g * QV + v) * 64), wg);
-                s = _mm512_dpbusd_epi32(s, ones, wg);
-            }
-            const __m512i dh = _mm512_mask_i32gather_epi32(zero, rm, idx, base, 1);
-            _mm512_store_ps(reinterpret_cast<float*>(pb + QV * 512 + v * 64), _mm512_cvtph_ps(_mm512_cvtepi32_epi16(dh)));
-            _mm512_store_si512(reinterpret_cast<__m512i*>(pb + QV * 576 + v * 64), _mm512_sub_epi32(zero, _mm512_slli_epi32(s, 7)));
+    const __mmask16 rm = tail_mask(nv);
+    for (int64_t b = 0; b < nbc; b++) {
+        uint8_t* pb = dst + b * QG;
+        const uint8_t* base = W + n * rs + (b0 + b) * (int64_t)sizeof(block_q8_0);
+        __m512i s = zero;
+        #pragma GCC unroll 16
+        for (int g = 0; g < 8; g++) {
+            const __m512i wg = _mm512_mask_i32gather_epi32(zero, rm, idx, base + 2 + 4 * g, 1);
+            _mm512_store_si512(reinterpret_cast<__m512i*>(pb + g * 64), wg);
+            s = _mm512_dpbusd_epi32(s, ones, wg);
         }
+        const __m512i dh = _mm512_mask_i32gather_epi32(zero, rm, idx, base, 1);
+        _mm512_store_ps(reinterpret_cast<float*>(pb + 512), _mm512_cvtph_ps(_mm512_cvtepi32_epi16(dh)));
+        _mm512_store_si512(reinterpret_cast<__m512i*>(pb + 576), _mm512_sub_epi32(zero, _mm512_slli_epi32(s, 7)));
     }
 }
 
@@ -134,10 +134,12 @@ MULTIACT_INLINE int32_t load_i32(const uint8_t* p) {
     return v;
 }
 
-// y[0:R, 0:nv] over blocks [b0, b0 + nbc) of activation rows xq (q bytes) / xd (scales), rows xs bytes apart.
+// y[0:R, 0:nv] over nbc blocks of activation rows xq (q bytes) / xd (scales), rows xs bytes apart;
+// pw[v]: the packed blocks of row group v.
 template <int R>
-MULTIACT_VNNI MULTIACT_INLINE void q8_tile(int64_t nbc, const uint8_t* panel, const uint8_t* xq, const float* xd, int64_t xs,
-                               float* y, int64_t ldy, int64_t nv, bool first, bool last, const float* bias) {
+MULTIACT_VNNI MULTIACT_INLINE void q8_tile(int64_t nbc, const uint8_t* const* pw, const uint8_t* xq, const float* xd,
+                                           int64_t xs, float* y, int64_t ldy, int64_t nv, bool first, bool last,
+                                           const float* bias) {
     __mmask16 cm[QV];
     #pragma GCC unroll 16
     for (int v = 0; v < QV; v++) cm[v] = tail_mask(nv - 16 * v);
@@ -148,11 +150,13 @@ MULTIACT_VNNI MULTIACT_INLINE void q8_tile(int64_t nbc, const uint8_t* panel, co
         for (int v = 0; v < QV; v++)
             facc[r][v] = first ? _mm512_setzero_ps() : _mm512_maskz_loadu_ps(cm[v], y + r * ldy + 16 * v);
     for (int64_t b = 0; b < nbc; b++) {
-        const uint8_t* pb = panel + b * QBLK;
+        const uint8_t* pb[QV];
+        #pragma GCC unroll 16
+        for (int v = 0; v < QV; v++) pb[v] = pw[v] + b * QG;
         __m512i iacc[R][QV];
         #pragma GCC unroll 16
         for (int v = 0; v < QV; v++) {
-            const __m512i c = _mm512_load_si512(reinterpret_cast<const __m512i*>(pb + QV * 576 + v * 64));
+            const __m512i c = _mm512_load_si512(reinterpret_cast<const __m512i*>(pb[v] + 576));
             #pragma GCC unroll 16
             for (int r = 0; r < R; r++) iacc[r][v] = c;
         }
@@ -160,7 +164,7 @@ MULTIACT_VNNI MULTIACT_INLINE void q8_tile(int64_t nbc, const uint8_t* panel, co
         for (int g = 0; g < 8; g++) {
             __m512i w[QV];
             #pragma GCC unroll 16
-            for (int v = 0; v < QV; v++) w[v] = _mm512_load_si512(reinterpret_cast<const __m512i*>(pb + (g * QV + v) * 64));
+            for (int v = 0; v < QV; v++) w[v] = _mm512_load_si512(reinterpret_cast<const __m512i*>(pb[v] + g * 64));
             #pragma GCC unroll 16
             for (int r = 0; r < R; r++) {
                 const __m512i xb = _mm512_set1_epi32(load_i32(xq + r * xs + b * QK8_0 + 4 * g));
@@ -173,7 +177,7 @@ MULTIACT_VNNI MULTIACT_INLINE void q8_tile(int64_t nbc, const uint8_t* panel, co
             const __m512 dx = _mm512_set1_ps(*reinterpret_cast<const float*>(reinterpret_cast<const uint8_t*>(xd + b) + r * xs));
             #pragma GCC unroll 16
             for (int v = 0; v < QV; v++) {
-                const __m512 sc = _mm512_mul_ps(dx, _mm512_load_ps(reinterpret_cast<const float*>(pb + QV * 512 + v * 64)));
+                const __m512 sc = _mm512_mul_ps(dx, _mm512_load_ps(reinterpret_cast<const float*>(pb[v] + 512)));
                 facc[r][v] = _mm512_fmadd_ps(_mm512_cvtepi32_ps(iacc[r][v]), sc, facc[r][v]);
             }
         }
@@ -190,13 +194,28 @@ MULTIACT_VNNI MULTIACT_INLINE void q8_tile(int64_t nbc, const uint8_t* panel, co
 }
 
 template <int R>
-MULTIACT_VNNI MULTIACT_INLINE void q8_tail(int64_t rows, int64_t nbc, const uint8_t* panel, const uint8_t* xq, const float* xd,
-                               int64_t xs, float* y, int64_t ldy, int64_t nv, bool first, bool last, const float* bias) {
+MULTIACT_VNNI MULTIACT_INLINE void q8_tail(int64_t rows, int64_t nbc, const uint8_t* const* pw, const uint8_t* xq,
+                                           const float* xd, int64_t xs, float* y, int64_t ldy, int64_t nv, bool first,
+                                           bool last, const float* bias) {
     if (rows == R) {
-        q8_tile<R>(nbc, panel, xq, xd, xs, y, ldy, nv, first, last, bias);
+        q8_tile<R>(nbc, pw, xq, xd, xs, y, ldy, nv, first, last, bias);
     } else if constexpr (R > 1) {
-        q8_tail<R - 1>(rows, nbc, panel, xq, xd, xs, y, ldy, nv, first, last, bias);
+        q8_tail<R - 1>(rows, nbc, pw, xq, xd, xs, y, ldy, nv, first, last, bias);
     }
+}
+
+// Activation rows [m0, m1) against one panel (blocks [b0, b0 + nbc)) of output columns [n, n + nv).
+MULTIACT_VNNI void q8_panel_rows(const q8u_layout& L, const void* xqv, int64_t m0, int64_t m1,
+                                 const uint8_t* const* pw, int64_t b0, int64_t nbc, float* y, int64_t ldy, int64_t n,
+                                 int64_t nv, bool first, bool last, const float* bias) {
+    const float* bn = bias ? bias + n : nullptr;
+    int64_t m = m0;
+    for (; m + QMR <= m1; m += QMR)
+        q8_tile<QMR>(nbc, pw, L.q(xqv, m) + b0 * QK8_0, L.d(xqv, m) + b0, L.row_stride, y + m * ldy + n, ldy, nv,
+                     first, last, bn);
+    if (m < m1)
+        q8_tail<QMR - 1>(m1 - m, nbc, pw, L.q(xqv, m) + b0 * QK8_0, L.d(xqv, m) + b0, L.row_stride, y + m * ldy + n,
+                         ldy, nv, first, last, bn);
 }
 
 // The canonical rule on the q8u layout, one output at a time (rows too wide for the gathers).
@@ -218,35 +237,72 @@ void linear_q8u_plain(const weight& W, const float* bias, const void* xqv, int64
         }
 }
 
+constexpr int64_t kMaxGatherRow = 1 << 26;  // gather offsets are int32
+
 MULTIACT_VNNI void linear_q8_vnni(const weight& W, const float* bias, const void* xqv, int64_t M, float* y, int64_t ldy,
-                            int64_t n0, int64_t n1) {
+                                  int64_t n0, int64_t n1) {
     const int64_t rs = row_bytes(TYPE_Q8_0, W.cols);
-    if (rs > (1 << 26)) {  // gather offsets are int32
+    if (rs > kMaxGatherRow) {
         linear_q8u_plain(W, bias, xqv, M, y, ldy, n0, n1);
         return;
     }
     const q8u_layout L(W.cols);
     const uint8_t* w = static_cast<const uint8_t*>(W.data);
-    alignas(64) uint8_t panel[QKB * QBLK];
+    alignas(64) uint8_t panel[QV][QKB * QG];
+    const uint8_t* pw[QV];
+    for (int v = 0; v < QV; v++) pw[v] = panel[v];
     for (int64_t n = n0; n < n1; n += QROWS) {
         const int64_t nv = n1 - n < QROWS ? n1 - n : QROWS;
         for (int64_t b0 = 0;; b0 += QKB) {
             const int64_t nbc = L.nb - b0 < QKB ? L.nb - b0 : QKB;
-            pack_q8_panel(w, rs, n, nv, b0, nbc, panel);
-            const bool first = b0 == 0, last = b0 + nbc >= L.nb;
-            const float* bn = bias ? bias + n : nullptr;
-            int64_t m = 0;
-            for (; m + QMR <= M; m += QMR)
-                q8_tile<QMR>(nbc, panel, L.q(xqv, m) + b0 * QK8_0, L.d(xqv, m) + b0, L.row_stride, y + m * ldy + n, ldy,
-                             nv, first, last, bn);
-            if (m < M)
-                q8_tail<QMR - 1>(M - m, nbc, panel, L.q(xqv, m) + b0 * QK8_0, L.d(xqv, m) + b0, L.row_stride,
-                                 y + m * ldy + n, ldy, nv, first, last, bn);
+            for (int v = 0; v < QV; v++) pack_q8_group(w, rs, n + 16 * v, nv - 16 * v, b0, nbc, panel[v]);
+            const bool last = b0 + nbc >= L.nb;
+            q8_panel_rows(L, xqv, 0, M, pw, b0, nbc, y, ldy, n, nv, b0 == 0, last, bias);
             if (last) break;
         }
     }
 }
 
+size_t q8_pack_bytes_vnni(int64_t rows, int64_t cols) {
+    if (rows <= 0 || cols <= 0 || cols % QK8_0 || row_bytes(TYPE_Q8_0, cols) > kMaxGatherRow) return 0;
+    return (size_t)(((rows + 15) / 16) * (cols / QK8_0) * QG);
+}
+
+MULTIACT_VNNI void q8_pack_vnni(const weight& W, void* dst) {
+    const int64_t rs = row_bytes(TYPE_Q8_0, W.cols), nb = W.cols / QK8_0;
+    for (int64_t j = 0; j * 16 < W.rows; j++)
+        pack_q8_group(static_cast<const uint8_t*>(W.data), rs, 16 * j, W.rows - 16 * j, 0, nb,
+                      static_cast<uint8_t*>(dst) + j * nb * QG);
+}
+
+// Same bits as linear_q8_vnni: each output column sums its blocks in order (chunks of
+// QKB blocks pass partial sums through y exactly). Rows go in bands of QMB so that a
+// band's activations stay in L1 while the pre-packed panels stream from L2
+// (measured: 30 % more MAC/cycle at M = 240 than all rows per panel).
+constexpr int64_t QMB = 4 * QMR;
+
+MULTIACT_VNNI void linear_q8_packed_vnni(const weight& W, const void* packed, const float* bias, const void* xqv,
+                                         int64_t M, float* y, int64_t ldy, int64_t n0, int64_t n1) {
+    const q8u_layout L(W.cols);
+    const uint8_t* base = static_cast<const uint8_t*>(packed);
+    for (int64_t m0 = 0; m0 < M; m0 += QMB) {
+        const int64_t m1 = M - m0 < QMB ? M : m0 + QMB;
+        for (int64_t n = n0; n < n1; n += QROWS) {
+            const int64_t nv = n1 - n < QROWS ? n1 - n : QROWS;
+            for (int64_t b0 = 0;; b0 += QKB) {
+                const int64_t nbc = L.nb - b0 < QKB ? L.nb - b0 : QKB;
+                const uint8_t* pw[QV];
+                for (int v = 0; v < QV; v++) {
+                    const int64_t j = n / 16 + (nv > 16 * v ? v : 0);  // a missing group reads group 0 (masked)
+                    pw[v] = base + (j * L.nb + b0) * QG;
+                }
+                const bool last = b0 + nbc >= L.nb;
+                q8_panel_rows(L, xqv, m0, m1, pw, b0, nbc, y, ldy, n, nv, b0 == 0, last, bias);
+                if (last) break;
+            }
+        }
+    }
+}
 
 using V = vec::avx512;
 // Measured: 6 x 64 with k chunks of 128 (32 KiB panel) is at least as fast as 8 x 48, 12 x 32, k = 256.
@@ -270,6 +326,9 @@ const backend be_avx512 = {
     vec::gelu_row<V>,
     vec::silu_row<V>,
     vec::conv_tile<V>,
+    nullptr,
+    nullptr,
+    nullptr,
 };
 
 const backend be_avx512_vnni = {
@@ -288,6 +347,9 @@ const backend be_avx512_vnni = {
     vec::gelu_row<V>,
     vec::silu_row<V>,
     vec::conv_tile<V>,
+    q8_pack_bytes_vnni,
+    q8_pack_vnni,
+    linear_q8_packed_vnni,
 };
 
 }  // namespace isa

@@ -111,6 +111,9 @@ const backend be_neon = {
     vec::gelu_row<V>,
     vec::silu_row<V>,
     vec::conv_tile<V>,
+    nullptr,
+    nullptr,
+    nullptr,
 };
 
 }  // namespace isa

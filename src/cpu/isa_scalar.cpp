@@ -202,6 +202,7 @@ const backend be_scalar = {
     "scalar",           linear_fp_scalar,      q8_x_bytes_scalar, q8_prepare_scalar, linear_q8_scalar,
     gemm_nt_rect_scalar, gemm_nn_rect_scalar,  dot_f32_scalar,    dot_q8_0_scalar,   quantize_row_q8_0_ref,
     softmax_row_scalar, layer_norm_row_scalar, gelu_row_scalar,   silu_row_scalar,   conv_tile_scalar,
+    nullptr, nullptr, nullptr,
 };
 
 }  // namespace isa

@@ -1,6 +1,7 @@
 // kernels.cpp — the public matrix entry points: threading over the active
 // backend's kernels (isa.h), and the scalar oracle entries.
 #include <cmath>
+#include <cstring>
 
 #include "cpu/isa.h"
 #include "cpu/kernels.h"
@@ -61,6 +62,48 @@ void linear(pool* p, const weight& W, const float* bias, const float* x, int64_t
         int64_t b, e;
         split_range(W.rows, ith, nth, &b, &e, kColAlign);
         if (b < e) kt.linear_fp(W, bias, x, ldx, M, y, ldy, b, e);
+    };
+    pool_for(p, run);
+}
+
+// Packed data: a 64-byte header naming the backend that packed it, then its layout.
+constexpr size_t kPackHeader = 64;
+
+size_t linear_pack_bytes(const weight& W) {
+    const isa::backend& kt = active();
+    if (W.typ != TYPE_Q8_0 || !kt.q8_pack_bytes) return 0;
+    const size_t b = kt.q8_pack_bytes(W.rows, W.cols);
+    return b ? b + kPackHeader : 0;
+}
+
+void linear_pack(const weight& W, void* dst) {
+    const isa::backend* kt = &active();
+    std::memcpy(dst, &kt, sizeof kt);
+    kt->q8_pack(W, static_cast<uint8_t*>(dst) + kPackHeader);
+}
+
+void linear_packed(pool* p, const weight& W, const void* packed, const float* bias, const float* x, int64_t ldx,
+                   int64_t M, float* y, int64_t ldy, void* scratch) {
+    const isa::backend& kt = active();
+    const isa::backend* owner = nullptr;
+    if (packed) std::memcpy(&owner, packed, sizeof owner);
+    if (owner != &kt || W.typ != TYPE_Q8_0 || !scratch || M <= 0 || W.rows <= 0) {
+        linear(p, W, bias, x, ldx, M, y, ldy, scratch);
+        return;
+    }
+    const uint8_t* pk = static_cast<const uint8_t*>(packed) + kPackHeader;
+    p = worth_threads(p, M, W.rows, W.cols);
+    void* xq = align64(scratch);
+    auto prep = [&](int ith, int nth) {
+        int64_t b, e;
+        split_range(M, ith, nth, &b, &e);
+        if (b < e) kt.q8_prepare(x, ldx, W.cols, b, e, M, xq);
+    };
+    pool_for(p, prep);
+    auto run = [&](int ith, int nth) {
+        int64_t b, e;
+        split_range(W.rows, ith, nth, &b, &e, kColAlign);
+        if (b < e) kt.linear_q8_packed(W, pk, bias, xq, M, y, ldy, b, e);
     };
     pool_for(p, run);
 }

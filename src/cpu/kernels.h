@@ -18,6 +18,14 @@ namespace multiact {
 size_t linear_scratch_bytes(const weight& W, int64_t M);
 void   linear(pool* p, const weight& W, const float* bias, const float* x, int64_t ldx, int64_t M, float* y,
               int64_t ldy, void* scratch);
+// Weights pre-packed once (at load) into the active backend's layout (Q8_0 on
+// avx512-vnni; other types and backends have no packed form: bytes = 0).
+// linear_packed gives the bits of linear; with packed == null, or data packed
+// by a backend that is no longer the active one, it is linear.
+size_t linear_pack_bytes(const weight& W);
+void   linear_pack(const weight& W, void* dst);  // dst: linear_pack_bytes(W) bytes, 64-byte aligned
+void   linear_packed(pool* p, const weight& W, const void* packed, const float* bias, const float* x, int64_t ldx,
+                     int64_t M, float* y, int64_t ldy, void* scratch);
 // Same, no threads, scalar oracle.
 void   linear_scalar(const weight& W, const float* bias, const float* x, int64_t ldx, int64_t M, float* y,
                      int64_t ldy, void* scratch);

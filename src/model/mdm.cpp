@@ -149,6 +149,35 @@ multiact_status mdm_load(const mact_file& f, const char* prefix, mdm_model* m, m
         L.ca_v_b = ca_in_b + 2 * D;
     }
 
+    // Pre-packed copies of the step loop's matrices (kernels.h linear_pack).
+    {
+        struct job { const weight* w; const void** dst; };
+        std::vector<job> jobs;
+        for (int l = 0; l < hp.n_layers; l++) {
+            mdm_layer& L = m->layers[l];
+            jobs.push_back({&L.sa_qkv, &L.pk_sa_qkv});
+            jobs.push_back({&L.sa_out, &L.pk_sa_out});
+            jobs.push_back({&L.ca_q, &L.pk_ca_q});
+            jobs.push_back({&L.ca_out, &L.pk_ca_out});
+            jobs.push_back({&L.lin1, &L.pk_lin1});
+            jobs.push_back({&L.lin2, &L.pk_lin2});
+        }
+        jobs.push_back({&m->output, &m->pk_output});
+        size_t total = 0;
+        for (const job& j : jobs) total += (linear_pack_bytes(*j.w) + 63) / 64 * 64;
+        if (total) {
+            m->packed.resize(total + 64);
+            uint8_t* at = reinterpret_cast<uint8_t*>((reinterpret_cast<uintptr_t>(m->packed.data()) + 63) & ~(uintptr_t)63);
+            for (const job& j : jobs) {
+                const size_t b = linear_pack_bytes(*j.w);
+                if (!b) continue;
+                linear_pack(*j.w, at);
+                *j.dst = at;
+                at += (b + 63) / 64 * 64;
+            }
+        }
+    }
+
     // Model constants of the unconditional branch: W_v b_text + b_v per layer.
     m->uncond_v.assign((size_t)(hp.n_layers * D), 0.0f);
     std::vector<uint8_t> scratch(linear_scratch_bound(hp, 1) + 64);
@@ -292,7 +321,7 @@ multiact_status mdm_denoise(const mdm_model& m, pool* p, arena* scratch, const m
         const mdm_layer& L = m.layers[l];
         // Self-attention. In layer 0 both branches have the same input: compute it once.
         const int64_t Rs = (l == 0) ? BT : R, nseq = (l == 0) ? B : nb * B;
-        linear(p, L.sa_qkv, L.sa_qkv_b, h, D, Rs, qkv, 3 * D, ks);
+        linear_packed(p, L.sa_qkv, L.pk_sa_qkv, L.sa_qkv_b, h, D, Rs, qkv, 3 * D, ks);
         attention_args sa;
         sa.n_seq = nseq; sa.heads = H; sa.head_dim = hd; sa.Tq = T; sa.Tk = T;
         sa.q = qkv; sa.ldq = 3 * D; sa.q_seq = T * 3 * D;
@@ -301,14 +330,14 @@ multiact_status mdm_denoise(const mdm_model& m, pool* p, arena* scratch, const m
         sa.o = att; sa.ldo = D; sa.o_seq = T * D;
         sa.scores = scores; sa.n_slots = nth; sa.slot_floats = T * keys; sa.scale = scale;
         attention(p, sa);
-        linear(p, L.sa_out, L.sa_out_b, att, D, Rs, tmp, D, ks);
+        linear_packed(p, L.sa_out, L.pk_sa_out, L.sa_out_b, att, D, Rs, tmp, D, ks);
         add_norm(p, tmp, h, Rs, D, L.n1_w, L.n1_b, hp.ln_eps);
         if (l == 0 && nb == 2) std::memcpy(h + BT * D, h, (size_t)(BT * D) * sizeof(float));
 
         // Cross-attention. Per step only W_v te is needed (see mdm.h).
         linear(p, L.ca_v, nullptr, te, D, 1, vte, D, ks);
         if (has_c) {
-            linear(p, L.ca_q, L.ca_q_b, h + c0 * D, D, BT, qkv, D, ks);
+            linear_packed(p, L.ca_q, L.pk_ca_q, L.ca_q_b, h + c0 * D, D, BT, qkv, D, ks);
             attention_args ca;
             ca.n_seq = B; ca.heads = H; ca.head_dim = hd; ca.Tq = T; ca.Tk = N;
             ca.q = qkv; ca.ldq = D; ca.q_seq = T * D;
@@ -320,7 +349,7 @@ multiact_status mdm_denoise(const mdm_model& m, pool* p, arena* scratch, const m
             ca.avg = s.attn && l == s.attn_layer ? s.attn : nullptr;
             attention(p, ca);
             add_row_broadcast(att, BT, D, vte);  // P (V_txt + W_v te) = P V_txt + W_v te
-            linear(p, L.ca_out, L.ca_out_b, att, D, BT, tmp + c0 * D, D, ks);
+            linear_packed(p, L.ca_out, L.pk_ca_out, L.ca_out_b, att, D, BT, tmp + c0 * D, D, ks);
         }
         if (has_u) {
             // out_proj(W_v b_text + b_v + W_v te), the same row for every frame.
@@ -332,13 +361,13 @@ multiact_status mdm_denoise(const mdm_model& m, pool* p, arena* scratch, const m
         add_norm(p, tmp, h, R, D, L.n2_w, L.n2_b, hp.ln_eps);
 
         // Feed-forward.
-        linear(p, L.lin1, L.lin1_b, h, D, R, ff, FF, ks);
+        linear_packed(p, L.lin1, L.pk_lin1, L.lin1_b, h, D, R, ff, FF, ks);
         par_gelu(p, ff, R * FF);
-        linear(p, L.lin2, L.lin2_b, ff, FF, R, tmp, D, ks);
+        linear_packed(p, L.lin2, L.pk_lin2, L.lin2_b, ff, FF, R, tmp, D, ks);
         add_norm(p, tmp, h, R, D, L.n3_w, L.n3_b, hp.ln_eps);
     }
 
-    linear(p, m.output, m.output_b, h, D, R, out, F, ks);
+    linear_packed(p, m.output, m.pk_output, m.output_b, h, D, R, out, F, ks);
     const int64_t n = BT * F;
     if (nb == 2) {
         const float* c = out;

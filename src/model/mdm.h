@@ -48,6 +48,9 @@ struct mdm_layer {
     const float *ca_q_b = nullptr, *ca_kv_b = nullptr, *ca_v_b = nullptr, *ca_out_b = nullptr;
     const float *lin1_b = nullptr, *lin2_b = nullptr;
     const float *n1_w = nullptr, *n1_b = nullptr, *n2_w = nullptr, *n2_b = nullptr, *n3_w = nullptr, *n3_b = nullptr;
+    // The same matrices pre-packed at load for the active backend (linear_pack; null: none).
+    const void *pk_sa_qkv = nullptr, *pk_sa_out = nullptr, *pk_ca_q = nullptr, *pk_ca_out = nullptr;
+    const void *pk_lin1 = nullptr, *pk_lin2 = nullptr;
 };
 
 struct mdm_model {
@@ -60,6 +63,16 @@ struct mdm_model {
     mdm_layer layers[MDM_MAX_LAYERS];
     // Model constants of the unconditional cross-attention: W_v b_text + b_v per layer, [n_layers][D].
     std::vector<float> uncond_v;
+    const void* pk_output = nullptr;
+    // Storage of the pre-packed weights (a copy of the matrices; counted as model memory).
+    std::vector<uint8_t> packed;
+    size_t packed_bytes() const { return packed.size(); }
+    // The pk_ pointers point into `packed`: moving keeps them valid, a copy would not.
+    mdm_model() = default;
+    mdm_model(mdm_model&&) = default;
+    mdm_model& operator=(mdm_model&&) = default;
+    mdm_model(const mdm_model&) = delete;
+    mdm_model& operator=(const mdm_model&) = delete;
 };
 
 // Reads "<prefix>..." tensors (MDM state-dict names) and "<prefix>latent_dim"-style

@@ -301,7 +301,7 @@ multiact_status session_create(const multiact_model* model, const multiact_sessi
 }
 
 void session_memory(const multiact_session& session, multiact_memory_report* report) {
-    report->weights_bytes = session.model->file.data_size();
+    report->weights_bytes = session.model->file.data_size() + session.model->mdm.packed_bytes();
     report->session_bytes = session.keep.cap;
     report->scratch_bytes = session.scratch.cap;
     report->session_peak = session.keep.peak;
