@@ -278,7 +278,7 @@ MULTIACT_VNNI void q8_pack_vnni(const weight& W, void* dst) {
 // Same bits as linear_q8_vnni: each output column sums its blocks in order (chunks of
 // QKB blocks pass partial sums through y exactly). Rows go in bands of QMB so that a
 // band's activations stay in L1 while the pre-packed panels stream from L2
-// (measured: 30 % more MAC/cycle at M = 240 than all rows per panel).
+// (docs/kernels.md §2).
 constexpr int64_t QMB = 4 * QMR;
 
 MULTIACT_VNNI void linear_q8_packed_vnni(const weight& W, const void* packed, const float* bias, const void* xqv,
