@@ -21,7 +21,8 @@ namespace {
 struct guided_model {
     multiact::mact_file f;
     multiact::mdm_model m;
-    multiact::arena keep, scratch, work;
+    multiact::arena keep, scratch, work, tw_arena;
+    multiact::guide_tweights tw;
     multiact::mdm_text text;
     std::vector<uint8_t> pad;
     std::vector<float> H;
@@ -44,10 +45,19 @@ struct guided_model {
         c.wv_te = keep.alloc_n<float>((size_t)m.hp.n_layers * m.hp.latent_dim);
         REQUIRE(c.wv_te != nullptr);
     }
+    // Backward products through transposed copies in the file's storage type.
+    void use_tweights(multiact::type copy = multiact::TYPE_COUNT) {
+        multiact_error err{};
+        const int32_t last = m.hp.n_layers - 1;
+        REQUIRE(multiact::arena_init(&tw_arena, multiact::tweights_bytes(m, last, copy) + 64, &err) == MULTIACT_OK);
+        REQUIRE_MESSAGE(multiact::tweights_build(m, last, &tw_arena, &tw, &err, copy) == MULTIACT_OK, err.message);
+        c.tw = &tw;
+    }
     ~guided_model() {
         multiact::arena_free(&keep);
         multiact::arena_free(&scratch);
         multiact::arena_free(&work);
+        multiact::arena_free(&tw_arena);
     }
 };
 
@@ -68,8 +78,10 @@ multiact::guide_params paper_params() {
     return gp;
 }
 
-void check_model(const std::string& name, double tol_grad, double tol_x18, double tol_attn, double tol_loss) {
+void check_model(const std::string& name, double tol_grad, double tol_x18, double tol_attn, double tol_loss,
+                 bool tweights = false) {
     guided_model G(name);
+    if (tweights) G.use_tweights();
     multiact_error err{};
     const int32_t T = 96, F = 263;
     std::vector<float> x = must_load_npy(fixture("guidance/g_x.npy")).f32();
@@ -147,6 +159,68 @@ TEST_CASE("guidance: q8_0 storage against PyTorch on the stored weights (activat
     // The reference runs f32 activations; the C++ rounds every linear input to
     // Q8_0, which moved the loss by 4.7e-5 relative on a 2-core AVX2 machine.
     check_model("full_q8_0", 2e-2, 2e-3, 2e-3, 2e-4);
+}
+
+TEST_CASE("guidance: q8_0 with the backward through transposed copies against PyTorch on the stored weights") {
+    // Same tolerances as the f32 backward above: the bf16 copies round each
+    // weight once more (2^-9 relative), well inside the activations' Q8_0 rounding.
+    check_model("full_q8_0", 2e-2, 2e-3, 2e-3, 2e-4, true);
+}
+
+namespace {
+
+// ∇x of one guided step with and without transposed copies (same weights),
+// as the relative error of the former against the latter.
+double own_type_grad_error(const char* name, multiact::type copy) {
+    guided_model A(name), B(name);
+    B.use_tweights(copy);
+    multiact_error err{};
+    const int32_t T = 96, F = 263;
+    std::vector<float> x = must_load_npy(fixture("guidance/g_x.npy")).f32();
+    std::vector<float> x1(x.begin() + T * F, x.end());
+    REQUIRE(multiact::guide_prepare_step(A.m, nullptr, &A.scratch, 49, &A.c, &err) == MULTIACT_OK);
+    REQUIRE(multiact::guide_prepare_step(B.m, nullptr, &B.scratch, 49, &B.c, &err) == MULTIACT_OK);
+    const multiact::guide_params gp = paper_params();
+    float la = 0, lb = 0;
+    std::vector<float> ga((size_t)T * F), gb((size_t)T * F);
+    REQUIRE_MESSAGE(multiact::guide_multiact_grad(A.m, nullptr, &A.work, A.text, 1, A.c, x1.data(), T, gp, &la, ga.data(), &err) ==
+                        MULTIACT_OK,
+                    err.message);
+    REQUIRE_MESSAGE(multiact::guide_multiact_grad(B.m, nullptr, &B.work, B.text, 1, B.c, x1.data(), T, gp, &lb, gb.data(), &err) ==
+                        MULTIACT_OK,
+                    err.message);
+    CHECK(la == lb);  // the forward is the same computation
+    const double e = rel_err(gb, ga);
+    MESSAGE(std::string(name), " (copies ", std::string(multiact::type_name(copy == multiact::TYPE_COUNT ? multiact::tweights_type(A.m.layers[0].lin1.typ) : copy)),
+            "): own-type backward vs f32 backward, gradient relative error ", e);
+    return e;
+}
+
+}  // namespace
+
+TEST_CASE("guidance: the backward through transposed copies matches the f32 backward on the same weights") {
+    // f16 / bf16 files: the copies hold the same values, only the summation
+    // order differs (a partial sum per 64-row tile versus one sum over K <= 1536
+    // terms): a few f32 ulps per product, < 1e-5 relative after the ~36
+    // products of layers 0…5. The error must be non-zero: the copies are used.
+    for (const char* name : {"full_f16", "full_bf16"}) {
+        const double e = own_type_grad_error(name, multiact::TYPE_COUNT);
+        CHECK(e <= 1e-5);
+        CHECK(e > 0.0);
+    }
+    // q8_0 files, bf16 copies: each weight rounded once to 8 mantissa bits,
+    // |error| <= 2^-9 relative (RMS 2^-9/√3 ≈ 0.11 %); independent roundings
+    // over the K terms of a product keep that relative size, and ~36 products
+    // in series add in quadrature (√36 ≈ 6): ≈ 0.7 % RMS of an entry, bounded
+    // here by 1e-2 of the largest entry.
+    const double e_bf16 = own_type_grad_error("full_q8_0", multiact::TYPE_COUNT);
+    CHECK(e_bf16 <= 1e-2);
+    CHECK(e_bf16 > 0.0);
+    // The int8 alternative (why the copies are not q8_0): rounding the gradient
+    // rows to Q8_0 in the product loses the small entries of blocks dominated by
+    // one large entry; measured 16 % of the largest entry.
+    const double e_q8 = own_type_grad_error("full_q8_0", multiact::TYPE_Q8_0);
+    CHECK(e_q8 > 4 * e_bf16);
 }
 
 namespace {

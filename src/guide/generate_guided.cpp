@@ -152,6 +152,7 @@ multiact_status generate_guided(multiact_session* session, const char* const* pr
     c.gp = params;
     int32_t* toks = ga.alloc_n<int32_t>((size_t)n * (nt > 0 ? nt : 1));
     c.c.wv_te = ga.alloc_n<float>((size_t)m->mdm.hp.n_layers * m->mdm.hp.latent_dim);
+    c.c.tw = session->tw;
     if (params->attention) {
         c.attn = ga.alloc_n<float>((size_t)n * params->n_frames * session->params.max_tokens);
         c.x0 = ga.alloc_n<float>((size_t)n * params->n_frames * MULTIACT_N_FEATURES);

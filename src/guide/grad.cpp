@@ -17,12 +17,33 @@
 
 namespace multiact {
 
+namespace {
+
+// fn(r0, r1) over row ranges split across the pool's threads; every row's
+// arithmetic is the same whichever thread runs it.
+template <class Fn> void for_rows(pool* p, int64_t rows, Fn fn) {
+    auto run = [&](int ith, int nth) {
+        int64_t b, e;
+        split_range(rows, ith, nth, &b, &e);
+        if (b < e) fn(b, e);
+    };
+    pool_for(p, run);
+}
+
+// y[r, :n] += x[r, :n] for rows r < rows.
+void add_rows(float* y, int64_t ldy, const float* x, int64_t ldx, int64_t rows, int64_t n) {
+    for (int64_t r = 0; r < rows; r++) add_inplace(y + r * ldy, x + r * ldx, n);
+}
+
+}  // namespace
+
 struct gnode {
     gop   op = GOP_COUNT;
     gvar* out = nullptr;
     gvar* in0 = nullptr;
     gvar* in1 = nullptr;
     weight W;                       // linear
+    weight Wt;                      // its transposed copy (data null: none)
     const float* p0 = nullptr;      // linear bias / LN gamma / add_const table
     const float* p1 = nullptr;      // LN beta
     float eps = 0.0f;
@@ -97,7 +118,7 @@ gvar* tape::input(float* val, int64_t rows, int64_t cols, int64_t ld, bool requi
     return v;
 }
 
-gvar* tape::linear(gvar* x, const weight& W, const float* bias) {
+gvar* tape::linear(gvar* x, const weight& W, const float* bias, const weight* Wt) {
     if (oom_ || !x) return nullptr;
     gvar* y = new_var(x->rows, W.rows, x->requires_grad);
     if (!y) return nullptr;
@@ -113,6 +134,7 @@ gvar* tape::linear(gvar* x, const weight& W, const float* bias) {
     gnode* n = push(GOP_LINEAR, y, x);
     if (!n) return nullptr;
     n->W = W;
+    if (Wt && Wt->data) n->Wt = *Wt;
     n->p0 = bias;
     return y;
 }
@@ -255,6 +277,13 @@ void linear_backward_input(pool* p, const weight& W, const float* dy, int64_t ld
     }
 }
 
+void linear_backward_input_t(pool* p, const weight& Wt, const float* dy, int64_t lddy, int64_t M, float* dx,
+                             int64_t lddx, bool accumulate, float* tmp, void* scratch) {
+    const int64_t K = Wt.rows;
+    multiact::linear(p, Wt, nullptr, dy, lddy, M, accumulate ? tmp : dx, accumulate ? K : lddx, scratch);
+    if (accumulate) add_rows(dx, lddx, tmp, K, M, K);
+}
+
 void tape::backward(gvar* out, const float* dout) {
     if (oom_ || !out) return;
     float* g = grad_of(out);
@@ -310,6 +339,15 @@ void tape::backward_node(gnode& n) {
             float* dx = grad_of(x);
             if (!dx) return;
             const size_t m = a_->mark();
+            if (n.Wt.data) {
+                float* tmp = a_->alloc_n<float>((size_t)(x->rows * n.Wt.rows));
+                const size_t sb = linear_scratch_bytes(n.Wt, x->rows);
+                void* qs = sb ? a_->alloc(sb) : nullptr;
+                if (!tmp || (sb && !qs)) { oom_ = true; return; }
+                linear_backward_input_t(p_, n.Wt, gy, n.out->ld, x->rows, dx, x->ld, true, tmp, qs);
+                a_->rewind(m);
+                break;
+            }
             float* scratch = nullptr;
             if (n.W.typ != TYPE_F32) {
                 scratch = a_->alloc_n<float>((size_t)(LINBW_TILE * n.W.cols));
@@ -325,8 +363,7 @@ void tape::backward_node(gnode& n) {
                 if (!in || !in->requires_grad) continue;
                 float* d = grad_of(in);
                 if (!d) return;
-                for (int64_t r = 0; r < in->rows; r++)
-                    for (int64_t c = 0; c < in->cols; c++) d[r * in->ld + c] += gy[r * n.out->ld + c];
+                add_rows(d, in->ld, gy, n.out->ld, in->rows, in->cols);
             }
             break;
         }
@@ -335,7 +372,8 @@ void tape::backward_node(gnode& n) {
             float* dx = grad_of(x);
             if (!dx) return;
             const int64_t C = x->cols;
-            for (int64_t r = 0; r < x->rows; r++) {
+            for_rows(p_, x->rows, [&](int64_t r0, int64_t r1) {
+            for (int64_t r = r0; r < r1; r++) {
                 const float* xr = x->val + r * x->ld;
                 const float* g = gy + r * n.out->ld;
                 float mean = 0.0f;
@@ -359,16 +397,18 @@ void tape::backward_node(gnode& n) {
                     d[c] += rstd * (g[c] * n.p0[c] - m1 - xh * m2);
                 }
             }
+            });
             break;
         }
         case GOP_GELU: {
             if (!x->requires_grad) break;
             float* dx = grad_of(x);
             if (!dx) return;
-            for (int64_t r = 0; r < x->rows; r++)
-                for (int64_t c = 0; c < x->cols; c++) {
-                    dx[r * x->ld + c] += gy[r * n.out->ld + c] * mathf::gelu_grad_f(x->val[r * x->ld + c]);
-                }
+            for_rows(p_, x->rows, [&](int64_t r0, int64_t r1) {
+                for (int64_t r = r0; r < r1; r++)
+                    for (int64_t c = 0; c < x->cols; c++)
+                        dx[r * x->ld + c] += gy[r * n.out->ld + c] * mathf::gelu_grad_f(x->val[r * x->ld + c]);
+            });
             break;
         }
         case GOP_ATTENTION:

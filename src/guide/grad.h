@@ -60,7 +60,9 @@ public:
     bool ok() const { return !oom_; }  // false once the arena ran out (results invalid)
 
     gvar* input(float* val, int64_t rows, int64_t cols, int64_t ld, bool requires_grad);
-    gvar* linear(gvar* x, const weight& W, const float* bias);
+    // Wt (optional): Wᵀ as its own weight (guide/tweights.h); the backward
+    // then runs as a linear layer in Wt's storage type instead of through f32.
+    gvar* linear(gvar* x, const weight& W, const float* bias, const weight* Wt = nullptr);
     gvar* add(gvar* a, gvar* b);
     gvar* add_const(gvar* x, const float* c, int64_t ldc);
     gvar* layer_norm(gvar* x, const float* gamma, const float* beta, float eps);
@@ -101,5 +103,9 @@ size_t tape_bytes(size_t max_nodes, size_t value_floats);
 constexpr int64_t LINBW_TILE = 64;
 void linear_backward_input(pool* p, const weight& W, const float* dy, int64_t lddy, int64_t M, float* dx,
                            int64_t lddx, bool accumulate, float* scratch);
+// The same through Wt = Wᵀ in its own storage type: dx (+)= linear(Wt, dy).
+// tmp holds M * Wt.rows floats, scratch linear_scratch_bytes(Wt, M) bytes.
+void linear_backward_input_t(pool* p, const weight& Wt, const float* dy, int64_t lddy, int64_t M, float* dx,
+                             int64_t lddx, bool accumulate, float* tmp, void* scratch);
 
 }  // namespace multiact

@@ -20,20 +20,21 @@ multiact_status build_forward(tape& T, const mdm_model& m, const mdm_text& text,
     const int64_t D = hp.latent_dim, N = text.N, hd = D / hp.n_heads;
     const float scale = 1.0f / std::sqrt((float)hd);
     const uint8_t* kmask = text.key_mask ? text.key_mask + (int64_t)b * N : nullptr;
+    const guide_tweights* tw = c.tw && c.tw->n_layers > last ? c.tw : nullptr;
 
-    gvar* h = T.add_const(T.linear(x, m.input, m.input_b), m.pe, D);
+    gvar* h = T.add_const(T.linear(x, m.input, m.input_b, tw ? &tw->input : nullptr), m.pe, D);
     for (int32_t l = 0; l <= last; l++) {
         const mdm_layer& L = m.layers[l];
         attn_args sa;
         sa.n_heads = hp.n_heads;
         sa.head_dim = (int32_t)hd;
         sa.scale = scale;
-        sa.kv = T.linear(h, L.sa_qkv, L.sa_qkv_b);
+        sa.kv = T.linear(h, L.sa_qkv, L.sa_qkv_b, tw ? &tw->sa_qkv[l] : nullptr);
         sa.q_col = 0;
         sa.k_col = D;
         sa.v_col = 2 * D;
         sa.n_keys = x->rows;
-        gvar* a = T.linear(T.attention(sa.kv, sa), L.sa_out, L.sa_out_b);
+        gvar* a = T.linear(T.attention(sa.kv, sa), L.sa_out, L.sa_out_b, tw ? &tw->sa_out[l] : nullptr);
         h = T.layer_norm(T.add(h, a), L.n1_w, L.n1_b, hp.ln_eps);
 
         // Memory K = K_txt + W_k te: the shift is equal for every key and
@@ -47,15 +48,16 @@ multiact_status build_forward(tape& T, const mdm_model& m, const mdm_text& text,
         ca.ld_const = 2 * D;
         ca.n_keys = N;
         ca.key_mask = kmask;
-        gvar* q = T.linear(h, L.ca_q, L.ca_q_b);
+        gvar* q = T.linear(h, L.ca_q, L.ca_q_b, tw ? &tw->ca_q[l] : nullptr);
         if (l == last) {
             probs[l] = T.attn_probs(q, ca);
             break;
         }
         a = T.attention(q, ca, &probs[l]);
-        a = T.linear(T.add_const(a, c.wv_te + (int64_t)l * D, 0), L.ca_out, L.ca_out_b);
+        a = T.linear(T.add_const(a, c.wv_te + (int64_t)l * D, 0), L.ca_out, L.ca_out_b, tw ? &tw->ca_out[l] : nullptr);
         h = T.layer_norm(T.add(h, a), L.n2_w, L.n2_b, hp.ln_eps);
-        gvar* f = T.linear(T.gelu(T.linear(h, L.lin1, L.lin1_b)), L.lin2, L.lin2_b);
+        gvar* f = T.linear(T.gelu(T.linear(h, L.lin1, L.lin1_b, tw ? &tw->lin1[l] : nullptr)), L.lin2, L.lin2_b,
+                           tw ? &tw->lin2[l] : nullptr);
         h = T.layer_norm(T.add(h, f), L.n3_w, L.n3_b, hp.ln_eps);
     }
     if (!T.ok()) return fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "guidance arena too small for layers 0..%d", (int)last);
@@ -121,11 +123,13 @@ size_t guide_arena_bytes(const mdm_hparams& hp, int32_t max_frames, int32_t max_
     s.add_n<float>(H * T * N * (layers + 1));       // loss gradients and averaged maps
     s.add_n<float>(T * ((D > FF ? D : FF) + 3 * D)); // attention scratch (dP, transposes)
     s.add_n<float>(H * T * (T > N ? T : N) * 2);
-    s.add_n<float>(LINBW_TILE * (FF > D ? FF : D));  // dequantized weight tile
+    const uint64_t wide = FF > 3 * D ? FF : 3 * D;  // widest input of a backward product
+    s.add_n<float>(LINBW_TILE * (FF > D ? FF : D));  // dequantized weight tile (no transposed copy)
+    s.add_n<float>(T * (FF > D ? FF : D));           // the transposed product before it is added
     weight w;
     w.typ = TYPE_Q8_0;
     w.rows = 1;
-    w.cols = (int64_t)align_up(FF > D ? FF : D, QK8_0);
+    w.cols = (int64_t)align_up(wide, QK8_0);
     s.add(linear_scratch_bytes(w, (int64_t)T) + 64);
     return (size_t)s.bytes;
 }

@@ -12,6 +12,7 @@
 #include "core/arena.h"
 #include "core/common.h"
 #include "guide/grad.h"
+#include "guide/tweights.h"
 #include "model/mdm.h"
 #include "core/pool.h"
 
@@ -45,8 +46,11 @@ size_t guide_arena_bytes(const mdm_hparams& hp, int32_t max_frames, int32_t max_
 
 // Per-step constants of the conditional pass at timestep t: the timestep
 // embedding te and, per layer, W_v te (the memory's value shift; mdm.h).
+// tw (optional): transposed weight copies for a backward in the file's own
+// storage type (guide/tweights.h); null or f32 weights: the f32 backward.
 struct guide_step_consts {
     float* wv_te = nullptr;  // [n_layers][D]
+    const guide_tweights* tw = nullptr;
 };
 size_t guide_consts_bytes(const mdm_hparams& hp);
 multiact_status guide_prepare_step(const mdm_model& m, pool* p, arena* scratch, int32_t t, guide_step_consts* c,

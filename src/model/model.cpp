@@ -8,6 +8,7 @@
 
 #include "core/util.h"
 #include "guide/guidance.h"
+#include "guide/tweights.h"
 #include "model/model.h"
 #include "model/motion.h"
 #include "core/rng.h"
@@ -263,6 +264,7 @@ void session_free(multiact_session* session) {
     arena_free(&session->keep);
     arena_free(&session->scratch);
     arena_free(&session->guide);
+    arena_free(&session->guide_w);
     delete session;
 }
 
@@ -292,6 +294,16 @@ multiact_status session_create(const multiact_model* model, const multiact_sessi
     if ((st = arena_init(&s->keep, keep, err)) != MULTIACT_OK || (st = arena_init(&s->scratch, scratch, err)) != MULTIACT_OK ||
         (st = arena_init(&s->guide, guide, err)) != MULTIACT_OK)
         return st;
+    if (params.max_guided_layer >= 0 && model->weight_type != TYPE_F32) {  // the guidance backward's own precision
+        const size_t tb = tweights_bytes(model->mdm, params.max_guided_layer);
+        if (tb == SIZE_MAX) return fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "transposed guidance weights overflow");
+        if ((st = arena_init(&s->guide_w, tb + sizeof(guide_tweights) + 64, err)) != MULTIACT_OK) return st;
+        void* mem = s->guide_w.alloc(sizeof(guide_tweights));
+        if (!mem) return fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "transposed guidance weights");
+        guide_tweights* tw = new (mem) guide_tweights();
+        if ((st = tweights_build(model->mdm, params.max_guided_layer, &s->guide_w, tw, err)) != MULTIACT_OK) return st;
+        s->tw = tw;
+    }
     if (params.n_threads > 1) {
         s->pool = pool_create(params.n_threads, err);
         if (!s->pool) return err ? err->status : MULTIACT_ERR_OUT_OF_MEMORY;
@@ -306,7 +318,7 @@ void session_memory(const multiact_session& session, multiact_memory_report* rep
     report->scratch_bytes = session.scratch.cap;
     report->session_peak = session.keep.peak;
     report->scratch_peak = session.scratch.peak;
-    report->guide_bytes = session.guide.cap;
+    report->guide_bytes = session.guide.cap + session.guide_w.cap;  // + the transposed weights
     report->guide_peak = session.guide.peak;
 }
 

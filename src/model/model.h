@@ -15,6 +15,8 @@
 #include "model/schedule.h"
 #include "text/tokenizer.h"
 
+namespace multiact { struct guide_tweights; }
+
 // Immutable after multiact_model_load; every pointer below points into `file`.
 struct multiact_model {
     multiact::mact_file  file;
@@ -41,6 +43,10 @@ struct multiact_session {
     multiact::arena scratch;
     // Guidance work arena (attention-guided modes); empty unless sized at session creation.
     multiact::arena guide;
+    // Transposed weight copies of the guidance backward (guide/tweights.h), in
+    // guide_w; null for f32 models or without guidance.
+    multiact::arena guide_w;
+    const multiact::guide_tweights* tw = nullptr;
 };
 
 namespace multiact {
