@@ -479,6 +479,11 @@ typedef struct multiact_multiact_params {
     multiact_token_mode token_mode;  // default MULTIACT_TOKEN_MODE_GATE (the blob's)
     int32_t keep_backbone;   // 1: the unguided motion is a candidate too (default 0)
     int32_t max_candidates;  // candidate tokens considered, 1..MULTIACT_MAX_CANDIDATES (default 4)
+    // Test-time scaling only (an extension, off by default). -1 (default): every
+    // candidate runs all 50 steps and the lowest err wins (the paper). k >= 0:
+    // k steps after the last guided step (t = t̂ - k, clamped at 0) every
+    // candidate's predicted x̂0 is scored, and only the winner is finished.
+    int32_t early_decision;
 } multiact_multiact_params;
 
 multiact_multiact_params multiact_multiact_default_params(void);
@@ -488,10 +493,12 @@ typedef struct multiact_multiact_report {
     multiact_deviation backbone;             // err of the unguided motion on the same seed
     int32_t n_tried;                   // guided generations run (1 for action-detail)
     int32_t tried_tokens[MULTIACT_MAX_CANDIDATES];
+    // err of each candidate's motion; with an early decision, of its x̂0 at step early_step
     multiact_deviation tried[MULTIACT_MAX_CANDIDATES];
     int32_t winner;                    // index into tried, -1 = the backbone motion was kept
     float   err;                       // dual err of the returned motion
     multiact_token_mode token_mode;    // the mode that ran
+    int32_t early_step;                // step t of the early decision, -1 = none (every candidate finished)
 } multiact_multiact_report;
 
 // MultiAct end to end for one prompt and seed: backbone → err → t̂; [CLS] → ℓ;

@@ -1,8 +1,14 @@
 // bench_guided.cpp — the cost of MultiAct guidance: a 50-step CFG generation
 // guided at t̂ = 46 on layer ℓ = 5 (the worst case of ParamGate's candidate
 // sets: 3 guided steps × 18 iterations through layers 0…5) against the
-// backbone on the same seed, full-size twin, 120 frames, 1 and 2 threads.
-// JSON lines for bench/run.py, which prints guided / backbone per implementation.
+// backbone on the same seed, full-size twin (f32, q8_0, bf16), 120 frames, 1
+// and 2 threads; and MultiAct end to end with test-time scaling over 4
+// candidate tokens (θ fixed at ℓ = 5, t̂ = 46; the T2M evaluator of models/),
+// every candidate finished ("multiact-tts", the paper) or decided early on x̂0
+// ("multiact-tts-early", k = 0), at 2 threads, on the twin and on the demo
+// model (rows with "model": "demo"). Modes alternate within each repetition
+// (best of MULTIACT_BENCH_REPS, default 2). JSON lines for bench/run.py, which
+// prints each mode / backbone per implementation.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -12,63 +18,149 @@
 
 #include "multiact.hpp"
 
+namespace {
+
+const char* const kPrompt = "a person walks forward and then turns around";
+const char* const kTtsPrompt = "a person walks backward while waving his right hand";  // 5 action-detail tokens
+
+double now_ms() {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+struct mode_times {
+    const char* name;
+    std::vector<double> ms;
+};
+
+void print_row(const char* mode, int threads, const char* typ, const char* model, std::vector<double>& ms, const std::string& note) {
+    std::sort(ms.begin(), ms.end());
+    std::printf("{\"bench\":\"guided\",\"impl\":\"multiact\",\"mode\":\"%s\",\"frames\":120,\"threads\":%d,\"type\":\"%s\",%s"
+                "\"ms\":%.1f,\"ms_max\":%.1f,\"note\":\"%s\"}\n",
+                mode, threads, typ, model ? (std::string("\"model\":\"") + model + "\",").c_str() : "", ms.front(), ms.back(),
+                note.c_str());
+    std::fflush(stdout);
+}
+
+// A gate with θ fixed at ℓ = 5, t̂ = 46 (one layer, one step), φ = (0.02, 18).
+multiact_paramgate* fixed_gate(multiact_model* m, multiact_error* err) {
+    multiact_model_info info{};
+    multiact_model_get_info(m, &info);
+    static int32_t layers[1] = {5}, steps[1] = {46};
+    multiact_paramgate_rules r{};
+    r.model_hash = info.file_hash;
+    r.token_mode = MULTIACT_TOKEN_MODE_TTS;
+    r.eta = 0.02f;
+    r.iters = 18;
+    r.n_layers = 1;
+    r.layers = layers;
+    r.n_steps = 1;
+    r.steps = steps;
+    r.dim = info.text_dim;
+    return multiact_paramgate_create(&r, err);
+}
+
+int fail_with(const multiact_error& err) {
+    std::fprintf(stderr, "bench_guided: %s\n", err.message);
+    return 1;
+}
+
+// Backbone, guided and (with an evaluator) the two TTS modes on one model.
+int run_model(const std::string& path, const char* typ, const char* model_key, multiact_evaluator* ev, bool guided_rows,
+              const std::vector<int>& thread_counts, int reps) {
+    multiact_error err{};
+    multiact_model_params mp = multiact_model_default_params();
+    mp.verify_checksum = 0;
+    multiact_model* m = multiact_model_load(path.c_str(), &mp, &err);
+    if (!m) return fail_with(err);
+    multiact_paramgate* gate = ev ? fixed_gate(m, &err) : nullptr;
+    if (ev && !gate) return fail_with(err);
+    for (int threads : thread_counts) {
+        multiact_session_params sp = multiact_session_default_params();
+        sp.n_threads = threads;
+        sp.max_frames = 120;
+        sp.max_batch = 4;
+        multiact_session* s = multiact_session_create(m, &sp, &err);
+        if (!s) return fail_with(err);
+        multiact_generate_params gp = multiact_generate_default_params();
+        gp.n_frames = 120;
+        std::vector<float> feats((size_t)120 * MULTIACT_N_FEATURES);
+        std::vector<mode_times> modes = {{"backbone", {}}, {"guided", {}}, {"multiact-tts", {}}, {"multiact-tts-early", {}}};
+        const bool tts = ev && threads == 2;
+        for (int k = 0; k < reps; k++) {
+            const uint64_t seed = 10 + (uint64_t)k;
+            for (mode_times& mt : modes) {
+                const std::string name = mt.name;
+                if ((name == "guided" && !guided_rows) || (name.rfind("multiact-tts", 0) == 0 && !tts)) continue;
+                const double t0 = now_ms();
+                multiact_status st;
+                if (name == "backbone" || name == "guided") {
+                    multiact_guidance_params g = multiact_guidance_default_params();
+                    if (name == "guided") {
+                        g.mode = MULTIACT_MODE_FIXED;
+                        g.layer = 5;
+                        g.tstop = 46;
+                        g.tokens[0] = 3;
+                    }
+                    st = multiact_generate_guided(s, &kPrompt, &seed, 1, &gp, &g, feats.data(), nullptr, &err);
+                } else {
+                    multiact_multiact_params mm = multiact_multiact_default_params();
+                    mm.token_mode = MULTIACT_TOKEN_MODE_TTS;
+                    mm.max_candidates = 4;
+                    mm.early_decision = name == "multiact-tts-early" ? 0 : -1;
+                    multiact_multiact_report rep{};
+                    st = multiact_generate_multiact(s, ev, gate, kTtsPrompt, seed, &gp, &mm, feats.data(), nullptr, &rep, &err);
+                    if (st == MULTIACT_OK && rep.n_tried != 4) {
+                        std::fprintf(stderr, "bench_guided: %d candidates tried, expected 4\n", (int)rep.n_tried);
+                        return 1;
+                    }
+                }
+                if (st != MULTIACT_OK) return fail_with(err);
+                mt.ms.push_back(now_ms() - t0);
+            }
+        }
+        multiact_memory_report rep{};
+        multiact_session_memory(s, &rep);
+        char note[160];
+        std::snprintf(note, sizeof note, "guide arena + transposed weights %.1f MiB (arena peak %.1f)", rep.guide_bytes / 1048576.0,
+                      rep.guide_peak / 1048576.0);
+        for (mode_times& mt : modes)
+            if (!mt.ms.empty())
+                print_row(mt.name, threads, typ, model_key, mt.ms,
+                          std::string(mt.name).rfind("multiact-tts", 0) == 0 ? "4 candidates, theta fixed at layer 5, t 46" : note);
+        multiact_session_free(s);
+    }
+    multiact_paramgate_free(gate);
+    multiact_model_free(m);
+    return 0;
+}
+
+}  // namespace
+
 int main() {
     const char* dir = std::getenv("MULTIACT_FIXTURES");
     const char* r = std::getenv("MULTIACT_BENCH_REPS");
     const int reps = r ? std::max(1, std::atoi(r)) : 2;
-    const char* prompt = "a person walks forward and then turns around";
-    for (const char* typ : {"f32", "q8_0"}) {
+    const char* models = std::getenv("MULTIACT_MODELS");
+    const std::string mdir = models ? models : "models";
+    multiact_error err{};
+    // The evaluator scores any motion features; without models/ the TTS rows are skipped.
+    multiact_evaluator* ev = multiact_evaluator_load((mdir + "/eval.mact").c_str(), nullptr, &err);
+    if (!ev) std::fprintf(stderr, "bench_guided: no evaluator (%s): TTS rows skipped\n", err.message);
+    for (const char* typ : {"f32", "q8_0", "bf16"}) {
         const std::string path = std::string(dir ? dir : "build/fixtures") + "/mdm/full_" + typ + ".mact";
-        multiact_error err{};
+        if (run_model(path, typ, nullptr, ev, true, {1, 2}, reps)) return 1;
+    }
+    if (ev) {
         multiact_model_params mp = multiact_model_default_params();
-        mp.verify_checksum = 0;
-        multiact_model* m = multiact_model_load(path.c_str(), &mp, &err);
-        if (!m) {
-            std::fprintf(stderr, "bench_guided: %s\n", err.message);
-            return 1;
+        multiact_model* dm = multiact_model_load((mdir + "/demo.mact").c_str(), &mp, &err);
+        if (dm) {
+            multiact_model_info info{};
+            multiact_model_get_info(dm, &info);
+            const std::string t = info.weight_type;
+            multiact_model_free(dm);
+            if (run_model(mdir + "/demo.mact", t.c_str(), "demo", ev, true, {2}, reps)) return 1;
         }
-        for (int threads : {1, 2}) {
-            multiact_session_params sp = multiact_session_default_params();
-            sp.n_threads = threads;
-            sp.max_frames = 120;
-            multiact_session* s = multiact_session_create(m, &sp, &err);
-            if (!s) {
-                std::fprintf(stderr, "bench_guided: %s\n", err.message);
-                return 1;
-            }
-            multiact_generate_params gp = multiact_generate_default_params();
-            gp.n_frames = 120;
-            std::vector<float> feats((size_t)120 * MULTIACT_N_FEATURES);
-            for (int guided = 0; guided < 2; guided++) {
-                multiact_guidance_params g = multiact_guidance_default_params();
-                if (guided) {
-                    g.mode = MULTIACT_MODE_FIXED;
-                    g.layer = 5;
-                    g.tstop = 46;
-                    g.tokens[0] = 3;
-                }
-                std::vector<double> ms;
-                for (int k = 0; k < reps; k++) {
-                    const uint64_t seed = 10 + (uint64_t)k;
-                    const auto t0 = std::chrono::steady_clock::now();
-                    if (multiact_generate_guided(s, &prompt, &seed, 1, &gp, &g, feats.data(), nullptr, &err) != MULTIACT_OK) {
-                        std::fprintf(stderr, "bench_guided: %s\n", err.message);
-                        return 1;
-                    }
-                    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
-                }
-                std::sort(ms.begin(), ms.end());
-                multiact_memory_report rep{};
-                multiact_session_memory(s, &rep);
-                std::printf("{\"bench\":\"guided\",\"impl\":\"multiact\",\"mode\":\"%s\",\"frames\":120,\"threads\":%d,"
-                            "\"type\":\"%s\",\"ms\":%.1f,\"ms_max\":%.1f,\"note\":\"guide arena %.1f MiB (peak %.1f)\"}\n",
-                            guided ? "guided" : "backbone", threads, typ, ms.front(), ms.back(),
-                            rep.guide_bytes / 1048576.0, rep.guide_peak / 1048576.0);
-                std::fflush(stdout);
-            }
-            multiact_session_free(s);
-        }
-        multiact_model_free(m);
+        multiact_evaluator_free(ev);
     }
     return 0;
 }

@@ -21,6 +21,9 @@ void add_multiact_options(std::vector<option>* opts, multiact_options* o) {
                      [o](const char*, std::string*) { o->keep_backbone = true; return true; }});
     opts->push_back({"--candidates", "N", "candidate tokens considered, 1..8 (default 4)",
                      [o](const char* v, std::string* w) { return to_int("--candidates", v, 1, MULTIACT_MAX_CANDIDATES, &o->candidates, w); }});
+    opts->push_back({"--early-decision", "K", "tts: score every candidate's predicted x0 K steps after the last guided step "
+                                              "and finish only the winner (faster; default: off, every candidate runs 50 steps)",
+                     [o](const char* v, std::string* w) { return to_int("--early-decision", v, 0, 49, &o->early, w); }});
 }
 
 bool multiact_requested(const multiact_options& o) { return !o.paramgate.empty() || !o.evaluator.empty(); }
@@ -69,6 +72,7 @@ int run_multiact(multiact_model* model, const multiact_options& o, const std::st
     mp.token_mode = o.token_mode.empty() ? MULTIACT_TOKEN_MODE_GATE : o.token_mode == "tts" ? MULTIACT_TOKEN_MODE_TTS : MULTIACT_TOKEN_MODE_ACTION_DETAIL;
     mp.keep_backbone = o.keep_backbone ? 1 : 0;
     mp.max_candidates = (int32_t)o.candidates;
+    mp.early_decision = (int32_t)o.early;
     multiact_generate_params gp = multiact_generate_default_params();
     gp.n_frames = n_frames;
     gp.guidance_scale = guidance;
@@ -100,6 +104,7 @@ int run_multiact(multiact_model* model, const multiact_options& o, const std::st
         for (int32_t k = 0; k < c.n_candidates; k++) std::printf(" %s(%d,%s)", c.candidates[k].word, (int)c.candidates[k].index,
                                                                multiact_token_class_name(c.candidates[k].cls));
         std::printf("\n");
+        if (rep.early_step >= 0) std::printf("  early    decided on x0 at step t = %d, only the winner finished\n", (int)rep.early_step);
         for (int32_t k = 0; k < rep.n_tried; k++)
             std::printf("  tried    token %d  err %.4f%s\n", (int)rep.tried_tokens[k], (double)rep.tried[k].dual,
                         k == rep.winner ? "  <- chosen" : "");

@@ -18,9 +18,10 @@ struct multiact_options {
     std::string token_mode;       // "" = the blob's; "action-detail" or "tts"
     bool        keep_backbone = false;
     long long   candidates = 4;   // 1..MULTIACT_MAX_CANDIDATES
+    long long   early = -1;       // --early-decision K (tts): -1 = off, the paper's full run of every candidate
 };
 
-// --paramgate, --evaluator, --token-mode, --keep-backbone, --candidates.
+// --paramgate, --evaluator, --token-mode, --keep-backbone, --candidates, --early-decision.
 void add_multiact_options(std::vector<option>* opts, multiact_options* o);
 bool multiact_requested(const multiact_options& o);
 // Checks that need no files: --paramgate and --evaluator come together, a known token mode.

@@ -66,5 +66,6 @@ extern "C" multiact_multiact_params multiact_multiact_default_params(void) {
     p.token_mode = MULTIACT_TOKEN_MODE_GATE;
     p.keep_backbone = 0;
     p.max_candidates = 4;
+    p.early_decision = -1;
     return p;
 }

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "guide/generate_guided.h"
 #include "guide/guidance.h"
 #include "model/model.h"
 
@@ -21,6 +22,12 @@ struct guided_ctx {
     float* attn = nullptr;            // [B][T][N] maps of the capture pass
     float* map = nullptr;             // [T][n_b] one sample's map without padding, for the callback
     float* x0 = nullptr;              // [B][T][F] throw-away output of the capture pass
+    // Stop before the model evaluation of step stop_t (-1: never), keeping x_t
+    // and its CFG x̂0 (generate_guided_until).
+    int32_t stop_t = -1;
+    float* stop_x = nullptr;
+    float* stop_x0 = nullptr;
+    bool stopped = false;
 };
 
 multiact_status pre_step(void* user, const generate_state& g, int32_t t, float* x_t, multiact_error* err) {
@@ -32,6 +39,22 @@ multiact_status pre_step(void* user, const generate_state& g, int32_t t, float* 
     const bool multiact = gd.mode == MULTIACT_MODE_FIXED && t > gd.tstop;
     const bool aande = gd.mode == MULTIACT_MODE_AANDE && k < gd.aande_steps;
     multiact_status st = MULTIACT_OK;
+    if (t == c.stop_t) {  // no guidance here: the caller stops at or after t̂
+        s->scratch.reset();
+        mdm_step ms;
+        ms.B = g.B;
+        ms.T = g.T;
+        ms.t = t;
+        ms.branches = MDM_CFG;
+        ms.guidance = g.guidance;
+        ms.x_t = x_t;
+        ms.x0 = c.stop_x0;
+        ms.text = g.text;
+        if ((st = mdm_denoise(m->mdm, s->pool, &s->scratch, ms, err)) != MULTIACT_OK) return st;
+        std::memcpy(c.stop_x, x_t, sizeof(float) * (size_t)g.B * g.T * F);
+        c.stopped = true;
+        return MULTIACT_ERR_CANCELLED;  // ends the loop; generate_guided_until turns it into OK
+    }
     if (multiact || aande) {
         st = guide_prepare_step(m->mdm, s->pool, &s->scratch, t, &c.c, err);
         for (int32_t b = 0; b < g.B && st == MULTIACT_OK; b++) {
@@ -124,9 +147,11 @@ multiact_status check_params(const multiact_session* s, const multiact_generate_
 
 namespace multiact {
 
-multiact_status generate_guided(multiact_session* session, const char* const* prompts, const uint64_t* seeds, int32_t n,
-                                const multiact_generate_params* params, const multiact_guidance_params* guidance,
-                                float* features, float* joints, multiact_error* err) {
+namespace {
+
+multiact_status guided_impl(multiact_session* session, const char* const* prompts, const uint64_t* seeds, int32_t n,
+                            const multiact_generate_params* params, const multiact_guidance_params* guidance,
+                            float* features, float* joints, guided_ctx& c, multiact_error* err) {
     if (!session || !prompts || !params || !guidance)
         return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_generate_guided: null session, prompts, params or guidance");
     multiact_status st = check_params(session, params, guidance, err);
@@ -147,7 +172,6 @@ multiact_status generate_guided(multiact_session* session, const char* const* pr
                                                                       : guidance->n_tokens;
     arena& ga = session->guide;
     ga.reset();
-    guided_ctx c;
     c.gd = guidance;
     c.gp = params;
     int32_t* toks = ga.alloc_n<int32_t>((size_t)n * (nt > 0 ? nt : 1));
@@ -187,6 +211,33 @@ multiact_status generate_guided(multiact_session* session, const char* const* pr
     hook.pre_step = pre_step;
     hook.user = &c;
     return generate_run(session, prompts, seeds, n, params, &hook, features, joints, err);
+}
+
+}  // namespace
+
+multiact_status generate_guided(multiact_session* session, const char* const* prompts, const uint64_t* seeds, int32_t n,
+                                const multiact_generate_params* params, const multiact_guidance_params* guidance,
+                                float* features, float* joints, multiact_error* err) {
+    guided_ctx c;
+    return guided_impl(session, prompts, seeds, n, params, guidance, features, joints, c, err);
+}
+
+multiact_status generate_guided_until(multiact_session* session, const char* const* prompts, const uint64_t* seeds, int32_t n,
+                                      const multiact_generate_params* params, const multiact_guidance_params* guidance,
+                                      int32_t t_stop, float* x_t, float* x0, multiact_error* err) {
+    if (!guidance || guidance->mode != MULTIACT_MODE_FIXED || !x_t || !x0 || t_stop < 0 || t_stop > guidance->tstop)
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "guided run until step %d: needs fixed-θ guidance with t̂ >= that step", (int)t_stop);
+    guided_ctx c;
+    c.stop_t = t_stop;
+    c.stop_x = x_t;
+    c.stop_x0 = x0;
+    multiact_status st = guided_impl(session, prompts, seeds, n, params, guidance, nullptr, nullptr, c, err);
+    if (st == MULTIACT_ERR_CANCELLED && c.stopped) {
+        if (err) *err = multiact_error{};
+        return MULTIACT_OK;
+    }
+    if (st == MULTIACT_OK) return fail(err, MULTIACT_ERR_INVALID_ARG, "guided run ended before step %d", (int)t_stop);
+    return st;
 }
 
 }  // namespace multiact

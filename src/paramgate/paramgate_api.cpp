@@ -6,6 +6,7 @@
 #include <memory>
 #include <vector>
 
+#include "guide/generate_guided.h"
 #include "paramgate/action_detail.h"
 #include "model/model.h"
 #include "paramgate/paramgate.h"
@@ -204,6 +205,25 @@ multiact_status paramgate_choose(multiact_session* session, const multiact_param
 
 }  // namespace impl
 
+namespace {
+
+// Finishes the early-decision winner alone: its x_t at step t_start replaces
+// the batch-1 run's x_t there; the steps before it are run but their result is
+// discarded (noise draws depend only on the seed and the step, so the rest of
+// the trajectory is the winner's own).
+struct resume_ctx {
+    int32_t t_start = 0;
+    const float* x = nullptr;  // [T][F]
+};
+
+multiact_status resume_pre_step(void* user, const generate_state& g, int32_t t, float* x_t, multiact_error*) {
+    const resume_ctx& c = *static_cast<const resume_ctx*>(user);
+    if (t == c.t_start) std::memcpy(x_t, c.x, sizeof(float) * (size_t)g.T * MULTIACT_N_FEATURES);
+    return MULTIACT_OK;
+}
+
+}  // namespace
+
 multiact_status generate_multiact(multiact_session* session, const deviation_scorer& scorer, const multiact_paramgate* gate,
                             const char* prompt, uint64_t seed, const multiact_generate_params* params,
                             const multiact_multiact_params* mp_in, float* features, float* joints, multiact_multiact_report* report,
@@ -218,6 +238,9 @@ multiact_status generate_multiact(multiact_session* session, const deviation_sco
     if (mp.max_candidates < 1 || mp.max_candidates > MULTIACT_MAX_CANDIDATES)
         return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_generate_multiact: max_candidates %d outside 1..%d",
                     (int)mp.max_candidates, MULTIACT_MAX_CANDIDATES);
+    if (mp.early_decision < -1 || mp.early_decision > 1000)
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_generate_multiact: early_decision %d outside -1..1000",
+                    (int)mp.early_decision);
     const int32_t T = params->n_frames, F = MULTIACT_N_FEATURES, J = MULTIACT_N_JOINTS * 3;
     if (T < 1 || T > session->params.max_frames)
         return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_generate_multiact: n_frames %d outside 1..%d", (int)T,
@@ -227,6 +250,7 @@ multiact_status generate_multiact(multiact_session* session, const deviation_sco
     params = &gp_run;
     multiact_multiact_report rep{};
     rep.token_mode = (multiact_token_mode)mode;
+    rep.early_step = -1;
     // 1. The backbone motion and its err (→ t̂, and a candidate when kept).
     std::vector<float> bf((size_t)T * F), bj((size_t)T * J);
     multiact_status st = generate_run(session, &prompt, &seed, 1, params, nullptr, bf.data(), bj.data(), err);
@@ -270,20 +294,48 @@ multiact_status generate_multiact(multiact_session* session, const deviation_sco
         std::vector<uint64_t> seeds((size_t)n, seed);
         gf.resize((size_t)n * T * F);
         gj.resize((size_t)n * T * J);
-        st = generate_guided(session, prompts.data(), seeds.data(), n, params, &gd, gf.data(), gj.data(), err);
-        if (st != MULTIACT_OK) return st;
-        if ((st = scorer.fn(scorer.user, prompts.data(), gf.data(), n, T, rep.tried, err)) != MULTIACT_OK) return st;
-        rep.n_tried = n;
+        // Early decision (an extension): score x̂0 at t = t̂ - k, finish the winner alone.
+        const bool early = mode == MULTIACT_TOKEN_MODE_TTS && mp.early_decision >= 0 && n > 1 && ch.tstop >= 0;
+        float final_err = 0.0f;
         int32_t w = 0;
-        for (int32_t i = 0; i < n; i++) {
-            rep.tried_tokens[i] = toks[(size_t)i];
-            if (rep.tried[i].dual < rep.tried[w].dual) w = i;  // first on ties
+        if (early) {
+            rep.early_step = std::max(0, ch.tstop - mp.early_decision);
+            std::vector<float> xs((size_t)n * T * F);
+            st = generate_guided_until(session, prompts.data(), seeds.data(), n, params, &gd, rep.early_step, xs.data(),
+                                       gf.data(), err);
+            if (st != MULTIACT_OK) return st;
+            const multiact_model* md = session->model;
+            for (size_t r = 0; r < (size_t)n * T; r++)  // un-normalized, as generate returns features
+                for (int32_t j = 0; j < F; j++) gf[r * F + j] = gf[r * F + j] * md->std[j] + md->mean[j];
+            if ((st = scorer.fn(scorer.user, prompts.data(), gf.data(), n, T, rep.tried, err)) != MULTIACT_OK) return st;
+            for (int32_t i = 1; i < n; i++)
+                if (rep.tried[i].dual < rep.tried[w].dual) w = i;  // first on ties
+            resume_ctx rc;
+            rc.t_start = rep.early_step;
+            rc.x = xs.data() + (size_t)w * T * F;
+            generate_hook hook;
+            hook.pre_step = resume_pre_step;
+            hook.user = &rc;
+            if ((st = generate_run(session, &prompt, &seed, 1, params, &hook, gf.data(), gj.data(), err)) != MULTIACT_OK) return st;
+            multiact_deviation fin{};
+            if ((st = scorer.fn(scorer.user, &prompt, gf.data(), 1, T, &fin, err)) != MULTIACT_OK) return st;
+            final_err = fin.dual;
+        } else {
+            st = generate_guided(session, prompts.data(), seeds.data(), n, params, &gd, gf.data(), gj.data(), err);
+            if (st != MULTIACT_OK) return st;
+            if ((st = scorer.fn(scorer.user, prompts.data(), gf.data(), n, T, rep.tried, err)) != MULTIACT_OK) return st;
+            for (int32_t i = 1; i < n; i++)
+                if (rep.tried[i].dual < rep.tried[w].dual) w = i;  // first on ties
+            final_err = rep.tried[w].dual;
         }
-        if (!(mp.keep_backbone && rep.backbone.dual < rep.tried[w].dual)) {
+        rep.n_tried = n;
+        for (int32_t i = 0; i < n; i++) rep.tried_tokens[i] = toks[(size_t)i];
+        if (!(mp.keep_backbone && rep.backbone.dual < final_err)) {
             rep.winner = w;
-            rep.err = rep.tried[w].dual;
-            out_f = gf.data() + (size_t)w * T * F;
-            out_j = gj.data() + (size_t)w * T * J;
+            rep.err = final_err;
+            const size_t slot = early ? 0 : (size_t)w;  // the early path finished the winner in slot 0
+            out_f = gf.data() + slot * T * F;
+            out_j = gj.data() + slot * T * J;
             rep.choice.token = toks[(size_t)w];
             for (int32_t i = 0; i < ch.n_candidates; i++)
                 if (ch.candidates[i].index == toks[(size_t)w]) rep.choice.pick = i;
