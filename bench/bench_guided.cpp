@@ -7,7 +7,7 @@
 // every candidate finished ("multiact-tts", the paper) or decided early on x̂0
 // ("multiact-tts-early", k = 0), at 2 threads, on the twin and on the demo
 // model (rows with "model": "demo"). Modes alternate within each repetition
-// (best of MULTIACT_BENCH_REPS, default 2). JSON lines for bench/run.py, which
+// (best of MULTIACT_BENCH_REPS, default 2); MULTIACT_BENCH_ONLY picks models. JSON lines for bench/run.py, which
 // prints each mode / backbone per implementation.
 #include <algorithm>
 #include <chrono>
@@ -141,16 +141,21 @@ int main() {
     const char* r = std::getenv("MULTIACT_BENCH_REPS");
     const int reps = r ? std::max(1, std::atoi(r)) : 2;
     const char* models = std::getenv("MULTIACT_MODELS");
+    // MULTIACT_BENCH_ONLY=q8_0,demo (say): only those models (f32, q8_0, bf16, demo).
+    const char* only_env = std::getenv("MULTIACT_BENCH_ONLY");
+    const std::string only = only_env ? std::string(",") + only_env + "," : "";
+    auto wanted = [&](const char* what) { return only.empty() || only.find(std::string(",") + what + ",") != std::string::npos; };
     const std::string mdir = models ? models : "models";
     multiact_error err{};
     // The evaluator scores any motion features; without models/ the TTS rows are skipped.
     multiact_evaluator* ev = multiact_evaluator_load((mdir + "/eval.mact").c_str(), nullptr, &err);
     if (!ev) std::fprintf(stderr, "bench_guided: no evaluator (%s): TTS rows skipped\n", err.message);
     for (const char* typ : {"f32", "q8_0", "bf16"}) {
+        if (!wanted(typ)) continue;
         const std::string path = std::string(dir ? dir : "build/fixtures") + "/mdm/full_" + typ + ".mact";
         if (run_model(path, typ, nullptr, ev, true, {1, 2}, reps)) return 1;
     }
-    if (ev) {
+    if (ev && wanted("demo")) {
         multiact_model_params mp = multiact_model_default_params();
         multiact_model* dm = multiact_model_load((mdir + "/demo.mact").c_str(), &mp, &err);
         if (dm) {
@@ -160,7 +165,7 @@ int main() {
             multiact_model_free(dm);
             if (run_model(mdir + "/demo.mact", t.c_str(), "demo", ev, true, {2}, reps)) return 1;
         }
-        multiact_evaluator_free(ev);
     }
+    multiact_evaluator_free(ev);
     return 0;
 }
