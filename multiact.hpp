@@ -182,7 +182,7 @@ typedef struct multiact_memory_report {
     uint64_t scratch_bytes;   // per-step arena, reset every step
     uint64_t session_peak;    // high-water marks observed so far
     uint64_t scratch_peak;
-    uint64_t guide_bytes;     // guidance tape (values + gradients), 0 without guidance
+    uint64_t guide_bytes;     // guidance tape (values + gradients) and the transposed weights of its backward, 0 without guidance
     uint64_t guide_peak;
 } multiact_memory_report;
 
