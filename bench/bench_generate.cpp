@@ -1,8 +1,9 @@
 // bench_generate.cpp — one 50-step CFG generation (tokenize, DistilBERT,
 // 100 denoiser passes as 50 batched pairs, un-normalize, joints) on the
-// full-size twin (build/fixtures/mdm/full_<type>.mact), 120 and 196 frames,
-// 1 and 2 threads. Each storage type runs in its own child process so that
-// its peak RSS (VmHWM) is its own. JSON lines for bench/run.py.
+// full-size twin (build/fixtures/mdm/full_<type>.mact: f32, bf16, f16, q8_0),
+// 120 and 196 frames, 1 and 2 threads (best of MULTIACT_BENCH_REPS, default 2).
+// Each storage type runs in its own child process so that its peak RSS (VmHWM)
+// is its own. JSON lines for bench/run.py (text_tokens: for its MAC count).
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -31,6 +32,12 @@ static int run_type(const char* typ) {
         return 1;
     }
     const char* prompt = "a person walks forward and then turns around";
+    int32_t ids[64], n_tokens = 0;
+    if (multiact_tokenize(m, prompt, ids, nullptr, 64, &n_tokens, &err) != MULTIACT_OK) {
+        std::fprintf(stderr, "bench_generate: %s\n", err.message);
+        multiact_model_free(m);
+        return 1;
+    }
     for (int threads : {1, 2}) {
         multiact_session_params sp = multiact_session_default_params();
         sp.n_threads = threads;
@@ -60,9 +67,10 @@ static int run_type(const char* typ) {
             multiact_memory_report rep{};
             multiact_session_memory(s, &rep);
             std::printf("{\"bench\":\"generate\",\"impl\":\"multiact\",\"frames\":%d,\"threads\":%d,\"type\":\"%s\","
-                        "\"ms\":%.1f,\"ms_max\":%.1f,\"peak_rss_mb\":%.1f,\"note\":\"session %.1f MiB, scratch %.1f MiB\"}\n",
-                        frames, threads, typ, ms.front(), ms.back(), peak_rss_mb(), rep.session_bytes / 1048576.0,
-                        rep.scratch_bytes / 1048576.0);
+                        "\"ms\":%.1f,\"ms_max\":%.1f,\"peak_rss_mb\":%.1f,\"text_tokens\":%d,"
+                        "\"note\":\"kernels %s, session %.1f MiB, scratch %.1f MiB\"}\n",
+                        frames, threads, typ, ms.front(), ms.back(), peak_rss_mb(), (int)n_tokens, multiact_kernel_name(),
+                        rep.session_bytes / 1048576.0, rep.scratch_bytes / 1048576.0);
             std::fflush(stdout);
         }
         multiact_session_free(s);
@@ -74,7 +82,7 @@ static int run_type(const char* typ) {
 int main(int argc, char** argv) {
     if (argc == 3 && std::strcmp(argv[1], "--type") == 0) return run_type(argv[2]);
     int rc = 0;
-    for (const char* typ : {"f32", "q8_0"}) {
+    for (const char* typ : {"f32", "bf16", "f16", "q8_0"}) {
         std::fflush(stdout);
         const pid_t pid = fork();
         if (pid == 0) {
