@@ -20,7 +20,12 @@
 
 static int run_type(const char* typ) {
     const char* dir = std::getenv("MULTIACT_FIXTURES");
-    const std::string path = std::string(dir ? dir : "build/fixtures") + "/mdm/full_" + typ + ".mact";
+    // The fixtures' bf16/f16 MDM twins have no text encoder: bench/run.py writes
+    // ones with DistilBERT into MULTIACT_BENCH_MODELS.
+    const char* models = std::getenv("MULTIACT_BENCH_MODELS");
+    std::string path = std::string(models ? models : "") + "/full_" + typ + ".mact";
+    if (!models || access(path.c_str(), R_OK) != 0)
+        path = std::string(dir ? dir : "build/fixtures") + "/mdm/full_" + typ + ".mact";
     const char* r = std::getenv("MULTIACT_BENCH_REPS");
     const int reps = r ? std::max(1, std::atoi(r)) : 2;
     multiact_error err{};

@@ -96,6 +96,36 @@ def read_hparams(fixtures):
             "bert_layers": int(meta["bert.n_layers"]), "bert_hidden": int(meta["bert.hidden_dim"])}
 
 
+def text_twins(fixtures, outdir, types=("bf16", "f16")):
+    """The bf16/f16 MDM twins of the fixtures carry no text encoder; bench_generate
+    needs one. Writes OUTDIR/full_<type>.mact: the MDM tensors of mdm/full_<type>.mact
+    and the DistilBERT ones of bert/full_<type>.mact, each with its own storage,
+    under the metadata (dims, tokenizer, motion statistics) of mdm/full_f32.mact.
+    Kept while newer than its inputs."""
+    sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    import mmap
+    from weights_converter.mact import parse_mact, read_mact, write_mact
+    base = os.path.join(fixtures, "mdm", "full_f32.mact")
+    with open(base, "rb") as f, mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as m:
+        info = parse_mact(m, verify_checksum=False)
+        meta = {k: v for k, _, _, v in info["kv"]}
+        want = sorted(t["name"] for t in info["tensors"])
+    os.makedirs(outdir, exist_ok=True)
+    for typ in types:
+        srcs = [os.path.join(fixtures, "mdm", "full_%s.mact" % typ), os.path.join(fixtures, "bert", "full_%s.mact" % typ)]
+        out = os.path.join(outdir, "full_%s.mact" % typ)
+        if os.path.exists(out) and all(os.path.getmtime(out) > os.path.getmtime(p) for p in srcs + [base]):
+            continue
+        tensors = []
+        for src, prefix in zip(srcs, ("mdm.", "bert.")):
+            _, arrays, storages = read_mact(src, verify_checksum=False)
+            tensors += [(n, a, storages[n]) for n, a in arrays.items() if n.startswith(prefix)]
+        if sorted(n for n, _, _ in tensors) != want:
+            raise ValueError("%s + %s do not hold the tensors of %s" % (srcs[0], srcs[1], base))
+        write_mact(out + ".tmp", meta, tensors)
+        os.replace(out + ".tmp", out)
+
+
 # ---------------------------------------------------------------- pairing
 
 def key(row, drop=()):
@@ -296,6 +326,14 @@ def main():
     except (OSError, KeyError, ValueError) as e:
         print("bench: no model dims (%s): floors left out" % e, file=sys.stderr)
         hp = None
+
+    if "generate" in names:
+        models = os.path.join(args.build, "bench", "models")
+        try:
+            text_twins(env["MULTIACT_FIXTURES"], models)
+            env["MULTIACT_BENCH_MODELS"] = models
+        except (OSError, KeyError, ValueError) as e:
+            print("bench: no bf16/f16 twins with a text encoder (%s)" % e, file=sys.stderr)
 
     t_start = time.time()
     all_rows, md = [], []
