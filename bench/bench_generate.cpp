@@ -1,7 +1,8 @@
 // bench_generate.cpp — one 50-step CFG generation (tokenize, DistilBERT,
 // 100 denoiser passes as 50 batched pairs, un-normalize, joints) on the
 // full-size twin (build/fixtures/mdm/full_<type>.mact: f32, bf16, f16, q8_0),
-// 120 and 196 frames, 1 and 2 threads (best of MULTIACT_BENCH_REPS, default 2).
+// 120 and 196 frames, 1 and 2 threads (best of MULTIACT_BENCH_REPS, default 2;
+// MULTIACT_BENCH_FRAMES=120 / MULTIACT_BENCH_THREADS=2 narrow the lists).
 // Each storage type runs in its own child process so that its peak RSS (VmHWM)
 // is its own. JSON lines for bench/run.py (text_tokens: for its MAC count).
 #include <sys/wait.h>
@@ -17,6 +18,22 @@
 
 #include "bench/bench_util.h"
 #include "multiact.hpp"
+
+// A comma-separated list of positive integers from the environment, or `def`.
+static std::vector<int> int_list(const char* name, std::vector<int> def) {
+    const char* v = std::getenv(name);
+    if (!v || !*v) return def;
+    std::vector<int> out;
+    for (const char* p = v; *p;) {
+        char* end = nullptr;
+        const long x = std::strtol(p, &end, 10);
+        if (end == p || x <= 0) return def;
+        out.push_back((int)x);
+        p = *end == ',' ? end + 1 : end;
+        if (*end && *end != ',') return def;
+    }
+    return out.empty() ? def : out;
+}
 
 static int run_type(const char* typ) {
     const char* dir = std::getenv("MULTIACT_FIXTURES");
@@ -43,7 +60,9 @@ static int run_type(const char* typ) {
         multiact_model_free(m);
         return 1;
     }
-    for (int threads : {1, 2}) {
+    const std::vector<int> threads_list = int_list("MULTIACT_BENCH_THREADS", {1, 2});
+    const std::vector<int> frames_list = int_list("MULTIACT_BENCH_FRAMES", {120, 196});
+    for (int threads : threads_list) {
         multiact_session_params sp = multiact_session_default_params();
         sp.n_threads = threads;
         multiact_session* s = multiact_session_create(m, &sp, &err);
@@ -52,7 +71,7 @@ static int run_type(const char* typ) {
             multiact_model_free(m);
             return 1;
         }
-        for (int frames : {120, 196}) {
+        for (int frames : frames_list) {
             multiact_generate_params gp = multiact_generate_default_params();
             gp.n_frames = frames;
             std::vector<float> joints((size_t)frames * MULTIACT_N_JOINTS * 3);

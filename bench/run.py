@@ -346,7 +346,7 @@ def main():
         theirs = run(["/usr/bin/python3", script], torch_env) if os.path.exists(script) else []
         all_rows += ours + theirs
         ours = [r for r in ours if r.get("impl") == "multiact"]
-        print("\n## %s  (%.0f s)" % (name, time.time() - t0))
+        print("\n## %s  (%.0f s)" % (name, time.time() - t0), flush=True)
         if name == "peak":
             peaks = peaks_from_rows(ours)
             text = "Peak probe (bench_peak: a register-only loop per instruction, all threads at once)\n\n" + peak_md(ours)
@@ -366,20 +366,23 @@ def main():
         pairs = mode_ratios(ours + theirs)
         if pairs:
             text += "\n\nGuided ÷ backbone, same implementation, configuration and run\n\n" + modes_md(pairs)
-        print(text)
+        print(text, flush=True)
         if name in ("peak", "generate", "guided"):
             md.append("### %s\n\n%s\n" % (name, text))
-    total = time.time() - t_start
-    print("\nbench: %d programs in %.0f s" % (len(names), total))
+        write_outputs(args, all_rows, md)  # after every bench: an interrupted run keeps what it measured
+    print("\nbench: %d programs in %.0f s" % (len(names), time.time() - t_start))
+    print("rows written to %s, README tables to %s" % write_outputs(args, all_rows, md))
 
+
+def write_outputs(args, rows, md):
     out = args.json or os.path.join(args.build, "bench", "results.json")
     os.makedirs(os.path.dirname(out), exist_ok=True)
     with open(out, "w") as f:
-        json.dump(all_rows, f, indent=1)
+        json.dump(rows, f, indent=1)
     table = args.table or os.path.join(args.build, "bench", "README_table.md")
     with open(table, "w") as f:
         f.write("\n".join(md))
-    print("rows written to %s, README tables to %s" % (out, table))
+    return out, table
 
 
 if __name__ == "__main__":

@@ -21,6 +21,7 @@ Peak RSS is VmHWM, reset (clear_refs) before each row, after the weights are
 loaded and the container's numpy copy is freed: what a loaded model uses to run.
 
 Usage: torch_generate.py [--threads 1,2] [--frames 120,196] [--configs sequential,batched,bf16,int8]
+(the defaults of --threads / --frames come from MULTIACT_BENCH_THREADS / MULTIACT_BENCH_FRAMES, as bench_generate's)
 """
 import argparse
 import gc
@@ -145,8 +146,8 @@ def generate(model, bert, vocab, mean, std, T, cfg, typ, scale=2.5):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--threads", default="1,2")
-    ap.add_argument("--frames", default="120,196")
+    ap.add_argument("--threads", default=os.environ.get("MULTIACT_BENCH_THREADS") or "1,2")
+    ap.add_argument("--frames", default=os.environ.get("MULTIACT_BENCH_FRAMES") or "120,196")
     ap.add_argument("--configs", default=",".join(CONFIGS))
     args = ap.parse_args()
     threads_list = [int(v) for v in args.threads.split(",")]

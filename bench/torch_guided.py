@@ -40,7 +40,7 @@ CONFIGS = [("batched", "batched", "f32", (False, True)),
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--threads", default="1,2")
+    ap.add_argument("--threads", default=os.environ.get("MULTIACT_BENCH_THREADS") or "1,2")
     threads_list = [int(v) for v in ap.parse_args().threads.split(",")]
     fix = os.environ.get("MULTIACT_FIXTURES", os.path.join(ROOT, "build", "fixtures"))
     reps = max(1, int(os.environ.get("MULTIACT_BENCH_REPS", "2")))
