@@ -151,11 +151,13 @@ __attribute__((target("avx2"))) uint64_t loop_int8_avx2(int64_t iters) {
     const __m256i b = _mm256_set1_epi32(0x01010101 & (g_seed_i + 1));
     const __m256i ones = _mm256_set1_epi16(1);
 #define DECL(i) __m256i c##i = _mm256_set1_epi32(i);
-#define STEP(i) c##i = _mm256_add_epi32(c##i, _mm256_madd_epi16(_mm256_maddubs_epi16(a, b), ones));
-#define SUM(i) s = _mm256_add_epi32(s, c##i);
 // The products do not depend on the accumulators: an empty asm that "changes" a
-// keeps the compiler from computing them once outside the loop (no instruction).
-#define ROUND PEAK_REP6(STEP) __asm__("" : "+x"(a));
+// before each one keeps the compiler from computing them once (no instruction).
+#define STEP(i)                 \
+    __asm__("" : "+x"(a));      \
+    c##i = _mm256_add_epi32(c##i, _mm256_madd_epi16(_mm256_maddubs_epi16(a, b), ones));
+#define SUM(i) s = _mm256_add_epi32(s, c##i);
+#define ROUND PEAK_REP6(STEP)
     PEAK_REP6(DECL)
     for (int64_t k = 0; k < iters; k++) { ROUND ROUND ROUND ROUND }
     __m256i s = _mm256_setzero_si256();
@@ -286,24 +288,29 @@ double thread_cpu_s() {
 }
 
 window run_threads(loop_fn fn, int64_t iters, int threads) {
+    // This thread runs copy 0 itself; the others start first and wait for `go`.
     std::atomic<int> ready{0};
     std::atomic<bool> go{false};
     std::vector<std::thread> ts;
     std::vector<uint64_t> sums((size_t)threads, 0);
     std::vector<double> cpu((size_t)threads, 0);
-    for (int i = 0; i < threads; i++)
+    auto body = [&](int i) {
+        const double c0 = thread_cpu_s();
+        sums[(size_t)i] = fn(iters);
+        cpu[(size_t)i] = thread_cpu_s() - c0;
+    };
+    for (int i = 1; i < threads; i++)
         ts.emplace_back([&, i]() {
             ready.fetch_add(1);
             while (!go.load(std::memory_order_acquire)) {
             }
-            const double c0 = thread_cpu_s();
-            sums[(size_t)i] = fn(iters);
-            cpu[(size_t)i] = thread_cpu_s() - c0;
+            body(i);
         });
-    while (ready.load() < threads) {
+    while (ready.load() < threads - 1) {
     }
     const auto t0 = std::chrono::steady_clock::now();
     go.store(true, std::memory_order_release);
+    body(0);
     for (auto& t : ts) t.join();
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     for (uint64_t x : sums) g_sink = g_sink + x;
