@@ -2,7 +2,7 @@
 #   make            library, CLI and examples
 #   make test       fixtures from PyTorch + every test
 #   make asan       the tests under AddressSanitizer + UndefinedBehaviorSanitizer
-#   make bench      speed and memory against PyTorch on this machine
+#   make bench      speed and memory against PyTorch on this machine (BENCH_ONLY=generate,peak: a selection; docs/benchmark.md)
 #   make bench-quality  the demo world's ground-truth benchmark (detectors, modes)
 #   make deps       Debian packages that building and testing need
 #   make install    library, header, tool, pkg-config and CMake files under
