@@ -267,6 +267,117 @@ multiact_status multiact_generate_guided(multiact_session* session, const char* 
                              const multiact_generate_params* params, const multiact_guidance_params* guidance, float* features,
                              float* joints, multiact_error* err);
 
+// ------------------------------------------------------------------ timelines
+// STMC timelines (Petrovich et al. 2024, nv-tlabs/stmc; docs/timeline.md): text
+// intervals on body-part tracks, composed at every denoising step into one
+// motion that may be longer than MULTIACT_MAX_FRAMES. Each interval becomes a
+// crop (extended by half the overlap on each side), each transition gets one
+// unconditional crop; all crops go through the denoiser as one CFG batch and
+// their x̂0 are stitched per body part over the 263 features (DiffCollage).
+// Frames: int(20 * seconds) as STMC; a timeline is shifted to start at 0.
+
+// Body parts as bits (STMC's five; names via multiact_body_part_name).
+typedef enum multiact_body_part {
+    MULTIACT_BODY_LEFT_ARM  = 1,
+    MULTIACT_BODY_RIGHT_ARM = 2,
+    MULTIACT_BODY_LEGS      = 4,
+    MULTIACT_BODY_HEAD      = 8,
+    MULTIACT_BODY_SPINE     = 16,
+    MULTIACT_BODY_ALL       = 31
+} multiact_body_part;
+#define MULTIACT_BODY_PARTS 5
+// "left arm", "right arm", "legs", "head", "spine" for index 0..4 (bit 1 << index), else NULL.
+const char* multiact_body_part_name(int32_t index);
+
+typedef enum multiact_timeline_mode {
+    MULTIACT_TIMELINE_STMC        = 0,  // spatio-temporal composition (default)
+    MULTIACT_TIMELINE_ONETEXT     = 1,  // STMC's baseline: one sentence ("A and then B while C"), at most 196 frames
+    MULTIACT_TIMELINE_SINGLETRACK = 2   // STMC's baseline: one track ("A while C" per piece), temporal stitching only
+} multiact_timeline_mode;
+
+typedef struct multiact_timeline multiact_timeline;
+
+// An empty timeline / one read from STMC's format: one interval per line,
+// "text # start # end # body part [# body part ...]" (seconds; parts: left arm,
+// right arm, legs, head, spine; aliases torso, neck, left/right hand, left/right
+// leg); blank lines are skipped. NULL on failure (the message names the line).
+multiact_timeline* multiact_timeline_create(multiact_error* err);
+multiact_timeline* multiact_timeline_parse(const char* text, multiact_error* err);
+void               multiact_timeline_free(multiact_timeline* timeline);
+// Adds one interval; parts is a mask of multiact_body_part, 0 = guessed from the
+// words (left/right hand or arm, hands/arms, head; otherwise legs). Fails, and
+// adds nothing, for an empty text or interval (end frame <= start frame), a
+// negative start, an end past 600 s, or text that overlaps another on a body part.
+multiact_status multiact_timeline_add(multiact_timeline* timeline, const char* text, double start_s, double end_s,
+                                      uint32_t parts, multiact_error* err);
+// The same from "START:END text [# part # part ...]", e.g. "0:4 a person walks forward".
+multiact_status multiact_timeline_add_spec(multiact_timeline* timeline, const char* spec, multiact_error* err);
+
+typedef struct multiact_timeline_interval {
+    const char* text;        // owned by the timeline (or plan)
+    double      start_s, end_s;
+    int32_t     start, end;  // frames [start, end)
+    uint32_t    parts;
+} multiact_timeline_interval;
+
+// Number of intervals (0 for NULL) and one of them, in the order added.
+int32_t         multiact_timeline_count(const multiact_timeline* timeline);
+multiact_status multiact_timeline_get_interval(const multiact_timeline* timeline, int32_t index,
+                                               multiact_timeline_interval* out, multiact_error* err);
+
+typedef struct multiact_timeline_params {
+    multiact_timeline_mode mode;   // default MULTIACT_TIMELINE_STMC
+    float   overlap_s;             // temporal overlap at transitions (default 0.5 s = 10 frames)
+    // Frames every crop is evaluated on (all crops are one batch of equal length;
+    // a crop's window starts at the crop and runs past it): 0 = the longest crop
+    // (default); 196 = STMC's MDM integration.
+    int32_t window;
+    float   guidance_scale;        // CFG s (default 2.5)
+    // Optional injected noise [1 + diffusion_steps][buffer_frames][263]
+    // (multiact_timeline_plan_info.buffer_frames; index 0 is x_T).
+    const float*         noise;
+    multiact_progress_fn progress;
+    void*                progress_user;
+} multiact_timeline_params;
+
+multiact_timeline_params multiact_timeline_default_params(void);
+
+// The plan of a timeline under params (what multiact_generate_timeline runs):
+// checks the whole timeline (no uncovered gap, every crop at most 196 frames).
+typedef struct multiact_timeline_plan multiact_timeline_plan;
+
+typedef struct multiact_timeline_plan_info {
+    int32_t n_frames;       // frames of the output motion
+    int32_t window;         // frames of every crop's denoiser pass
+    int32_t buffer_frames;  // frames of x_t (n_frames + the tail the last windows reach)
+    int32_t n_crops;        // batch of one step: text crops + transitions
+    int32_t n_transitions;
+    int32_t n_intervals;    // intervals planned (the rewritten ones for onetext / singletrack)
+} multiact_timeline_plan_info;
+
+// params may be NULL (defaults). NULL on failure.
+multiact_timeline_plan* multiact_timeline_plan_create(const multiact_timeline* timeline, const multiact_timeline_params* params,
+                                                      multiact_error* err);
+void            multiact_timeline_plan_free(multiact_timeline_plan* plan);
+multiact_status multiact_timeline_plan_get_info(const multiact_timeline_plan* plan, multiact_timeline_plan_info* info);
+// Planned interval index (0..n_intervals-1).
+multiact_status multiact_timeline_plan_get_interval(const multiact_timeline_plan* plan, int32_t index,
+                                                    multiact_timeline_interval* out, multiact_error* err);
+// owners[n_frames][MULTIACT_BODY_PARTS]: the planned interval driving each part at each frame.
+multiact_status multiact_timeline_plan_owners(const multiact_timeline_plan* plan, int32_t* owners, multiact_error* err);
+// Crop index: first frame, frames used, planned interval (-1 = an unconditional transition crop).
+multiact_status multiact_timeline_plan_get_crop(const multiact_timeline_plan* plan, int32_t index, int32_t* start,
+                                                int32_t* length, int32_t* interval, multiact_error* err);
+
+// One motion of the whole timeline for seed: features [n_frames][263]
+// (un-normalized) and/or joints [n_frames][22][3], n_frames as the plan's. The
+// session's n_threads and max_tokens apply; its max_frames / max_batch do not
+// (the call sizes its own arenas from the plan, before the first step).
+multiact_status multiact_generate_timeline(multiact_session* session, const multiact_timeline* timeline, uint64_t seed,
+                                           const multiact_timeline_params* params, float* features, float* joints,
+                                           multiact_error* err);
+// ====================================================================== end of timelines
+
 // ------------------------------------------------------------------ evaluator
 // The T2M text-motion evaluator (Guo et al. 2022) and MultiAct's deviation
 // measure (docs/method.md §3). An evaluator holds its own scratch: use one from
