@@ -15,6 +15,7 @@
 #include "outputs.h"
 #include "paths.h"
 #include "progress.h"
+#include "timeline_mode.h"
 
 namespace cli {
 
@@ -58,7 +59,10 @@ const char* const ABOUT =
     "Modes: backbone (MDM + CFG), fixed (MultiAct, one θ = token/layer/tstop for the\n"
     "prompt: --token or --word, --layer, --tstop, --eta, --iters), aande\n"
     "(Attend-and-Excite*: --token or --word, --aande-scale). `multiact tokens` shows\n"
-    "the token indices, `multiact info` the model's layers.";
+    "the token indices, `multiact info` the model's layers.\n"
+    "Timelines (STMC, docs/timeline.md): --mode stmc, onetext or singletrack with\n"
+    "--at \"0:4 a person walks forward\" --at \"3:8 a person waves his right hand\" or\n"
+    "--timeline FILE (lines 'text # start # end # body parts'); no prompt or --frames.";
 
 // Checks of the guidance options that need no model.
 bool check_mode_options(const gen_options& o, std::string* why) {
@@ -138,6 +142,7 @@ std::string quoted_tokens(const multiact_model* m, const std::vector<int32_t>& i
 int cmd_generate(int argc, char** argv, int first) {
     gen_options o;
     multiact_options mo;
+    timeline_options to;
     std::vector<option> opts = {
         {"--model", "PATH", "model file (.mact); default models/demo.mact",
          [&](const char* v, std::string*) { o.model = v; return true; }},
@@ -217,12 +222,24 @@ int cmd_generate(int argc, char** argv, int first) {
          [&](const char* v, std::string* w) { return to_int_list("--attention-steps", v, 0, 999, &o.attention_steps, w); }},
     };
     add_multiact_options(&opts, &mo);
+    add_timeline_options(&opts, &to);
     parsed a;
     std::string why;
     if (!parse(argc, argv, first, opts, &a, &why)) return complain(2, "generate: %s", why.c_str());
     if (a.help) {
         print_help(stdout, USAGE, ABOUT, opts);
         return 0;
+    }
+    if (timeline_requested(o.mode, to)) {  // STMC timelines: examples/cli/timeline_mode.cpp
+        timeline_common tc;
+        tc.model = o.model, tc.out = o.out, tc.mode = o.mode, tc.seed = o.seed, tc.samples = (int32_t)o.samples;
+        tc.threads = (int32_t)o.threads, tc.guidance = o.guidance, tc.render = o.render, tc.bvh = o.bvh;
+        if (o.frames > 0 || o.seconds > 0) tc.conflict = "--frames/--seconds";
+        if (!o.prompt.empty() || !a.positional.empty()) tc.conflict = "a prompt";
+        if (!o.tokens.empty() || !o.word.empty() || o.layer_set || o.tstop_set || o.eta_set || o.iters_set || o.scale_set ||
+            !o.attention_out.empty() || multiact_requested(mo))
+            tc.conflict = "a guidance or attention option";
+        return run_timeline(tc, to);
     }
     if (!check_mode_options(o, &why)) return complain(2, "generate: %s", why.c_str());
     const bool use_gate = o.mode == "multiact";
