@@ -9,6 +9,9 @@ primitive. Each runs with 8 seeds through the C++ CLI in five modes:
   multiact-ad   ParamGate θ, token by action-detail (one seeded candidate)
   multiact-tts  ParamGate θ, test-time scaling over the candidate tokens (lowest dual MM-dist)
   aande         Attend-and-Excite* on the same token as fixed
+  stmc          STMC (docs/timeline.md): a composite as a two-track timeline over the whole clip,
+                legs: "a person <locomotion>", the arm(s) of the action: "a person <action>";
+                a single prompt is one interval (then the same motion as backbone)
 Per (prompt, mode) it reports: the rate at which every part of the prompt is detected and the
 parts co-occur in time (world/detect.py, validated separately), the per-part rates, the dual
 MM-dist, R-precision (pools of 32 captions), the foot-skating ratio and jitter. The same numbers
@@ -45,7 +48,7 @@ from weights_converter.mact import read_mact  # noqa: E402
 
 FPS = 20
 SIDE = 1  # one-handed actions of the benchmark prompts use the right hand
-MODES = ["backbone", "fixed", "multiact-ad", "multiact-tts", "aande"]
+MODES = ["backbone", "fixed", "multiact-ad", "multiact-tts", "aande", "stmc"]
 
 
 # ---- prompts ---------------------------------------------------------------------------------
@@ -116,11 +119,27 @@ class Runner:
         tm = "tts" if mode == "multiact-tts" else "action-detail"
         return ["--mode", "multiact", "--paramgate", a.paramgate, "--evaluator", a.evaluator, "--token-mode", tm]
 
+    def timeline_args(self, spec):
+        """STMC: --at intervals of the whole clip for a prompt's spec (legs: the locomotion, the
+        action's arm(s): the upper-body action)."""
+        sec = "0:%g " % (self.a.frames / float(FPS))
+        at = []
+        if spec["loco"] != "stand" or not spec["upper"]:
+            at += ["--at", sec + "a person %s # legs" % _loco_text(spec["loco"])[0]]
+        if spec["upper"]:
+            arms = "right arm" if spec["upper"] in P.ONE_HANDED else "left arm # right arm"
+            at += ["--at", sec + "a person %s # %s" % (_upper_text(spec["upper"])[0], arms)]
+        return ["--mode", "stmc"] + at
+
     def run(self, mode, prompt, extra):
         """features [seeds, frames, 263] of one (mode, prompt), cached under OUT/runs by its command."""
         a = self.a
         cmd = ["generate", "--model", a.model, "--samples", str(a.seeds), "--seed", str(a.seed), "--frames",
                str(a.frames), "--threads", str(a.threads), "--no-render"] + extra
+        timeline = "--at" in extra  # stmc: the length and texts come from the intervals
+        if timeline:
+            cmd.remove("--frames")
+            cmd.remove(str(a.frames))
         stamps = [os.path.getmtime(a.model), os.path.getmtime(a.cli)]
         if "--paramgate" in extra:
             stamps += [os.path.getmtime(a.paramgate), os.path.getmtime(a.evaluator)]
@@ -129,7 +148,8 @@ class Runner:
         f = os.path.join(d, "features.npy")
         if not os.path.exists(f):
             tmp = d + ".tmp"
-            r = subprocess.run([a.cli] + cmd + ["--out", tmp, prompt], capture_output=True, text=True)
+            r = subprocess.run([a.cli] + cmd + ["--out", tmp] + ([] if timeline else [prompt]), capture_output=True,
+                               text=True)
             if r.returncode != 0:
                 raise RuntimeError("multiact %s failed: %s" % (" ".join(cmd), r.stderr.strip()))
             with open(os.path.join(tmp, "stdout.txt"), "w") as g:
@@ -431,8 +451,9 @@ def main():
     for mode in modes:
         tm = time.time()
         F, th = [], []
-        for p, _, _ in plist:
-            f, log = runner.run(mode, p, runner.mode_args(mode, p, fixed))
+        for p, spec, _ in plist:
+            extra = runner.timeline_args(spec) if mode == "stmc" else runner.mode_args(mode, p, fixed)
+            f, log = runner.run(mode, p, extra)
             F.append(f)
             th.append(chosen_theta(log))
         if mode == "backbone":
