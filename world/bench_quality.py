@@ -315,6 +315,54 @@ def evaluate(name, feats_per_prompt, plist, scorer, rng):
     return rows
 
 
+# ---- sequential timelines (STMC, docs/timeline.md) ----------------------------------------------
+SEQ_LOCO = ["walk_fwd", "walk_bwd", "side_left", "side_right", "jog", "hop", "jump", "turn_around", "crouch"]
+SEQ_SECONDS = 5  # three intervals: a 15 s timeline
+
+
+def sequences(n, seed=7):
+    """n timelines of three different training locomotions in a row."""
+    rng = np.random.default_rng(seed)
+    return [[SEQ_LOCO[i] for i in rng.choice(len(SEQ_LOCO), 3, replace=False)] for _ in range(n)]
+
+
+def _speed(J):
+    """per frame, the fastest joint's speed (m/s) between frame f and f + 1."""
+    return np.linalg.norm(np.diff(J, axis=0), axis=-1).max(1) * FPS
+
+
+def sequential(a, runner, n=8):
+    """Each interval's action detected in its window, and no jump at the transitions: the fastest
+    joint's speed within 0.25 s of a cut at most twice the 99th percentile of generator clips'."""
+    T = SEQ_SECONDS * FPS
+    rng = np.random.default_rng(99)
+    ref = []
+    for lo in SEQ_LOCO:
+        for _ in range(4):
+            j, _, _ = compose.synthesize(dict(loco=lo, upper=None, side=SIDE, style=None), rng, T)
+            ref.append(_speed(j))
+    limit = 2.0 * float(np.percentile(np.concatenate(ref), 99))
+    rows = []
+    for seq in sequences(n):
+        at = []
+        for k, lo in enumerate(seq):
+            at += ["--at", "%d:%d a person %s # legs" % (k * SEQ_SECONDS, (k + 1) * SEQ_SECONDS, _loco_text(lo)[0])]
+        F, _ = runner.run("stmc", " / ".join(seq), ["--mode", "stmc"] + at)
+        for f in F:
+            J = features.recover_from_ric(f)
+            present = [bool(D.detect(J[k * T:(k + 1) * T], fps=FPS)[required(dict(loco=lo, upper=None))[0]][0])
+                       for k, lo in enumerate(seq)]
+            sp = _speed(J)
+            peaks = [float(sp[max(0, x - 5):x + 5].max()) for x in (T, 2 * T)]
+            rows.append({"seq": seq, "present": present, "peaks": peaks})
+    res = {"limit_m_s": limit, "timelines": n, "samples": len(rows),
+           "every_interval": float(np.mean([all(r["present"]) for r in rows])),
+           "intervals": float(np.mean([p for r in rows for p in r["present"]])),
+           "smooth_transitions": float(np.mean([p <= limit for r in rows for p in r["peaks"]])),
+           "peak_m_s_median": float(np.median([p for r in rows for p in r["peaks"]])), "rows": rows}
+    return res
+
+
 def check_against_cli(a, scorer, prompt, F):
     """the library's own `multiact eval` must give the same dual MM-dist as this script."""
     path = os.path.join(a.out, "check_features.npy")
@@ -425,6 +473,8 @@ def main():
                     help="φ's η of the fixed mode (default: the calibration report's, else 0.02; the multiact modes take the rules file's)")
     ap.add_argument("--cache", default=None, help="folder of cached runs (default OUT/runs)")
     ap.add_argument("--sweep", action="store_true", help="add the layer / η sweeps and attention diagnostics")
+    ap.add_argument("--sequential", action="store_true",
+                    help="add STMC's sequential benchmark: 15 s timelines of three training locomotions")
     ap.add_argument("--layers", type=int, default=8)
     ap.add_argument("--etas", default="0.02,0.2,2,20,200", help="η values of the sweep, or 'calibrated' for the fixed η only")
     a = ap.parse_args()
@@ -467,6 +517,8 @@ def main():
             mode, summary[mode]["composite"]["all"], summary[mode]["composite"]["err"],
             summary[mode]["single"]["all"], time.time() - tm), flush=True)
     res["summary"] = summary
+    if a.sequential:
+        res["sequential"] = sequential(a, runner)
     if a.sweep:
         res["sweeps"] = sweeps(a, runner, plist, scorer, fixed, np.random.default_rng(0))
     res["seconds"] = time.time() - t0
@@ -506,6 +558,15 @@ def main():
         for r in at:
             md.append("| %s | %s | %.4f | `%s` |" % (r["mode"], " | ".join("%.4f" % x for x in r["mean_attention_on_token"]),
                                                    r["loss_atn"][0], r["heatmap"]))
+    if a.sequential:
+        sq = res["sequential"]
+        md += ["", "STMC, sequential timelines (%d timelines of three %d s locomotions × %d seeds, 15 s each):" % (
+            sq["timelines"], SEQ_SECONDS, a.seeds), "",
+               "| every interval detected in its window | intervals detected | transitions without a jump "
+               "(fastest joint ≤ %.2f m/s = 2 × generator p99) | median peak speed at a transition |" % sq["limit_m_s"],
+               "|---|---|---|---|",
+               "| %.2f | %.2f | %.2f | %.2f m/s |" % (sq["every_interval"], sq["intervals"], sq["smooth_transitions"],
+                                                   sq["peak_m_s_median"])]
     md += ["", "(%.0f s; `make bench-quality`; the dual MM-dist of this script and `multiact eval` agree to %.1e)" % (
         res["seconds"], res.get("cli_vs_python_err_max_abs", float("nan")))]
     text = "\n".join(md)

@@ -21,7 +21,7 @@ struct multiact_timeline_plan {
 
 namespace {
 
-multiact_status make_plan(const multiact_timeline* timeline, const multiact_timeline_params& p, tl_plan* out,
+multiact_status timeline_make_plan(const multiact_timeline* timeline, const multiact_timeline_params& p, tl_plan* out,
                           multiact_error* err) {
     if (!timeline) return fail(err, MULTIACT_ERR_INVALID_ARG, "timeline is null");
     if (!std::isfinite(p.overlap_s) || p.overlap_s < 0 || p.overlap_s > MULTIACT_MAX_FRAMES / (float)MULTIACT_FPS)
@@ -35,7 +35,7 @@ multiact_status make_plan(const multiact_timeline* timeline, const multiact_time
     return tl_make_plan(timeline->tl, (tl_mode)mode, overlap, p.window, MULTIACT_MAX_FRAMES, out, err);
 }
 
-void fill_interval(const tl_interval& v, multiact_timeline_interval* out) {
+void timeline_fill_interval(const tl_interval& v, multiact_timeline_interval* out) {
     out->text = v.text.c_str();
     out->start_s = v.start_s;
     out->end_s = v.end_s;
@@ -92,7 +92,7 @@ extern "C" multiact_status multiact_timeline_get_interval(const multiact_timelin
     if (index < 0 || index >= (int32_t)timeline->tl.iv.size())
         return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_timeline_get_interval: index %d outside 0..%d", (int)index,
                     (int)timeline->tl.iv.size() - 1);
-    fill_interval(timeline->tl.iv[index], out);
+    timeline_fill_interval(timeline->tl.iv[index], out);
     return MULTIACT_OK;
 }
 
@@ -113,7 +113,7 @@ extern "C" multiact_timeline_plan* multiact_timeline_plan_create(const multiact_
     return guarded_new<multiact_timeline_plan>(err, "multiact_timeline_plan_create", [&](multiact_timeline_plan** out) {
         const multiact_timeline_params p = params ? *params : multiact_timeline_default_params();
         std::unique_ptr<multiact_timeline_plan> pl(new multiact_timeline_plan());
-        const multiact_status st = make_plan(timeline, p, &pl->plan, err);
+        const multiact_status st = timeline_make_plan(timeline, p, &pl->plan, err);
         if (st != MULTIACT_OK) return st;
         *out = pl.release();
         return MULTIACT_OK;
@@ -141,7 +141,7 @@ extern "C" multiact_status multiact_timeline_plan_get_interval(const multiact_ti
     if (index < 0 || index >= (int32_t)t.iv.size())
         return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_timeline_plan_get_interval: index %d outside 0..%d", (int)index,
                     (int)t.iv.size() - 1);
-    fill_interval(t.iv[index], out);
+    timeline_fill_interval(t.iv[index], out);
     return MULTIACT_OK;
 }
 
@@ -174,7 +174,7 @@ extern "C" multiact_status multiact_generate_timeline(multiact_session* session,
         if (!std::isfinite(p.guidance_scale))
             return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_generate_timeline: guidance_scale is not finite");
         tl_plan plan;
-        multiact_status st = make_plan(timeline, p, &plan, err);
+        multiact_status st = timeline_make_plan(timeline, p, &plan, err);
         if (st != MULTIACT_OK) return st;
         tl_run_params rp;
         rp.guidance = p.guidance_scale;

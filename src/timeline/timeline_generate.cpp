@@ -17,9 +17,9 @@ namespace multiact {
 
 namespace {
 
-struct arenas {
+struct tl_arenas {
     arena keep, scratch;
-    ~arenas() {
+    ~tl_arenas() {
         arena_free(&keep);
         arena_free(&scratch);
     }
@@ -36,7 +36,7 @@ struct tl_ctx {
     float *xb = nullptr, *x0b = nullptr, *raw = nullptr;
 };
 
-multiact_status noise_cb(void* user, int32_t draw, float* out, multiact_error*) {
+multiact_status tl_noise_cb(void* user, int32_t draw, float* out, multiact_error*) {
     tl_ctx& c = *static_cast<tl_ctx*>(user);
     if (c.rp->noise)
         std::memcpy(out, c.rp->noise + (size_t)draw * (size_t)c.values, (size_t)c.values * sizeof(float));
@@ -45,7 +45,7 @@ multiact_status noise_cb(void* user, int32_t draw, float* out, multiact_error*) 
     return MULTIACT_OK;
 }
 
-multiact_status denoise_cb(void* user, int32_t t, const float* x_t, float* x0, multiact_error* err) {
+multiact_status tl_denoise_cb(void* user, int32_t t, const float* x_t, float* x0, multiact_error* err) {
     tl_ctx& c = *static_cast<tl_ctx*>(user);
     const tl_plan& plan = *c.plan;
     const int32_t B = (int32_t)plan.crops.size();
@@ -114,7 +114,7 @@ multiact_status tl_generate(multiact_session* s, const tl_plan& plan, uint64_t s
         return fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "timeline: arena sizes overflow for %d crops x %d frames", (int)B, (int)W);
     size_t sc = bs > ts ? bs : ts;
     if (ds > sc) sc = ds;
-    arenas a;
+    tl_arenas a;
     multiact_status st = arena_init(&a.keep, (size_t)ks.bytes + 64, err);
     if (st != MULTIACT_OK) return st;
     if ((st = arena_init(&a.scratch, sc + 64, err)) != MULTIACT_OK) return st;
@@ -156,8 +156,8 @@ multiact_status tl_generate(multiact_session* s, const tl_plan& plan, uint64_t s
     if (!x || !x0 || !noise || !c.xb || !c.x0b || !c.raw) return fail(err, MULTIACT_ERR_INTERNAL, "timeline: arena sizing is wrong");
 
     sampler_fns fns;
-    fns.denoise = denoise_cb;
-    fns.noise = noise_cb;
+    fns.denoise = tl_denoise_cb;
+    fns.noise = tl_noise_cb;
     fns.user = &c;
     fns.progress = rp.progress;
     fns.progress_user = rp.progress_user;

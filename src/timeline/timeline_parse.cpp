@@ -15,21 +15,21 @@ namespace {
 
 const char* const k_part_names[TL_PARTS] = {"left arm", "right arm", "legs", "head", "spine"};
 
-std::string trim(const std::string& s) {
+std::string tl_trim(const std::string& s) {
     size_t a = 0, b = s.size();
     while (a < b && std::isspace((unsigned char)s[a])) a++;
     while (b > a && std::isspace((unsigned char)s[b - 1])) b--;
     return s.substr(a, b - a);
 }
 
-std::string lower(std::string s) {
+std::string tl_lower(std::string s) {
     for (char& c : s) c = (char)std::tolower((unsigned char)c);
     return s;
 }
 
 // Seconds as STMC reads them: float(x); the whole field must be a number.
-bool parse_seconds(const std::string& field, double* out) {
-    const std::string f = trim(field);
+bool tl_parse_seconds(const std::string& field, double* out) {
+    const std::string f = tl_trim(field);
     if (f.empty()) return false;
     errno = 0;
     char* end = nullptr;
@@ -39,7 +39,7 @@ bool parse_seconds(const std::string& field, double* out) {
     return true;
 }
 
-std::vector<std::string> split(const std::string& s, char sep) {
+std::vector<std::string> tl_split(const std::string& s, char sep) {
     std::vector<std::string> out;
     size_t a = 0;
     for (;;) {
@@ -51,7 +51,7 @@ std::vector<std::string> split(const std::string& s, char sep) {
     return out;
 }
 
-std::string parts_text(uint32_t parts) {
+std::string tl_parts_text(uint32_t parts) {
     std::string s;
     for (int p = 0; p < TL_PARTS; p++)
         if (parts & (1u << p)) s += (s.empty() ? "" : ", ") + std::string(k_part_names[p]);
@@ -59,11 +59,11 @@ std::string parts_text(uint32_t parts) {
 }
 
 // Body-part fields (after the times); line > 0 names the line in messages.
-multiact_status read_parts(const std::vector<std::string>& fields, size_t first, const char* where, uint32_t* parts,
+multiact_status tl_read_parts(const std::vector<std::string>& fields, size_t first, const char* where, uint32_t* parts,
                            multiact_error* err) {
     uint32_t m = 0;
     for (size_t i = first; i < fields.size(); i++) {
-        const std::string name = trim(fields[i]);
+        const std::string name = tl_trim(fields[i]);
         const uint32_t b = tl_part_from_name(name);
         if (!b)
             return fail(err, MULTIACT_ERR_INVALID_ARG,
@@ -81,7 +81,7 @@ multiact_status read_parts(const std::vector<std::string>& fields, size_t first,
 const char* tl_part_name(int32_t part) { return part >= 0 && part < TL_PARTS ? k_part_names[part] : nullptr; }
 
 uint32_t tl_part_from_name(const std::string& raw) {
-    const std::string n = lower(trim(raw));
+    const std::string n = tl_lower(tl_trim(raw));
     for (int p = 0; p < TL_PARTS; p++)
         if (n == k_part_names[p]) return 1u << p;
     // STMC's aliases (src/stmc.py read_bodyparts).
@@ -94,7 +94,7 @@ uint32_t tl_part_from_name(const std::string& raw) {
 }
 
 uint32_t tl_guess_parts(const std::string& text) {
-    const std::string t = " " + lower(text) + " ";
+    const std::string t = " " + tl_lower(text) + " ";
     auto has = [&](const char* w) { return t.find(w) != std::string::npos; };
     uint32_t m = 0;
     if (has(" left hand") || has(" left arm")) m |= 1u << TL_LEFT_ARM;
@@ -106,7 +106,7 @@ uint32_t tl_guess_parts(const std::string& text) {
 
 multiact_status tl_add(tl_timeline* tl, const std::string& raw_text, double start_s, double end_s, uint32_t parts,
                        multiact_error* err) {
-    const std::string text = trim(raw_text);
+    const std::string text = tl_trim(raw_text);
     const int n = (int)tl->iv.size();
     if (n >= TL_MAX_INTERVALS)
         return fail(err, MULTIACT_ERR_INVALID_ARG, "timeline: more than %d intervals", (int)TL_MAX_INTERVALS);
@@ -144,7 +144,7 @@ multiact_status tl_add(tl_timeline* tl, const std::string& raw_text, double star
             return fail(err, MULTIACT_ERR_INVALID_ARG,
                         "timeline: '%s' and '%s' both drive the %s from %.2f s to %.2f s (texts on one body part must not "
                         "overlap)",
-                        o.text.c_str(), text.c_str(), parts_text(shared).c_str(), a / (double)MULTIACT_FPS,
+                        o.text.c_str(), text.c_str(), tl_parts_text(shared).c_str(), a / (double)MULTIACT_FPS,
                         b / (double)MULTIACT_FPS);
     }
     tl->iv.push_back(v);
@@ -153,23 +153,23 @@ multiact_status tl_add(tl_timeline* tl, const std::string& raw_text, double star
 
 multiact_status tl_parse_lines(tl_timeline* tl, const char* text, multiact_error* err) {
     if (!text) return fail(err, MULTIACT_ERR_INVALID_ARG, "timeline: text is null");
-    const std::vector<std::string> lines = split(text, '\n');
+    const std::vector<std::string> lines = tl_split(text, '\n');
     int read = 0;
     for (size_t li = 0; li < lines.size(); li++) {
-        const std::string line = trim(lines[li]);
+        const std::string line = tl_trim(lines[li]);
         if (line.empty() || line.compare(0, 2, "//") == 0) continue;
         char where[48];
         std::snprintf(where, sizeof where, "timeline line %d: ", (int)li + 1);
-        const std::vector<std::string> f = split(line, '#');
+        const std::vector<std::string> f = tl_split(line, '#');
         if (f.size() < 4)
             return fail(err, MULTIACT_ERR_INVALID_ARG, "%sexpected 'text # start # end # body part [# body part ...]', got '%s'",
                         where, line.c_str());
         double s0, s1;
-        if (!parse_seconds(f[1], &s0) || !parse_seconds(f[2], &s1))
+        if (!tl_parse_seconds(f[1], &s0) || !tl_parse_seconds(f[2], &s1))
             return fail(err, MULTIACT_ERR_INVALID_ARG, "%sstart '%s' / end '%s' are not numbers of seconds", where,
-                        trim(f[1]).c_str(), trim(f[2]).c_str());
+                        tl_trim(f[1]).c_str(), tl_trim(f[2]).c_str());
         uint32_t parts = 0;
-        multiact_status st = read_parts(f, 3, where, &parts, err);
+        multiact_status st = tl_read_parts(f, 3, where, &parts, err);
         if (st != MULTIACT_OK) return st;
         if ((st = tl_add(tl, f[0], s0, s1, parts, err)) != MULTIACT_OK) {
             if (err) {  // name the line too
@@ -190,20 +190,20 @@ multiact_status tl_parse_lines(tl_timeline* tl, const char* text, multiact_error
 
 multiact_status tl_parse_spec(tl_timeline* tl, const char* spec, multiact_error* err) {
     if (!spec) return fail(err, MULTIACT_ERR_INVALID_ARG, "timeline: spec is null");
-    const std::string s = trim(spec);
+    const std::string s = tl_trim(spec);
     const size_t colon = s.find(':');
     size_t sp = s.find_first_of(" \t");
     if (colon == std::string::npos || sp == std::string::npos || colon > sp)
         return fail(err, MULTIACT_ERR_INVALID_ARG, "timeline: '%s' is not 'START:END text' (seconds, e.g. '0:4 a person walks')",
                     s.c_str());
     double s0, s1;
-    if (!parse_seconds(s.substr(0, colon), &s0) || !parse_seconds(s.substr(colon + 1, sp - colon - 1), &s1))
+    if (!tl_parse_seconds(s.substr(0, colon), &s0) || !tl_parse_seconds(s.substr(colon + 1, sp - colon - 1), &s1))
         return fail(err, MULTIACT_ERR_INVALID_ARG, "timeline: '%s': START:END must be numbers of seconds", s.substr(0, sp).c_str());
-    const std::vector<std::string> f = split(s.substr(sp + 1), '#');
+    const std::vector<std::string> f = tl_split(s.substr(sp + 1), '#');
     uint32_t parts = 0;
     char where[16] = "timeline: ";
     if (f.size() > 1) {
-        const multiact_status st = read_parts(f, 1, where, &parts, err);
+        const multiact_status st = tl_read_parts(f, 1, where, &parts, err);
         if (st != MULTIACT_OK) return st;
     } else {
         parts = tl_guess_parts(f[0]);

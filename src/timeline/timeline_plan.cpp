@@ -12,17 +12,17 @@ namespace multiact {
 
 namespace {
 
-struct span {
+struct tl_span {
     int32_t index, start, end;  // interval index, frames [start, end)
 };
 
-int popcount5(uint32_t m) {
+int tl_popcount5(uint32_t m) {
     int n = 0;
     for (int p = 0; p < TL_PARTS; p++) n += (m >> p) & 1;
     return n;
 }
 
-std::vector<int32_t> cut_points(const tl_timeline& tl) {
+std::vector<int32_t> tl_cut_points(const tl_timeline& tl) {
     std::set<int32_t> pts;
     for (const tl_interval& v : tl.iv) {
         pts.insert(v.start);
@@ -31,8 +31,8 @@ std::vector<int32_t> cut_points(const tl_timeline& tl) {
     return std::vector<int32_t>(pts.begin(), pts.end());
 }
 
-// Indices of the intervals covering [l, r), in timeline order.
-std::vector<int32_t> covering(const tl_timeline& tl, int32_t l, int32_t r) {
+// Indices of the intervals tl_covering [l, r), in timeline order.
+std::vector<int32_t> tl_covering(const tl_timeline& tl, int32_t l, int32_t r) {
     std::vector<int32_t> out;
     for (int32_t i = 0; i < (int32_t)tl.iv.size(); i++)
         if (tl.iv[i].start <= l && r <= tl.iv[i].end) out.push_back(i);
@@ -42,12 +42,12 @@ std::vector<int32_t> covering(const tl_timeline& tl, int32_t l, int32_t r) {
 // SINC: the interval with legs (else the most parts; ties: the first given,
 // where STMC shuffles) is the base and gets the whole body; the others, most
 // parts first, take the parts they name. owner[p] = interval index.
-void sinc_assign(const tl_timeline& tl, const std::vector<int32_t>& idx, int32_t owner[TL_PARTS]) {
+void tl_sinc_assign(const tl_timeline& tl, const std::vector<int32_t>& idx, int32_t owner[TL_PARTS]) {
     std::vector<int32_t> cand;
     for (int32_t i : idx)
         if (tl.iv[i].parts & (1u << TL_LEGS)) cand.push_back(i);
     if (cand.empty()) cand = idx;
-    auto more_parts = [&](int32_t a, int32_t b) { return popcount5(tl.iv[a].parts) > popcount5(tl.iv[b].parts); };
+    auto more_parts = [&](int32_t a, int32_t b) { return tl_popcount5(tl.iv[a].parts) > tl_popcount5(tl.iv[b].parts); };
     std::stable_sort(cand.begin(), cand.end(), more_parts);
     const int32_t base = cand[0];
     for (int p = 0; p < TL_PARTS; p++) owner[p] = base;
@@ -60,7 +60,7 @@ void sinc_assign(const tl_timeline& tl, const std::vector<int32_t>& idx, int32_t
             if (tl.iv[i].parts & (1u << p)) owner[p] = i;
 }
 
-tl_timeline shifted(const tl_timeline& tl) {
+tl_timeline tl_shifted(const tl_timeline& tl) {
     int32_t m = tl.iv[0].start;
     for (const tl_interval& v : tl.iv) m = std::min(m, v.start);
     tl_timeline out = tl;
@@ -75,7 +75,7 @@ tl_timeline shifted(const tl_timeline& tl) {
 // (sorted by start, each starting at or after the previous one's end) joined by
 // " and then ", the overlapping ones added with " while " (create_baselines.py
 // writes texts[0] and then texts[1] while texts[2] for MTT's layout).
-tl_timeline collapse_onetext(const tl_timeline& tl, int32_t max_window) {
+tl_timeline tl_collapse_onetext(const tl_timeline& tl, int32_t max_window) {
     std::vector<int32_t> order(tl.iv.size());
     for (size_t i = 0; i < order.size(); i++) order[i] = (int32_t)i;
     std::stable_sort(order.begin(), order.end(), [&](int32_t a, int32_t b) { return tl.iv[a].start < tl.iv[b].start; });
@@ -105,11 +105,11 @@ tl_timeline collapse_onetext(const tl_timeline& tl, int32_t max_window) {
 
 // One track: every cut piece gets the texts active there joined by " while "
 // and the union of their parts (DiffCollage on a single track).
-tl_timeline collapse_singletrack(const tl_timeline& tl) {
-    const std::vector<int32_t> pts = cut_points(tl);
+tl_timeline tl_collapse_singletrack(const tl_timeline& tl) {
+    const std::vector<int32_t> pts = tl_cut_points(tl);
     tl_timeline out;
     for (size_t k = 0; k + 1 < pts.size(); k++) {
-        const std::vector<int32_t> idx = covering(tl, pts[k], pts[k + 1]);
+        const std::vector<int32_t> idx = tl_covering(tl, pts[k], pts[k + 1]);
         if (idx.empty()) continue;  // a gap: reported by the plan
         tl_interval v;
         v.start = pts[k];
@@ -135,9 +135,9 @@ multiact_status tl_make_plan(const tl_timeline& input, tl_mode mode, int32_t ove
         return fail(err, MULTIACT_ERR_INVALID_ARG, "timeline: overlap of %d frames outside 0..%d", (int)overlap, (int)max_window);
     if (window < 0 || window > max_window)
         return fail(err, MULTIACT_ERR_INVALID_ARG, "timeline: window of %d frames outside 0..%d", (int)window, (int)max_window);
-    const tl_timeline base = shifted(input);
-    const tl_timeline tl = mode == TL_ONETEXT ? collapse_onetext(base, max_window)
-                         : mode == TL_SINGLETRACK ? collapse_singletrack(base) : base;
+    const tl_timeline base = tl_shifted(input);
+    const tl_timeline tl = mode == TL_ONETEXT ? tl_collapse_onetext(base, max_window)
+                         : mode == TL_SINGLETRACK ? tl_collapse_singletrack(base) : base;
     const int32_t n_texts = (int32_t)tl.iv.size();
     int32_t max_t = 0;
     for (const tl_interval& v : tl.iv) max_t = std::max(max_t, v.end);
@@ -145,21 +145,21 @@ multiact_status tl_make_plan(const tl_timeline& input, tl_mode mode, int32_t ove
         return fail(err, MULTIACT_ERR_INVALID_ARG, "timeline: %d frames, at most %d", (int)max_t, (int)TL_MAX_FRAMES);
 
     // Step 1: cut at every boundary; each piece gets its owners by SINC.
-    const std::vector<int32_t> pts = cut_points(tl);
-    std::vector<span> bp[TL_PARTS];
+    const std::vector<int32_t> pts = tl_cut_points(tl);
+    std::vector<tl_span> bp[TL_PARTS];
     for (size_t k = 0; k + 1 < pts.size(); k++) {
-        const std::vector<int32_t> idx = covering(tl, pts[k], pts[k + 1]);
+        const std::vector<int32_t> idx = tl_covering(tl, pts[k], pts[k + 1]);
         if (idx.empty())
             return fail(err, MULTIACT_ERR_INVALID_ARG, "timeline: no interval covers %.2f s to %.2f s (fill the gap)",
                         pts[k] / (double)MULTIACT_FPS, pts[k + 1] / (double)MULTIACT_FPS);
         int32_t owner[TL_PARTS];
-        sinc_assign(tl, idx, owner);
+        tl_sinc_assign(tl, idx, owner);
         for (int p = 0; p < TL_PARTS; p++) {
             // Consecutive pieces of the same interval merge into one span.
             if (!bp[p].empty() && bp[p].back().index == owner[p])
                 bp[p].back().end = pts[k + 1];
             else
-                bp[p].push_back(span{owner[p], pts[k], pts[k + 1]});
+                bp[p].push_back(tl_span{owner[p], pts[k], pts[k + 1]});
         }
     }
 
@@ -168,7 +168,7 @@ multiact_status tl_make_plan(const tl_timeline& input, tl_mode mode, int32_t ove
     out.planned = tl;
     out.owner.assign((size_t)max_t * TL_PARTS, -1);
     for (int p = 0; p < TL_PARTS; p++)
-        for (const span& s : bp[p])
+        for (const tl_span& s : bp[p])
             for (int32_t f = s.start; f < s.end; f++) out.owner[(size_t)f * TL_PARTS + p] = s.index;
 
     // Step 2: extend by half the overlap on each side (STMC: left = overlap // 2).
@@ -195,7 +195,7 @@ multiact_status tl_make_plan(const tl_timeline& input, tl_mode mode, int32_t ove
         const int32_t x = pts[k];
         uint32_t parts = 0;
         for (int p = 0; p < TL_PARTS; p++)
-            for (const span& s : bp[p])
+            for (const tl_span& s : bp[p])
                 if (s.start == x) parts |= 1u << p;
         if (!parts) continue;  // cannot happen for a valid timeline (docs/timeline.md §2)
         tl_crop c;
@@ -212,7 +212,7 @@ multiact_status tl_make_plan(const tl_timeline& input, tl_mode mode, int32_t ove
     // Text pieces first per part (time order), then that part's transitions (STMC's order of sums).
     std::vector<tl_piece> ordered;
     for (int p = 0; p < TL_PARTS; p++) {
-        for (const span& s : bp[p]) {
+        for (const tl_span& s : bp[p]) {
             const tl_crop& c = out.crops[s.index];
             const int32_t a = lo(s.start), b = hi(s.end);
             ordered.push_back(tl_piece{p, s.index, a, b, a - c.start, 1});

@@ -19,11 +19,11 @@ constexpr uint8_t k_joint_part[MULTIACT_N_JOINTS] = {
     TL_HEAD,     TL_LEFT_ARM,  TL_RIGHT_ARM, TL_HEAD,      TL_LEFT_ARM, TL_RIGHT_ARM,  // neck collars head shoulders
     TL_LEFT_ARM, TL_RIGHT_ARM, TL_LEFT_ARM,  TL_RIGHT_ARM};                             // elbows wrists
 
-struct feature_map {
+struct tl_feature_map {
     uint8_t part[MULTIACT_N_FEATURES];
     int16_t idx[TL_PARTS][MULTIACT_N_FEATURES];  // features of each part, ascending
     int16_t count[TL_PARTS];
-    feature_map() {
+    tl_feature_map() {
         // root (0-3) and foot contacts (259-262): legs; ric (4 + 3(j-1)) and rot
         // (67 + 6(j-1)) of joints 1..21; local velocity (193 + 3j) of joints 0..21.
         for (int i = 0; i < 4; i++) part[i] = TL_LEGS;
@@ -39,14 +39,14 @@ struct feature_map {
     }
 };
 
-const feature_map& fmap() {
-    static const feature_map m;
+const tl_feature_map& tl_fmap() {
+    static const tl_feature_map m;
     return m;
 }
 
 }  // namespace
 
-const uint8_t* tl_feature_parts() { return fmap().part; }
+const uint8_t* tl_feature_parts() { return tl_fmap().part; }
 
 void tl_gather(const tl_plan& plan, const float* x, float* xb) {
     const size_t row = (size_t)plan.window * MULTIACT_N_FEATURES;
@@ -55,7 +55,7 @@ void tl_gather(const tl_plan& plan, const float* x, float* xb) {
 }
 
 void tl_stitch(const tl_plan& plan, const float* pred, float* x0) {
-    const feature_map& m = fmap();
+    const tl_feature_map& m = tl_fmap();
     const size_t F = MULTIACT_N_FEATURES, row = (size_t)plan.window * F;
     for (int p = 0; p < TL_PARTS; p++) {
         const int16_t* idx = m.idx[p];
