@@ -330,7 +330,8 @@ typedef struct multiact_timeline_params {
     float   overlap_s;             // temporal overlap at transitions (default 0.5 s = 10 frames)
     // Frames every crop is evaluated on (all crops are one batch of equal length;
     // a crop's window starts at the crop and runs past it): 0 = the longest crop
-    // (default); 196 = STMC's MDM integration.
+    // (default); 196 = STMC's MDM integration; -1 = every crop on its own frames
+    // (STMC's own denoiser, which masks the padding), one call per distinct length.
     int32_t window;
     float   guidance_scale;        // CFG s (default 2.5)
     // Optional injected noise [1 + diffusion_steps][buffer_frames][263]
@@ -348,7 +349,7 @@ typedef struct multiact_timeline_plan multiact_timeline_plan;
 
 typedef struct multiact_timeline_plan_info {
     int32_t n_frames;       // frames of the output motion
-    int32_t window;         // frames of every crop's denoiser pass
+    int32_t window;         // frames of the longest crop's denoiser pass
     int32_t buffer_frames;  // frames of x_t (n_frames + the tail the last windows reach)
     int32_t n_crops;        // batch of one step: text crops + transitions
     int32_t n_transitions;

@@ -1,6 +1,6 @@
 // bench_timeline.cpp — a 15 s STMC timeline (docs/timeline.md: three 5 s
 // intervals in sequence, plus the same with a right-arm interval across both
-// cuts) in one multiact_generate_timeline call, against (number of crops) x
+// cuts; window 0 and -1) in one multiact_generate_timeline call, against (number of crops) x
 // one 120-frame multiact_generate, on the full-size twin
 // (build/fixtures/mdm/full_f32.mact). The two are timed alternately, best of
 // MULTIACT_BENCH_REPS (default 2). JSON lines for bench/run.py.
@@ -21,7 +21,8 @@ double now_ms() {
 
 }  // namespace
 
-int main() {
+int main(int argc, char** argv) {
+    const std::string only = argc > 1 ? argv[1] : "";  // run the rows whose name contains this
     const char* dir = std::getenv("MULTIACT_FIXTURES");
     const std::string path = std::string(dir ? dir : "build/fixtures") + "/mdm/full_f32.mact";
     const char* r = std::getenv("MULTIACT_BENCH_REPS");
@@ -44,17 +45,23 @@ int main() {
         multiact_model_free(m);
         return 1;
     }
-    const char* timelines[2][2] = {
-        {"sequential",
+    const char* timelines[3][3] = {
+        {"sequential", "0",
          "a person walks forward # 0 # 5 # legs\na person turns around # 5 # 10 # legs\na person sits down # 10 # 15 # legs\n"},
-        {"two-track",
+        {"two-track", "0",
+         "a person walks forward # 0 # 5 # legs\na person turns around # 5 # 10 # legs\na person sits down # 10 # 15 # legs\n"
+         "a person waves his right hand # 3 # 12 # right arm\n"},
+        {"two-track-exact", "-1",
          "a person walks forward # 0 # 5 # legs\na person turns around # 5 # 10 # legs\na person sits down # 10 # 15 # legs\n"
          "a person waves his right hand # 3 # 12 # right arm\n"},
     };
     int rc = 0;
     for (const auto& tlc : timelines) {
-        multiact_timeline* tl = multiact_timeline_parse(tlc[1], &err);
-        multiact_timeline_plan* plan = tl ? multiact_timeline_plan_create(tl, nullptr, &err) : nullptr;
+        if (!only.empty() && std::string(tlc[0]).find(only) == std::string::npos) continue;
+        multiact_timeline_params tp = multiact_timeline_default_params();
+        tp.window = std::atoi(tlc[1]);
+        multiact_timeline* tl = multiact_timeline_parse(tlc[2], &err);
+        multiact_timeline_plan* plan = tl ? multiact_timeline_plan_create(tl, &tp, &err) : nullptr;
         if (!plan) {
             std::fprintf(stderr, "bench_timeline: %s\n", err.message);
             multiact_timeline_free(tl);
@@ -72,7 +79,7 @@ int main() {
         for (int k = 0; k < reps; k++) {
             const uint64_t seed = 10 + (uint64_t)k;
             double t0 = now_ms();
-            if (multiact_generate_timeline(s, tl, seed, nullptr, nullptr, joints.data(), &err) != MULTIACT_OK) {
+            if (multiact_generate_timeline(s, tl, seed, &tp, nullptr, joints.data(), &err) != MULTIACT_OK) {
                 std::fprintf(stderr, "bench_timeline: %s\n", err.message);
                 rc = 1;
                 break;

@@ -214,6 +214,15 @@ TEST_CASE("timeline: plan of STMC's MTT example (cut, SINC, overlap, transitions
     }
     CHECK(info.window == 177);
     CHECK(info.buffer_frames == 167 + 177);
+    {
+        multiact_timeline_params ex = multiact_timeline_default_params();
+        ex.window = -1;  // each crop on its own frames: no tail
+        const multiact_timeline_plan_info ei = plan_info(g.t, &ex);
+        CHECK(ei.window == 177);
+        CHECK(ei.buffer_frames == 295);
+        ex.window = -2;
+        CHECK(multiact_timeline_plan_create(g.t, &ex, &err) == nullptr);
+    }
     std::vector<int32_t> own((size_t)info.n_frames * MULTIACT_BODY_PARTS);
     REQUIRE(multiact_timeline_plan_owners(pl, own.data(), &err) == MULTIACT_OK);
     auto at = [&](int f, int p) { return own[(size_t)f * MULTIACT_BODY_PARTS + p]; };
@@ -278,13 +287,15 @@ TEST_CASE("timeline: feature map and DiffCollage weights (every frame and featur
     for (const char* text : cases) {
         multiact::tl_timeline tl;
         REQUIRE_MESSAGE(multiact::tl_parse_lines(&tl, text, &err) == MULTIACT_OK, err.message);
+      for (int32_t window : {0, -1}) {
         multiact::tl_plan plan;
-        REQUIRE_MESSAGE(multiact::tl_make_plan(tl, multiact::TL_STMC, 10, 0, 196, &plan, &err) == MULTIACT_OK, err.message);
-        const size_t row = (size_t)plan.window * MULTIACT_N_FEATURES;
+        REQUIRE_MESSAGE(multiact::tl_make_plan(tl, multiact::TL_STMC, 10, window, 196, &plan, &err) == MULTIACT_OK, err.message);
+        const size_t F = MULTIACT_N_FEATURES;
         // Text crops predict 1 + 1/8 (exact in float), transitions 1/8: the stitch is their sum minus the transitions.
-        std::vector<float> pred(plan.crops.size() * row), x0((size_t)plan.buffer_frames * MULTIACT_N_FEATURES, -7.0f);
+        std::vector<float> pred((size_t)plan.batch_rows * F), x0((size_t)plan.buffer_frames * F, -7.0f);
         for (size_t c = 0; c < plan.crops.size(); c++)
-            for (size_t i = 0; i < row; i++) pred[c * row + i] = plan.crops[c].text >= 0 ? 1.125f : 0.125f;
+            for (size_t i = 0; i < (size_t)plan.win[c] * F; i++)
+                pred[(size_t)plan.off[c] * F + i] = plan.crops[c].text >= 0 ? 1.125f : 0.125f;
         multiact::tl_stitch(plan, pred.data(), x0.data());
         double worst = 0, tail = 0;
         for (int32_t f = 0; f < plan.n_frames; f++)
@@ -304,24 +315,28 @@ TEST_CASE("timeline: feature map and DiffCollage weights (every frame and featur
         multiact::tl_stitch(plan, pred.data(), x0.data());
         for (int32_t f = 0; f < plan.n_frames; f++)
             for (int j = 0; j < MULTIACT_N_FEATURES; j++) REQUIRE(x0[(size_t)f * MULTIACT_N_FEATURES + j] == 1.0f);
+      }
     }
 }
 
 TEST_CASE("timeline: whole-timeline sample matches the PyTorch reference (injected noise)") {
     twin tw(2);
-    for (const char* name : {"two", "long"}) {
+    for (const char* name : {"two", "long", "long_exact"}) {
         const std::string base = fixture(std::string("timeline/") + name);
+        const bool exact = std::string(name) == "long_exact";
         multiact_error err{};
         tl_guard g(multiact_timeline_parse(slurp(base + ".txt").c_str(), &err));
         REQUIRE_MESSAGE(g.t != nullptr, err.message);
         const std::vector<int64_t> shape = must_load_npy(base + "_shape.npy").i64();
         const std::vector<int64_t> plan = must_load_npy(base + "_plan.npy").i64();
-        const multiact_timeline_plan_info info = plan_info(g.t);
+        multiact_timeline_params p = multiact_timeline_default_params();
+        p.window = exact ? -1 : 0;
+        const multiact_timeline_plan_info info = plan_info(g.t, &p);
         REQUIRE(info.n_frames == shape[0]);
         REQUIRE(info.window == shape[1]);
         REQUIRE(info.buffer_frames == shape[2]);
         REQUIRE((size_t)info.n_crops * 3 == plan.size());
-        multiact_timeline_plan* pl = multiact_timeline_plan_create(g.t, nullptr, &err);
+        multiact_timeline_plan* pl = multiact_timeline_plan_create(g.t, &p, &err);
         for (int k = 0; k < info.n_crops; k++) {
             int32_t s, n, i;
             REQUIRE(multiact_timeline_plan_get_crop(pl, k, &s, &n, &i, &err) == MULTIACT_OK);
@@ -333,7 +348,6 @@ TEST_CASE("timeline: whole-timeline sample matches the PyTorch reference (inject
         const std::vector<float> noise = must_load_npy(base + "_noise.npy").f32();
         const std::vector<float> ref = must_load_npy(base + "_features.npy").f32();
         REQUIRE(noise.size() == (size_t)51 * info.buffer_frames * MULTIACT_N_FEATURES);
-        multiact_timeline_params p = multiact_timeline_default_params();
         p.noise = noise.data();
         const std::vector<float> got = run(tw.s, g.t, 0, &p, info.n_frames);
         REQUIRE(got.size() == ref.size());
@@ -346,7 +360,7 @@ TEST_CASE("timeline: whole-timeline sample matches the PyTorch reference (inject
 
 TEST_CASE("timeline: one interval is multiact_generate bit for bit; 1 and 2 threads agree") {
     const char* prompt = "a person walks forward";
-    std::vector<float> plain[2], onetext[2], single[2], longer[2];
+    std::vector<float> plain[2], onetext[2], single[2], longer[2], exact[2];
     for (int th = 0; th < 2; th++) {
         twin tw(th + 1);
         multiact_error err{};
@@ -368,11 +382,15 @@ TEST_CASE("timeline: one interval is multiact_generate bit for bit; 1 and 2 thre
         tl_guard l(multiact_timeline_parse(slurp(fixture("timeline/long.txt")).c_str(), &err));
         REQUIRE(l.t != nullptr);
         longer[th] = run(tw.s, l.t, 5, nullptr, 210);
+        multiact_timeline_params ex = multiact_timeline_default_params();
+        ex.window = -1;
+        exact[th] = run(tw.s, l.t, 5, &ex, 210);
     }
     CHECK(std::memcmp(single[0].data(), plain[0].data(), plain[0].size() * sizeof(float)) == 0);
     CHECK(std::memcmp(onetext[0].data(), plain[0].data(), plain[0].size() * sizeof(float)) == 0);
     CHECK(std::memcmp(single[1].data(), plain[1].data(), plain[1].size() * sizeof(float)) == 0);
     CHECK(std::memcmp(longer[0].data(), longer[1].data(), longer[0].size() * sizeof(float)) == 0);
+    CHECK(std::memcmp(exact[0].data(), exact[1].data(), exact[0].size() * sizeof(float)) == 0);
     CHECK(std::memcmp(plain[0].data(), plain[1].data(), plain[0].size() * sizeof(float)) == 0);
 }
 

@@ -102,8 +102,8 @@ void add_timeline_options(std::vector<option>* opts, timeline_options* t) {
                      }});
     opts->push_back({"--overlap", "S", "timeline: overlap at transitions in seconds, 0..2 (default 0.5)",
                      [t](const char* v, std::string* w) { t->overlap_set = true; return to_float("--overlap", v, 0.0, 2.0, &t->overlap, w); }});
-    opts->push_back({"--window", "N", "timeline: frames of every crop's pass, 0 = the longest crop (default), up to 196",
-                     [t](const char* v, std::string* w) { t->window_set = true; return to_int("--window", v, 0, MULTIACT_MAX_FRAMES, &t->window, w); }});
+    opts->push_back({"--window", "N", "timeline: frames of every crop's pass, 0 = the longest crop (default), up to 196; -1 = each crop on its own frames",
+                     [t](const char* v, std::string* w) { t->window_set = true; return to_int("--window", v, -1, MULTIACT_MAX_FRAMES, &t->window, w); }});
 }
 
 bool timeline_requested(const std::string& mode, const timeline_options& t) {

@@ -18,7 +18,7 @@ struct timeline_options {
     std::vector<std::string> at;  // "START:END text [# part ...]"
     std::string file;             // STMC's "text # start # end # parts" lines
     double      overlap = 0.5;    // seconds
-    long long   window = 0;       // frames; 0 = the longest crop
+    long long   window = 0;       // frames; 0 = the longest crop, -1 = each crop its own
     bool        overlap_set = false, window_set = false;
 };
 

@@ -63,14 +63,26 @@ struct tl_piece {
     int32_t part = 0, crop = 0, out0 = 0, out1 = 0, crop0 = 0, sign = 1;
 };
 
+// Crops of one denoiser call: batch slots [first, first + count), each on len frames.
+struct tl_group {
+    int32_t first = 0, count = 0, len = 0;
+};
+
 struct tl_plan {
     int32_t n_frames = 0;       // frames of the output motion
-    int32_t window = 0;         // frames every crop is evaluated on (one batch of equal length)
+    int32_t window = 0;         // longest window a crop is evaluated on
     int32_t buffer_frames = 0;  // x_t / x̂0 frames: n_frames + the tail the last windows reach into
     int32_t n_transitions = 0;
     std::vector<std::string> texts;   // conditional crops' prompts (crop i < texts.size() has text i)
     std::vector<tl_crop>     crops;   // texts first, then one unconditional crop per transition
     std::vector<tl_piece>    pieces;  // per part: its text pieces in time order, then its transitions
+    // The batch: crop k sits in slot[k], its window of win[k] frames at frame row off[k] of
+    // the batch buffers; groups of equal windows are one denoiser call each (one group
+    // unless every crop runs on its own length, window = -1).
+    std::vector<int32_t>     slot, win;
+    std::vector<int64_t>     off;
+    std::vector<tl_group>    groups;
+    int64_t                  batch_rows = 0;  // sum of win
     // The simplified timeline actually planned (onetext / singletrack rewrite it).
     tl_timeline              planned;
     // owner[f * TL_PARTS + p]: interval of `planned` that drives part p at frame f (before the overlap).
@@ -79,16 +91,17 @@ struct tl_plan {
 
 // Cut, SINC assignment, overlap extension, transitions (STMC process_timeline).
 // overlap: frames of temporal overlap (STMC interval_overlap, 10 = 0.5 s);
-// window: 0 = the longest crop, else at least that; max_window bounds it (MDM's 196).
+// window: 0 = the longest crop, else at least that; -1 = every crop on its own frames
+// (one call per distinct length); max_window bounds it (MDM's 196).
 multiact_status tl_make_plan(const tl_timeline& tl, tl_mode mode, int32_t overlap, int32_t window, int32_t max_window,
                              tl_plan* plan, multiact_error* err);
 
 // part of each of the 263 HumanML3D features (docs/timeline.md §3).
 const uint8_t* tl_feature_parts();
 
-// Copies each crop's window of x [buffer_frames][263] into xb [crops][window][263].
+// Copies each crop's window of x [buffer_frames][263] into xb [batch_rows][263].
 void tl_gather(const tl_plan& plan, const float* x, float* xb);
-// x0 [buffer_frames][263] from the crops' predictions pred [crops][window][263]
+// x0 [buffer_frames][263] from the crops' predictions pred [batch_rows][263]
 // (conditional crops: CFG x̂0; unconditional crops: the unconditional branch).
 void tl_stitch(const tl_plan& plan, const float* pred, float* x0);
 

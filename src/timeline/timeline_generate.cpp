@@ -4,7 +4,9 @@
 // every step its crops go through the denoiser as one CFG batch and their x̂0
 // are stitched into one whole-timeline x̂0. Every buffer comes from two arenas
 // sized from the plan before the first step.
+#include <algorithm>
 #include <cstring>
+#include <vector>
 
 #include "core/arena.h"
 #include "core/rng.h"
@@ -32,7 +34,8 @@ struct tl_ctx {
     arena* scratch = nullptr;
     uint64_t seed = 0;
     int64_t values = 0;  // buffer_frames * 263
-    mdm_text text;
+    mdm_text text;                // every crop, in batch order
+    std::vector<int32_t> order;   // crop in each batch slot
     float *xb = nullptr, *x0b = nullptr, *raw = nullptr;
 };
 
@@ -48,26 +51,37 @@ multiact_status tl_noise_cb(void* user, int32_t draw, float* out, multiact_error
 multiact_status tl_denoise_cb(void* user, int32_t t, const float* x_t, float* x0, multiact_error* err) {
     tl_ctx& c = *static_cast<tl_ctx*>(user);
     const tl_plan& plan = *c.plan;
-    const int32_t B = (int32_t)plan.crops.size();
-    const size_t row = (size_t)plan.window * MULTIACT_N_FEATURES;
+    const mdm_model& mdm = c.s->model->mdm;
+    const size_t F = MULTIACT_N_FEATURES, N = (size_t)c.text.N, D2 = 2 * (size_t)mdm.hp.latent_dim;
     c.scratch->reset();
     tl_gather(plan, x_t, c.xb);
-    mdm_step st;
-    st.B = B;
-    st.T = plan.window;
-    st.t = t;
-    st.branches = MDM_CFG;
-    st.guidance = c.rp->guidance;
-    st.x_t = c.xb;
-    st.x0 = c.x0b;
-    st.text = &c.text;
-    st.raw = c.raw;
-    const multiact_status s = mdm_denoise(c.s->model->mdm, c.s->pool, c.scratch, st, err);
-    if (s != MULTIACT_OK) return s;
-    // A transition crop contributes its unconditional prediction (DiffCollage).
-    const float* u = c.raw + (size_t)B * row;
-    for (int32_t k = 0; k < B; k++)
-        if (plan.crops[k].text < 0) std::memcpy(c.x0b + k * row, u + k * row, row * sizeof(float));
+    for (const tl_group& g : plan.groups) {  // one CFG batch per window length (one group by default)
+        mdm_text v;  // the group's rows of the text cache
+        v.B = g.count;
+        v.N = c.text.N;
+        v.key_mask = c.text.key_mask + (size_t)g.first * N;
+        for (int32_t l = 0; l < mdm.hp.n_layers; l++) v.kv[l] = c.text.kv[l] + (size_t)g.first * N * D2;
+        const int64_t row0 = plan.off[c.order[g.first]];
+        mdm_step st;
+        st.B = g.count;
+        st.T = g.len;
+        st.t = t;
+        st.branches = MDM_CFG;
+        st.guidance = c.rp->guidance;
+        st.x_t = c.xb + (size_t)row0 * F;
+        st.x0 = c.x0b + (size_t)row0 * F;
+        st.text = &v;
+        st.raw = c.raw;
+        const multiact_status s = mdm_denoise(mdm, c.s->pool, c.scratch, st, err);
+        if (s != MULTIACT_OK) return s;
+        // A transition crop contributes its unconditional prediction (DiffCollage).
+        const size_t row = (size_t)g.len * F;
+        const float* u = c.raw + (size_t)g.count * row;
+        for (int32_t i = 0; i < g.count; i++) {
+            const int32_t k = c.order[g.first + i];
+            if (plan.crops[k].text < 0) std::memcpy(c.x0b + (size_t)plan.off[k] * F, u + (size_t)i * row, row * sizeof(float));
+        }
+    }
     tl_stitch(plan, c.x0b, x0);
     return MULTIACT_OK;
 }
@@ -101,15 +115,24 @@ multiact_status tl_generate(multiact_session* s, const tl_plan& plan, uint64_t s
     ks.add_n<int32_t>((uint64_t)nt * N);  // ids
     ks.add_n<uint8_t>((uint64_t)nt * N);  // attention mask
     ks.add_n<uint8_t>((uint64_t)B * N);   // key padding of every crop
-    ks.add_n<float>((uint64_t)B * N * TD);  // text states (zero for transitions)
+    ks.add_n<float>((uint64_t)B * N * TD);  // text states in batch order (zero for transitions)
+    ks.add_n<float>((uint64_t)nt * N * TD); // BERT's output
     const size_t text_bytes = mdm_text_bytes(hp, B, N);
     ks.add(text_bytes);
     for (int i = 0; i < 3; i++) ks.add_n<float>(L * F);  // x, x̂0, noise
-    ks.add_n<float>((uint64_t)B * W * F);                // crops in
-    ks.add_n<float>((uint64_t)B * W * F);                // crops' x̂0
-    ks.add_n<float>(2ull * B * W * F);                   // both branches
+    uint64_t raw_rows = 0;
+    int32_t gmax_b = 1, gmax_t = 1;
+    for (const tl_group& g : plan.groups) {
+        raw_rows = std::max(raw_rows, (uint64_t)g.count * (uint64_t)g.len);
+        gmax_b = std::max(gmax_b, g.count);
+        gmax_t = std::max(gmax_t, g.len);
+    }
+    const uint64_t rows = (uint64_t)plan.batch_rows;
+    ks.add_n<float>(rows * F);                           // crops in
+    ks.add_n<float>(rows * F);                           // crops' x̂0
+    ks.add_n<float>(2ull * raw_rows * F);                // both branches of one call
     const size_t bs = bert_scratch_bytes(m->bert.hp, N, nt), ts = mdm_text_scratch_bytes(hp, B, N);
-    const size_t ds = mdm_scratch_bytes(hp, B, W, N, s->params.n_threads);
+    const size_t ds = mdm_scratch_bytes(hp, gmax_b, gmax_t, N, s->params.n_threads);
     if (text_bytes == SIZE_MAX || bs == SIZE_MAX || ts == SIZE_MAX || ds == SIZE_MAX || ks.overflow)
         return fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "timeline: arena sizes overflow for %d crops x %d frames", (int)B, (int)W);
     size_t sc = bs > ts ? bs : ts;
@@ -123,8 +146,10 @@ multiact_status tl_generate(multiact_session* s, const tl_plan& plan, uint64_t s
     uint8_t* mask = a.keep.alloc_n<uint8_t>((size_t)nt * N);
     uint8_t* pad = a.keep.alloc_n<uint8_t>((size_t)B * N);
     float* H = a.keep.alloc_n<float>((size_t)B * N * TD);
-    if (!ids || !mask || !pad || !H) return fail(err, MULTIACT_ERR_INTERNAL, "timeline: arena sizing is wrong");
-    for (int32_t b = 0; b < B; b++)
+    float* Ht = a.keep.alloc_n<float>((size_t)nt * N * TD);
+    if (!ids || !mask || !pad || !H || !Ht) return fail(err, MULTIACT_ERR_INTERNAL, "timeline: arena sizing is wrong");
+    for (int32_t b = 0; b < B; b++) {
+        const size_t r = (size_t)plan.slot[b];
         for (int32_t i = 0; i < N; i++) {
             // Transition crops: [CLS] [SEP] of zero states; only their unconditional branch is used.
             const bool real = b < nt ? i < n_ids[b] : i < 2;
@@ -132,10 +157,17 @@ multiact_status tl_generate(multiact_session* s, const tl_plan& plan, uint64_t s
                 ids[(size_t)b * N + i] = real ? raw_ids[(size_t)b * maxt + i] : m->tok.id_pad();
                 mask[(size_t)b * N + i] = real ? 1 : 0;
             }
-            pad[(size_t)b * N + i] = real ? 0 : 1;
+            pad[r * N + i] = real ? 0 : 1;
         }
-    if ((st = bert_forward(m->bert, s->pool, &a.scratch, ids, mask, nt, N, H, err)) != MULTIACT_OK) return st;
-    std::memset(H + (size_t)nt * N * TD, 0, (size_t)(B - nt) * N * TD * sizeof(float));
+    }
+    if ((st = bert_forward(m->bert, s->pool, &a.scratch, ids, mask, nt, N, Ht, err)) != MULTIACT_OK) return st;
+    for (int32_t b = 0; b < B; b++) {
+        float* dst = H + (size_t)plan.slot[b] * N * TD;
+        if (b < nt)
+            std::memcpy(dst, Ht + (size_t)b * N * TD, (size_t)N * TD * sizeof(float));
+        else
+            std::memset(dst, 0, (size_t)N * TD * sizeof(float));
+    }
     a.scratch.reset();
     tl_ctx c;
     if ((st = mdm_encode_text(m->mdm, s->pool, &a.keep, &a.scratch, H, pad, B, N, &c.text, err)) != MULTIACT_OK) return st;
@@ -150,9 +182,11 @@ multiact_status tl_generate(multiact_session* s, const tl_plan& plan, uint64_t s
     float* x = a.keep.alloc_n<float>((size_t)(L * F));
     float* x0 = a.keep.alloc_n<float>((size_t)(L * F));
     float* noise = a.keep.alloc_n<float>((size_t)(L * F));
-    c.xb = a.keep.alloc_n<float>((size_t)B * W * F);
-    c.x0b = a.keep.alloc_n<float>((size_t)B * W * F);
-    c.raw = a.keep.alloc_n<float>((size_t)2 * B * W * F);
+    c.xb = a.keep.alloc_n<float>((size_t)(rows * F));
+    c.x0b = a.keep.alloc_n<float>((size_t)(rows * F));
+    c.raw = a.keep.alloc_n<float>((size_t)(2 * raw_rows * F));
+    c.order.assign((size_t)B, 0);
+    for (int32_t k = 0; k < B; k++) c.order[(size_t)plan.slot[k]] = k;
     if (!x || !x0 || !noise || !c.xb || !c.x0b || !c.raw) return fail(err, MULTIACT_ERR_INTERNAL, "timeline: arena sizing is wrong");
 
     sampler_fns fns;

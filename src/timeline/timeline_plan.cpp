@@ -133,8 +133,8 @@ multiact_status tl_make_plan(const tl_timeline& input, tl_mode mode, int32_t ove
     if (mode < TL_STMC || mode > TL_SINGLETRACK) return fail(err, MULTIACT_ERR_INVALID_ARG, "timeline: mode %d unknown", (int)mode);
     if (overlap < 0 || overlap > max_window)
         return fail(err, MULTIACT_ERR_INVALID_ARG, "timeline: overlap of %d frames outside 0..%d", (int)overlap, (int)max_window);
-    if (window < 0 || window > max_window)
-        return fail(err, MULTIACT_ERR_INVALID_ARG, "timeline: window of %d frames outside 0..%d", (int)window, (int)max_window);
+    if (window < -1 || window > max_window)
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "timeline: window of %d frames outside -1..%d", (int)window, (int)max_window);
     const tl_timeline base = tl_shifted(input);
     const tl_timeline tl = mode == TL_ONETEXT ? tl_collapse_onetext(base, max_window)
                          : mode == TL_SINGLETRACK ? tl_collapse_singletrack(base) : base;
@@ -228,8 +228,27 @@ multiact_status tl_make_plan(const tl_timeline& input, tl_mode mode, int32_t ove
     if (out.window > max_window)
         return fail(err, MULTIACT_ERR_INVALID_ARG, "timeline: window of %d frames, the model takes at most %d", (int)out.window,
                     (int)max_window);
+    // The batch: one group of equal windows, or (window -1) crops sorted by length, equal lengths together.
+    const int32_t B = (int32_t)out.crops.size();
+    std::vector<int32_t> order(B);
+    for (int32_t k = 0; k < B; k++) order[k] = k;
+    if (window < 0)
+        std::stable_sort(order.begin(), order.end(), [&](int32_t a, int32_t b) { return out.crops[a].len > out.crops[b].len; });
+    out.slot.assign(B, 0);
+    out.win.assign(B, 0);
+    out.off.assign(B, 0);
     out.buffer_frames = max_t;
-    for (const tl_crop& c : out.crops) out.buffer_frames = std::max(out.buffer_frames, c.start + out.window);
+    for (int32_t i = 0; i < B; i++) {
+        const int32_t k = order[i];
+        out.slot[k] = i;
+        out.win[k] = window < 0 ? out.crops[k].len : out.window;
+        out.off[k] = out.batch_rows;
+        out.batch_rows += out.win[k];
+        out.buffer_frames = std::max(out.buffer_frames, out.crops[k].start + out.win[k]);
+        if (out.groups.empty() || out.groups.back().len != out.win[k])
+            out.groups.push_back(tl_group{i, 0, out.win[k]});
+        out.groups.back().count++;
+    }
     *plan = std::move(out);
     return MULTIACT_OK;
 }

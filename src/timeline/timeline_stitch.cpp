@@ -49,21 +49,21 @@ const tl_feature_map& tl_fmap() {
 const uint8_t* tl_feature_parts() { return tl_fmap().part; }
 
 void tl_gather(const tl_plan& plan, const float* x, float* xb) {
-    const size_t row = (size_t)plan.window * MULTIACT_N_FEATURES;
+    const size_t F = MULTIACT_N_FEATURES;
     for (size_t c = 0; c < plan.crops.size(); c++)
-        std::memcpy(xb + c * row, x + (size_t)plan.crops[c].start * MULTIACT_N_FEATURES, row * sizeof(float));
+        std::memcpy(xb + (size_t)plan.off[c] * F, x + (size_t)plan.crops[c].start * F, (size_t)plan.win[c] * F * sizeof(float));
 }
 
 void tl_stitch(const tl_plan& plan, const float* pred, float* x0) {
     const tl_feature_map& m = tl_fmap();
-    const size_t F = MULTIACT_N_FEATURES, row = (size_t)plan.window * F;
+    const size_t F = MULTIACT_N_FEATURES;
     for (int p = 0; p < TL_PARTS; p++) {
         const int16_t* idx = m.idx[p];
         const int n = m.count[p];
         int32_t written = 0;  // frames [0, written) of this part already hold a sum
         for (const tl_piece& q : plan.pieces) {
             if (q.part != p) continue;
-            const float* src = pred + (size_t)q.crop * row + (size_t)q.crop0 * F;
+            const float* src = pred + (size_t)(plan.off[q.crop] + q.crop0) * F;
             for (int32_t f = q.out0; f < q.out1; f++) {
                 const float* s = src + (size_t)(f - q.out0) * F;
                 float* d = x0 + (size_t)f * F;

@@ -10,7 +10,7 @@ shuffles), the window is the longest crop (STMC's MDM integration: 196), a
 transition crop contributes the unconditional branch (with CFG its
 conditional pass has zero text, so both branches agree in exact arithmetic).
 
-Per timeline NAME:
+Per run NAME (RUNS: a timeline and the window, -1 = every crop on its own frames):
   NAME.txt            the timeline in STMC's format
   NAME_plan.npy       int64 [crops, 3]: start, length, text index (-1 = unconditional)
   NAME_shape.npy      int64 [3]: n_frames, window, buffer_frames
@@ -46,6 +46,8 @@ TIMELINES = {
              ("a person jumps", 5.0, 10.5, ["legs"]),
              ("a person waves his right hand", 3.0, 7.0, ["right arm"])],
 }
+
+RUNS = {"two": ("two", 0), "long": ("long", 0), "long_exact": ("long", -1)}  # name: (timeline, window)
 
 # HumanML3D joints -> body part (STMC bptools.py MAPPING, 22-joint version)
 JOINT_PART = {
@@ -109,8 +111,9 @@ def plan(timeline, overlap, window=0):
         for bp in bps:
             pieces[bp].append((c, lo(x), hi(x), 0, -1))
     W = max(window, max(c[1] for c in crops))
-    L = max([max_t] + [c[0] + W for c in crops])
-    return [x[0] for x in iv], crops, pieces, max_t, W, L
+    wins = [c[1] if window < 0 else W for c in crops]  # window -1: every crop on its own frames
+    L = max([max_t] + [c[0] + w for c, w in zip(crops, wins)])
+    return [x[0] for x in iv], crops, pieces, max_t, W, L, wins
 
 
 def stitch(pred, pieces, fidx, L):
@@ -123,8 +126,8 @@ def stitch(pred, pieces, fidx, L):
     return x0
 
 
-def sample(model, bert, voc, timeline, noise_rng, overlap=10):
-    texts, crops, pieces, T, W, L = plan(timeline, overlap)
+def sample(model, bert, voc, timeline, noise_rng, overlap=10, window=0):
+    texts, crops, pieces, T, W, L, wins = plan(timeline, overlap, window)
     ids = [[101] + [voc[w] for w in t.split()] + [102] for t in texts]
     N = max(len(r) for r in ids)
     B = len(crops)
@@ -147,10 +150,18 @@ def sample(model, bert, voc, timeline, noise_rng, overlap=10):
     is_text = torch.tensor([c[2] >= 0 for c in crops])[:, None, None]
     for k in range(STEPS):
         t = STEPS - 1 - k
-        xb = torch.stack([x[s:s + W] for s, _, _ in crops])
-        oc = model(xb, t, H, pad, uncond=False)
-        ou = model(xb, t, H, pad, uncond=True)
-        pred = torch.where(is_text, ou + 2.5 * (oc - ou), ou)
+        if window < 0:  # one pass per crop on its own frames, padded to W only for stacking
+            pred = torch.zeros(B, W, F)
+            for c, (s, n, _) in enumerate(crops):
+                xc = x[s:s + n][None]
+                oc = model(xc, t, H[c:c + 1], pad[c:c + 1], uncond=False)
+                ou = model(xc, t, H[c:c + 1], pad[c:c + 1], uncond=True)
+                pred[c, :n] = (ou + 2.5 * (oc - ou) if crops[c][2] >= 0 else ou)[0]
+        else:
+            xb = torch.stack([x[s:s + W] for s, _, _ in crops])
+            oc = model(xb, t, H, pad, uncond=False)
+            ou = model(xb, t, H, pad, uncond=True)
+            pred = torch.where(is_text, ou + 2.5 * (oc - ou), ou)
         x0 = stitch(pred, pieces, fidx, L)
         mean = ext(sch["coef1"], t) * x0 + ext(sch["coef2"], t) * x
         sigma = torch.exp(0.5 * ext(sch["posterior_log_variance_clipped"], t)) if t > 0 else torch.zeros(1)
@@ -175,9 +186,10 @@ def main():
     mean = torch.from_numpy(np.asarray(meta["motion.mean"], dtype=np.float32))
     std = torch.from_numpy(np.asarray(meta["motion.std"], dtype=np.float32))
     rng = np.random.default_rng(20261221)
-    for name, tl in TIMELINES.items():
+    for name, (tl_name, window) in RUNS.items():
+        tl = TIMELINES[tl_name]
         with torch.inference_mode():
-            x, noise, plan_arr, shape = sample(model, bert, voc, tl, rng)
+            x, noise, plan_arr, shape = sample(model, bert, voc, tl, rng, window=window)
         with open(os.path.join(args.out, name + ".txt"), "w") as f:
             for text, s, e, parts in tl:
                 f.write(" # ".join([text, str(s), str(e)] + parts) + "\n")
