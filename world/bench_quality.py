@@ -9,6 +9,9 @@ primitive. Each runs with 8 seeds through the C++ CLI in five modes:
   multiact-ad   ParamGate θ, token by action-detail (one seeded candidate)
   multiact-tts  ParamGate θ, test-time scaling over the candidate tokens (lowest dual MM-dist)
   aande         Attend-and-Excite* on the same token as fixed
+  stmc          STMC (docs/timeline.md): a composite as a two-track timeline over the whole clip,
+                legs: "a person <locomotion>", the arm(s) of the action: "a person <action>";
+                a single prompt is one interval (then the same motion as backbone)
 Per (prompt, mode) it reports: the rate at which every part of the prompt is detected and the
 parts co-occur in time (world/detect.py, validated separately), the per-part rates, the dual
 MM-dist, R-precision (pools of 32 captions), the foot-skating ratio and jitter. The same numbers
@@ -45,7 +48,7 @@ from weights_converter.mact import read_mact  # noqa: E402
 
 FPS = 20
 SIDE = 1  # one-handed actions of the benchmark prompts use the right hand
-MODES = ["backbone", "fixed", "multiact-ad", "multiact-tts", "aande"]
+MODES = ["backbone", "fixed", "multiact-ad", "multiact-tts", "aande", "stmc"]
 
 
 # ---- prompts ---------------------------------------------------------------------------------
@@ -116,11 +119,27 @@ class Runner:
         tm = "tts" if mode == "multiact-tts" else "action-detail"
         return ["--mode", "multiact", "--paramgate", a.paramgate, "--evaluator", a.evaluator, "--token-mode", tm]
 
+    def timeline_args(self, spec):
+        """STMC: --at intervals of the whole clip for a prompt's spec (legs: the locomotion, the
+        action's arm(s): the upper-body action)."""
+        sec = "0:%g " % (self.a.frames / float(FPS))
+        at = []
+        if spec["loco"] != "stand" or not spec["upper"]:
+            at += ["--at", sec + "a person %s # legs" % _loco_text(spec["loco"])[0]]
+        if spec["upper"]:
+            arms = "right arm" if spec["upper"] in P.ONE_HANDED else "left arm # right arm"
+            at += ["--at", sec + "a person %s # %s" % (_upper_text(spec["upper"])[0], arms)]
+        return ["--mode", "stmc"] + at
+
     def run(self, mode, prompt, extra):
         """features [seeds, frames, 263] of one (mode, prompt), cached under OUT/runs by its command."""
         a = self.a
         cmd = ["generate", "--model", a.model, "--samples", str(a.seeds), "--seed", str(a.seed), "--frames",
                str(a.frames), "--threads", str(a.threads), "--no-render"] + extra
+        timeline = "--at" in extra  # stmc: the length and texts come from the intervals
+        if timeline:
+            cmd.remove("--frames")
+            cmd.remove(str(a.frames))
         stamps = [os.path.getmtime(a.model), os.path.getmtime(a.cli)]
         if "--paramgate" in extra:
             stamps += [os.path.getmtime(a.paramgate), os.path.getmtime(a.evaluator)]
@@ -129,7 +148,8 @@ class Runner:
         f = os.path.join(d, "features.npy")
         if not os.path.exists(f):
             tmp = d + ".tmp"
-            r = subprocess.run([a.cli] + cmd + ["--out", tmp, prompt], capture_output=True, text=True)
+            r = subprocess.run([a.cli] + cmd + ["--out", tmp] + ([] if timeline else [prompt]), capture_output=True,
+                               text=True)
             if r.returncode != 0:
                 raise RuntimeError("multiact %s failed: %s" % (" ".join(cmd), r.stderr.strip()))
             with open(os.path.join(tmp, "stdout.txt"), "w") as g:
@@ -295,6 +315,54 @@ def evaluate(name, feats_per_prompt, plist, scorer, rng):
     return rows
 
 
+# ---- sequential timelines (STMC, docs/timeline.md) ----------------------------------------------
+SEQ_LOCO = ["walk_fwd", "walk_bwd", "side_left", "side_right", "jog", "hop", "jump", "turn_around", "crouch"]
+SEQ_SECONDS = 5  # three intervals: a 15 s timeline
+
+
+def sequences(n, seed=7):
+    """n timelines of three different training locomotions in a row."""
+    rng = np.random.default_rng(seed)
+    return [[SEQ_LOCO[i] for i in rng.choice(len(SEQ_LOCO), 3, replace=False)] for _ in range(n)]
+
+
+def _speed(J):
+    """per frame, the fastest joint's speed (m/s) between frame f and f + 1."""
+    return np.linalg.norm(np.diff(J, axis=0), axis=-1).max(1) * FPS
+
+
+def sequential(a, runner, n=8):
+    """Each interval's action detected in its window, and no jump at the transitions: the fastest
+    joint's speed within 0.25 s of a cut at most twice the 99th percentile of generator clips'."""
+    T = SEQ_SECONDS * FPS
+    rng = np.random.default_rng(99)
+    ref = []
+    for lo in SEQ_LOCO:
+        for _ in range(4):
+            j, _, _ = compose.synthesize(dict(loco=lo, upper=None, side=SIDE, style=None), rng, T)
+            ref.append(_speed(j))
+    limit = 2.0 * float(np.percentile(np.concatenate(ref), 99))
+    rows = []
+    for seq in sequences(n):
+        at = []
+        for k, lo in enumerate(seq):
+            at += ["--at", "%d:%d a person %s # legs" % (k * SEQ_SECONDS, (k + 1) * SEQ_SECONDS, _loco_text(lo)[0])]
+        F, _ = runner.run("stmc", " / ".join(seq), ["--mode", "stmc"] + at)
+        for f in F:
+            J = features.recover_from_ric(f)
+            present = [bool(D.detect(J[k * T:(k + 1) * T], fps=FPS)[required(dict(loco=lo, upper=None))[0]][0])
+                       for k, lo in enumerate(seq)]
+            sp = _speed(J)
+            peaks = [float(sp[max(0, x - 5):x + 5].max()) for x in (T, 2 * T)]
+            rows.append({"seq": seq, "present": present, "peaks": peaks})
+    res = {"limit_m_s": limit, "timelines": n, "samples": len(rows),
+           "every_interval": float(np.mean([all(r["present"]) for r in rows])),
+           "intervals": float(np.mean([p for r in rows for p in r["present"]])),
+           "smooth_transitions": float(np.mean([p <= limit for r in rows for p in r["peaks"]])),
+           "peak_m_s_median": float(np.median([p for r in rows for p in r["peaks"]])), "rows": rows}
+    return res
+
+
 def check_against_cli(a, scorer, prompt, F):
     """the library's own `multiact eval` must give the same dual MM-dist as this script."""
     path = os.path.join(a.out, "check_features.npy")
@@ -405,6 +473,8 @@ def main():
                     help="φ's η of the fixed mode (default: the calibration report's, else 0.02; the multiact modes take the rules file's)")
     ap.add_argument("--cache", default=None, help="folder of cached runs (default OUT/runs)")
     ap.add_argument("--sweep", action="store_true", help="add the layer / η sweeps and attention diagnostics")
+    ap.add_argument("--sequential", action="store_true",
+                    help="add STMC's sequential benchmark: 15 s timelines of three training locomotions")
     ap.add_argument("--layers", type=int, default=8)
     ap.add_argument("--etas", default="0.02,0.2,2,20,200", help="η values of the sweep, or 'calibrated' for the fixed η only")
     a = ap.parse_args()
@@ -431,8 +501,9 @@ def main():
     for mode in modes:
         tm = time.time()
         F, th = [], []
-        for p, _, _ in plist:
-            f, log = runner.run(mode, p, runner.mode_args(mode, p, fixed))
+        for p, spec, _ in plist:
+            extra = runner.timeline_args(spec) if mode == "stmc" else runner.mode_args(mode, p, fixed)
+            f, log = runner.run(mode, p, extra)
             F.append(f)
             th.append(chosen_theta(log))
         if mode == "backbone":
@@ -446,6 +517,8 @@ def main():
             mode, summary[mode]["composite"]["all"], summary[mode]["composite"]["err"],
             summary[mode]["single"]["all"], time.time() - tm), flush=True)
     res["summary"] = summary
+    if a.sequential:
+        res["sequential"] = sequential(a, runner)
     if a.sweep:
         res["sweeps"] = sweeps(a, runner, plist, scorer, fixed, np.random.default_rng(0))
     res["seconds"] = time.time() - t0
@@ -485,6 +558,15 @@ def main():
         for r in at:
             md.append("| %s | %s | %.4f | `%s` |" % (r["mode"], " | ".join("%.4f" % x for x in r["mean_attention_on_token"]),
                                                    r["loss_atn"][0], r["heatmap"]))
+    if a.sequential:
+        sq = res["sequential"]
+        md += ["", "STMC, sequential timelines (%d timelines of three %d s locomotions × %d seeds, 15 s each):" % (
+            sq["timelines"], SEQ_SECONDS, a.seeds), "",
+               "| every interval detected in its window | intervals detected | transitions without a jump "
+               "(fastest joint ≤ %.2f m/s = 2 × generator p99) | median peak speed at a transition |" % sq["limit_m_s"],
+               "|---|---|---|---|",
+               "| %.2f | %.2f | %.2f | %.2f m/s |" % (sq["every_interval"], sq["intervals"], sq["smooth_transitions"],
+                                                   sq["peak_m_s_median"])]
     md += ["", "(%.0f s; `make bench-quality`; the dual MM-dist of this script and `multiact eval` agree to %.1e)" % (
         res["seconds"], res.get("cli_vs_python_err_max_abs", float("nan")))]
     text = "\n".join(md)
