@@ -30,7 +30,7 @@ import re
 import subprocess
 import sys
 
-FOLDERS = ["core", "cpu", "io", "text", "model", "guide", "eval", "paramgate", "api"]
+FOLDERS = ["core", "cpu", "io", "text", "model", "guide", "eval", "paramgate", "timeline", "api"]
 
 # Names with internal linkage defined in more than one per-ISA file: renamed for
 # the span of the file (a #define before it, an #undef after it). Found with
