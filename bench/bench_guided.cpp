@@ -16,6 +16,8 @@
 #include <string>
 #include <vector>
 
+#include <unistd.h>
+
 #include "multiact.hpp"
 
 namespace {
@@ -152,7 +154,12 @@ int main() {
     if (!ev) std::fprintf(stderr, "bench_guided: no evaluator (%s): TTS rows skipped\n", err.message);
     for (const char* typ : {"f32", "q8_0", "bf16"}) {
         if (!wanted(typ)) continue;
-        const std::string path = std::string(dir ? dir : "build/fixtures") + "/mdm/full_" + typ + ".mact";
+        // The fixtures' bf16 twin has no text encoder: bench/run.py writes one with
+        // DistilBERT into MULTIACT_BENCH_MODELS (as for bench_generate).
+        const char* bm = std::getenv("MULTIACT_BENCH_MODELS");
+        std::string path = std::string(bm ? bm : "") + "/full_" + typ + ".mact";
+        if (!bm || access(path.c_str(), R_OK) != 0)
+            path = std::string(dir ? dir : "build/fixtures") + "/mdm/full_" + typ + ".mact";
         if (run_model(path, typ, nullptr, ev, true, {1, 2}, reps)) return 1;
     }
     if (ev && wanted("demo")) {

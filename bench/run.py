@@ -327,7 +327,7 @@ def main():
         print("bench: no model dims (%s): floors left out" % e, file=sys.stderr)
         hp = None
 
-    if "generate" in names:
+    if "generate" in names or "guided" in names:
         models = os.path.join(args.build, "bench", "models")
         try:
             text_twins(env["MULTIACT_FIXTURES"], models)
