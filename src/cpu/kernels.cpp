@@ -32,6 +32,20 @@ static pool* worth_threads(pool* p, int64_t M, int64_t N, int64_t K) {
     return (double)M * (double)N * (double)(K > 0 ? K : 1) < kMinParallelMacs ? nullptr : p;
 }
 
+// Quantises the M activation rows into the backend's Q8_0 layout in scratch
+// (threads split the rows) and returns where it starts.
+static void* q8_prepare_rows(pool* p, const isa::backend& kt, const float* x, int64_t ldx, int64_t K, int64_t M,
+                             void* scratch) {
+    void* xq = align64(scratch);
+    auto prep = [&](int ith, int nth) {
+        int64_t b, e;
+        split_range(M, ith, nth, &b, &e);
+        if (b < e) kt.q8_prepare(x, ldx, K, b, e, M, xq);
+    };
+    pool_for(p, prep);
+    return xq;
+}
+
 void linear(pool* p, const weight& W, const float* bias, const float* x, int64_t ldx, int64_t M, float* y,
             int64_t ldy, void* scratch) {
     if (M <= 0 || W.rows <= 0) return;
@@ -43,13 +57,7 @@ void linear(pool* p, const weight& W, const float* bias, const float* x, int64_t
                 for (int64_t n = 0; n < W.rows; n++) y[m * ldy + n] = std::nanf("");
             return;
         }
-        void* xq = align64(scratch);
-        auto prep = [&](int ith, int nth) {
-            int64_t b, e;
-            split_range(M, ith, nth, &b, &e);
-            if (b < e) kt.q8_prepare(x, ldx, W.cols, b, e, M, xq);
-        };
-        pool_for(p, prep);
+        void* xq = q8_prepare_rows(p, kt, x, ldx, W.cols, M, scratch);
         auto run = [&](int ith, int nth) {
             int64_t b, e;
             split_range(W.rows, ith, nth, &b, &e, kColAlign);
@@ -93,13 +101,7 @@ void linear_packed(pool* p, const weight& W, const void* packed, const float* bi
     }
     const uint8_t* pk = static_cast<const uint8_t*>(packed) + kPackHeader;
     p = worth_threads(p, M, W.rows, W.cols);
-    void* xq = align64(scratch);
-    auto prep = [&](int ith, int nth) {
-        int64_t b, e;
-        split_range(M, ith, nth, &b, &e);
-        if (b < e) kt.q8_prepare(x, ldx, W.cols, b, e, M, xq);
-    };
-    pool_for(p, prep);
+    void* xq = q8_prepare_rows(p, kt, x, ldx, W.cols, M, scratch);
     auto run = [&](int ith, int nth) {
         int64_t b, e;
         split_range(W.rows, ith, nth, &b, &e, kColAlign);
