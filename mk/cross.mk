@@ -35,7 +35,7 @@ comma := ,
 empty :=
 space := $(empty) $(empty)
 AARCH64_TESTS ?= kernels:?the?kernel?name* linear:?hand-derived* linear:?K?=?0* linear_scalar* \
-    linear:?every?kernel?table* gemm_nt* dot_f32* quantize* ops:* mathf* determinism:?noise* \
+    linear:?every?kernel?table* linear_packed* gemm_nt* dot_f32* quantize* ops:* mathf* determinism:?noise* \
     schedule* rng* motion:* grad:?layer?norm?and?gelu mdm:?one?forward?matches?PyTorch?TransformerDecoder??small* \
     bert:?small?twin* api:?end?to?end?equals?PyTorch?(DistilBERT* guidance:?MultiAct?gradient*small?twin*
 AARCH64_TC = $(subst $(space),$(comma),$(strip $(AARCH64_TESTS)))
