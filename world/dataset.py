@@ -43,11 +43,12 @@ def held_out_pairs(seed, n=16):
 def sample_spec(rng, held, split):
     r = rng.uniform()
     side = int(rng.integers(2))
+    # split "composites": training pairs only (the evaluator's extra composites, issue 15)
     if split == "test":
         lo, up = held[int(rng.integers(len(held)))]
-    elif r < 0.40:
+    elif split == "train" and r < 0.40:
         lo, up = (MOVING[int(rng.integers(len(MOVING)))] if rng.uniform() > 0.04 else "stand"), None
-    elif r < 0.72:
+    elif split == "train" and r < 0.72:
         lo, up = "stand", P.UPPER[int(rng.integers(len(P.UPPER)))]
     else:
         while True:

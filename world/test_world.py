@@ -127,5 +127,57 @@ class TestWorld(unittest.TestCase):
         self.assertEqual(a[2], b[2])
 
 
+class TestV2Training(unittest.TestCase):
+    """Demo world v2 (issue 15): the evaluator's extra composites and the MDM's auxiliary losses."""
+
+    def test_composites_split_holds_training_pairs_only(self):
+        held = dataset.held_out_pairs(8)
+        rng = np.random.default_rng(5)
+        for _ in range(300):
+            s = dataset.sample_spec(rng, held, "composites")
+            self.assertNotEqual(s["loco"], "stand")
+            self.assertIsNotNone(s["upper"])
+            self.assertNotIn((s["loco"], s["upper"]), held)
+
+    def test_extra_composites_keep_the_validation_clips_last(self):
+        import train_eval
+        rng = np.random.default_rng(2)
+        held = dataset.held_out_pairs(8)
+        feats, lens, caps, specs, _ = dataset.make_split(rng, 10, held, "train", 60, 70, False)
+        off = np.concatenate([[0], np.cumsum(lens)]).astype(np.int64)
+        d = dict(features=np.concatenate(feats), offsets=off, lengths=np.array(lens, np.int32), captions=caps,
+                 specs=specs)
+        out = train_eval.add_composites(d, 3, 8, n_val=2)
+        self.assertEqual(len(out["lengths"]), 13)
+        self.assertEqual(out["specs"][-2:], specs[-2:])          # validation clips unchanged, last
+        self.assertEqual(out["specs"][:8], specs[:8])
+        for i in (11, 12):
+            j = i - 3
+            a = out["features"][out["offsets"][i]:out["offsets"][i] + out["lengths"][i]]
+            np.testing.assert_array_equal(a, d["features"][off[j]:off[j] + lens[j]])
+        for s in out["specs"][8:11]:
+            self.assertNotIn((s["loco"], s["upper"]), held)
+        self.assertEqual(int(out["offsets"][-1]), len(out["features"]))
+
+    def test_aux_losses_against_hand_computed_values(self):
+        import train_mdm as M
+        T = 4
+        mean, std = torch.zeros(263), torch.ones(263)
+        x0 = torch.zeros(1, T, 263)
+        x0[0, :, M.CONTACT[0]] = 1.0                            # left ankle in contact on every frame
+        valid = torch.ones(1, T, 1)
+        self.assertEqual(float(M.aux_losses(x0.clone(), x0, valid, mean, std, 1.0, 1.0)), 0.0)
+        out = x0.clone()
+        out[0, 2, M.FOOT_VEL[0]] = 0.5                          # the ankle moves at frame 2 (its x velocity)
+        # L_vel: differences (0, +0.5, -0.5) on one feature of 3 × 263 entries; L_foot: 0.25 on one of
+        # the 4 frames × 3 velocity channels of the contact joint
+        got = float(M.aux_losses(out, x0, valid, mean, std, 1.0, 0.0))
+        self.assertAlmostEqual(got, 0.5 / (3 * 263), places=7)
+        got = float(M.aux_losses(out, x0, valid, mean, std, 0.0, 1.0))
+        self.assertAlmostEqual(got, 0.25 / 12, places=7)
+        valid[0, 2] = 0.0                                       # a padded frame counts for neither
+        self.assertEqual(float(M.aux_losses(out, x0, valid, mean, std, 1.0, 1.0)), 0.0)
+
+
 if __name__ == "__main__":
     unittest.main(verbosity=2)

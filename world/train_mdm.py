@@ -7,6 +7,13 @@ with probability cond_mask_prob = 0.1 (classifier-free guidance), frames past a 
 masked as padding (mask_frames). EMA of the weights (decay 0.995) is saved as model_avg.
 Resumable from OUT/ckpt.pt (every 100 steps).
 
+Demo world v2 (issue 15) continues from the v1 model with `--init` (its EMA weights, a fresh AdamW
+state and a new schedule) and two auxiliary losses on the x0 prediction, MDM's geometric losses
+(Tevet et al. 2023, §4: L_vel and L_foot) written on the 263 features:
+  * `--lambda-vel`: the frame-to-frame difference of the prediction against that of the target;
+  * `--lambda-foot`: the local velocity of the four foot joints where the target's contact label
+    is set, in units of that velocity's Std (a foot in contact should not move).
+
     /usr/bin/python3 world/train_mdm.py --data build/world --text build/world/text/distilbert \
         --out build/world/mdm --steps 2000
 writes OUT/model.pt ({'model', 'model_avg'}, MDM state-dict keys) and OUT/args.json.
@@ -31,6 +38,7 @@ import captions as C  # noqa: E402
 import dataset  # noqa: E402
 import train_text  # noqa: E402
 import twins  # noqa: E402
+from mact import read_mact  # noqa: E402
 from mdm_ref import MDMRef, cosine_schedule  # noqa: E402
 
 HP = dict(latent_dim=128, layers=8, heads=4, ff_size=256, diffusion_steps=50, cond_mask_prob=0.1)
@@ -86,6 +94,41 @@ def forward_train(model, x, t, H, text_pad, frames_pad, drop):
     return model.poseFinal(h).permute(1, 0, 2)
 
 
+# HumanML3D layout (docs/motion.md): local joint velocities at 193 + 3j, contacts at 259..262 for
+# the left ankle and toe (joints 7, 10) and the right ankle and toe (8, 11).
+FOOT_VEL = [193 + 3 * j + k for j in (7, 10, 8, 11) for k in range(3)]
+CONTACT = [259, 260, 261, 262]
+
+
+def aux_losses(out, x0, valid, mean, std, lam_vel, lam_foot):
+    """MDM's L_vel and L_foot on normalized features; out, x0 [B,T,263], valid [B,T,1]."""
+    loss = out.new_zeros(())
+    if lam_vel > 0:
+        both = valid[:, 1:] * valid[:, :-1]
+        d = (out[:, 1:] - out[:, :-1]) - (x0[:, 1:] - x0[:, :-1])
+        loss = loss + lam_vel * ((d ** 2) * both).sum() / (both.sum() * 263).clamp(min=1)
+    if lam_foot > 0:
+        fv = out[:, :, FOOT_VEL] + mean[FOOT_VEL] / std[FOOT_VEL]       # velocity / its Std
+        contact = (x0[:, :, CONTACT] * std[CONTACT] + mean[CONTACT]) > 0.5
+        c = contact.float().repeat_interleave(3, dim=2) * valid
+        loss = loss + lam_foot * ((fv ** 2) * c).sum() / c.sum().clamp(min=1)
+    return loss
+
+
+def init_from(model, path):
+    """Load MDM weights from a .mact (as the runtime reads them) or from model.pt's model_avg."""
+    if path.endswith(".mact"):
+        _, tensors, _ = read_mact(path)
+        tensors = {k: v for k, v in tensors.items() if k.startswith("mdm.")}
+    else:
+        obj = torch.load(path, map_location="cpu")
+        tensors = {"mdm." + k: v.numpy() for k, v in obj["model_avg"].items()}
+    tensors["mdm.sequence_pos_encoder.pe"] = model.pe.detach().numpy()
+    pe = model.pe.detach().clone()
+    model.load_mact_tensors(tensors)
+    model.pe.copy_(pe)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--data", default="build/world")
@@ -96,6 +139,9 @@ def main():
     ap.add_argument("--lr", type=float, default=6e-4)
     ap.add_argument("--seed", type=int, default=8)
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--init", default="", help="start from these MDM weights: a .mact or a model.pt (model_avg)")
+    ap.add_argument("--lambda-vel", type=float, default=0.0)
+    ap.add_argument("--lambda-foot", type=float, default=0.0)
     a = ap.parse_args()
     torch.set_num_threads(a.threads)
     torch.manual_seed(a.seed)
@@ -111,11 +157,15 @@ def main():
     clip_caps = [[cidx[c] for c in cs] for cs in d["captions"]]
     enc = train_text.load_encoder(a.text)
     H_all, pad_all = text_states(enc, caps, wp)
+    mean_t, std_t = torch.from_numpy(mean).float(), torch.from_numpy(std).float()
     sch = cosine_schedule(HP["diffusion_steps"])
     ac = torch.from_numpy(sch["alphas_cumprod"]).float()
     model = MDMRef(latent_dim=HP["latent_dim"], layers=HP["layers"], heads=HP["heads"], ff_size=HP["ff_size"],
                    n_features=263, text_dim=enc.hp["dim"], pe_rows=256)
     model.pe.copy_(twins.positional_table(256, HP["latent_dim"]))
+    if a.init:
+        init_from(model, a.init)
+        print("initialised from %s" % a.init)
     model.train()
     ema = copy.deepcopy(model)
     opt = torch.optim.AdamW([p for p in model.parameters()], lr=a.lr, weight_decay=0.0)
@@ -156,6 +206,8 @@ def main():
         out = forward_train(model, xt, t, H, tpad, fpad, drop)
         valid = (~fpad).float()[:, :, None]
         loss = (((out - x0) ** 2) * valid).sum() / (valid.sum() * 263)
+        if a.lambda_vel > 0 or a.lambda_foot > 0:
+            loss = loss + aux_losses(out, x0, valid, mean_t, std_t, a.lambda_vel, a.lambda_foot)
         opt.zero_grad()
         loss.backward()
         torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
@@ -177,7 +229,8 @@ def main():
             "layers": HP["layers"], "num_heads": HP["heads"], "ff_size": HP["ff_size"],
             "diffusion_steps": HP["diffusion_steps"], "noise_schedule": "cosine", "sigma_small": True,
             "mask_frames": True, "cond_mask_prob": HP["cond_mask_prob"], "emb_trans_dec": False, "use_ema": True,
-            "dataset": "multiact_world", "lr": a.lr, "batch_size": a.batch, "num_steps": a.steps, "seed": a.seed}
+            "dataset": "multiact_world", "lr": a.lr, "init": a.init, "lambda_vel": a.lambda_vel,
+            "lambda_foot": a.lambda_foot, "batch_size": a.batch, "num_steps": a.steps, "seed": a.seed}
     with open(os.path.join(a.out, "args.json"), "w") as f:
         json.dump(args, f, indent=2)
     with open(os.path.join(a.out, "log.json"), "w") as f:
