@@ -43,6 +43,7 @@ import torch.nn as nn
 import torch.nn.functional as F
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
 sys.path.insert(0, os.path.join(os.path.dirname(HERE), "test", "ref"))
 import captions as C  # noqa: E402
@@ -355,6 +356,17 @@ def part_report(model, idx, E, data, seed=8, pool=32, rounds=4):
             r[ro] = {"own": float(own[m].mean()), "lacking": float(lack_mean[m].mean()),
                      "gap": float((lack_mean[m] - own[m]).mean()), "n": int(m.sum())}
         if kind == "canonical":
+            # issue 15's bar: per held-out pair, the mean lacking ÷ own distance of each part
+            per = {}
+            for ro in ("prefix", "suffix"):
+                keys = ["%s+%s" % (specs[o]["loco"], specs[o]["upper"]) for o in owner]
+                for k in sorted(set(keys)):
+                    m = (role == ro) & (np.array(keys) == k)
+                    per.setdefault(k, {})[ro] = float(lack_mean[m].mean() / own[m].mean())
+            r["separation_per_pair"] = per
+            for ro in ("prefix", "suffix"):
+                r[ro]["separation_min"] = float(min(v[ro] for v in per.values()))
+                r[ro]["separation_mean_ratio"] = float(lack_mean[role == ro].mean() / own[role == ro].mean())
             r["dual_own"] = float(np.sqrt(own[role == "prefix"] ** 2 + own[role == "suffix"] ** 2).mean())
             # part R-precision: the clip's own part text ranks it among pool-1 clips lacking that part
             hits, tot = {"prefix": np.zeros(3), "suffix": np.zeros(3)}, {"prefix": 0, "suffix": 0}
@@ -417,8 +429,19 @@ def part_report(model, idx, E, data, seed=8, pool=32, rounds=4):
 
 
 def load_trained(folder):
-    """Evaluator and word vectors from a train_eval.py output folder."""
+    """Evaluator and word vectors from a train_eval.py output folder, or from a converted .mact."""
     model = Evaluator()
+    if folder.endswith(".mact"):
+        sys.path.insert(0, os.path.join(ROOT, "weights_converter"))
+        from mact import read_mact
+        meta, t, _ = read_mact(folder)
+        for name in ("text_encoder", "motion_encoder", "movement_encoder"):
+            sub = getattr(model, name)
+            pre = "t2m.%s." % name
+            sub.load_state_dict({k[len(pre):]: torch.from_numpy(np.array(v, np.float32)) for k, v in t.items()
+                                 if k.startswith(pre)})
+        words = list(meta["t2m.glove.words"])
+        return model.eval(), {w: i for i, w in enumerate(words)}, np.asarray(t["t2m.glove.vectors"], np.float32)
     s = torch.load(os.path.join(folder, "t2m", "text_mot_match", "model", "finest.tar"))
     model.text_encoder.load_state_dict(s["text_encoder"])
     model.motion_encoder.load_state_dict(s["motion_encoder"])
@@ -439,6 +462,10 @@ def print_report(rep):
                 r["dual_own"], np.round(r["part_r_precision"], 3), np.round(r["prefix"]["part_r_precision"], 3),
                 np.round(r["suffix"]["part_r_precision"], 3))
             if kind == "canonical" else ""))
+    c = rep["canonical"]
+    print("separation (lacking ÷ own), all held-out clips: prefix ×%.2f, suffix ×%.2f; worst pair: prefix ×%.2f, "
+          "suffix ×%.2f" % (c["prefix"]["separation_mean_ratio"], c["suffix"]["separation_mean_ratio"],
+                            c["prefix"]["separation_min"], c["suffix"]["separation_min"]))
     ds = rep["dual_summary"]
     print("dual MM-dist of the pair's prompt: held-out clips with both parts %.2f, locomotion only %.2f, "
           "upper-body only %.2f; P(both < loco only) %.3f, P(both < upper only) %.3f" % (
@@ -446,6 +473,27 @@ def print_report(rep):
     for k, p in rep["pairs"].items():
         print("  %-24s both %.1f/%.1f/%.1f  loco-only %.1f/%.1f/%.1f  upper-only %.1f/%.1f/%.1f  (prefix/suffix/dual)"
               % (k, *(p[g][q] for g in ("both", "loco_only", "upper_only") for q in ("prefix", "suffix", "dual"))))
+
+
+def add_composites(d, n, seed, n_val=300):
+    """The training split with n extra composites of training pairs (fresh clips of the world's
+    generator, seeded) inserted before the last n_val clips, which stay the validation clips."""
+    held = [tuple(p) for p in dataset.held_out_pairs(seed)]
+    feats, lens, caps, specs, _ = dataset.make_split(np.random.default_rng([seed, 2]), n, held, "composites",
+                                                     60, 120, False)
+    assert not any((s["loco"], s["upper"]) in held for s in specs)
+    n_val = min(n_val, len(d["lengths"]) // 5)
+    k = len(d["lengths"]) - n_val
+    cut = int(d["offsets"][k])
+    F0 = d["features"]
+    out = dict(d)
+    out["features"] = np.concatenate([F0[:cut], np.concatenate(feats, 0), F0[cut:]], 0)
+    out["lengths"] = np.concatenate([d["lengths"][:k], np.array(lens, d["lengths"].dtype), d["lengths"][k:]])
+    out["offsets"] = np.concatenate([[0], np.cumsum(out["lengths"])]).astype(np.int64)
+    out["captions"] = d["captions"][:k] + caps + d["captions"][k:]
+    out["specs"] = d["specs"][:k] + specs + d["specs"][k:]
+    print("extra composites: %d clips of training pairs (%d frames)" % (n, sum(lens)), flush=True)
+    return out
 
 
 def main():
@@ -459,6 +507,8 @@ def main():
     ap.add_argument("--no-part-positives", dest="part_pos", action="store_false",
                     help="train on full captions only (the previous evaluator)")
     ap.add_argument("--part-frac", type=float, default=1 / 3, help="share of text slots holding a part text")
+    ap.add_argument("--composites", type=int, default=0,
+                    help="extra composites of training pairs generated for the evaluator (issue 15)")
     ap.add_argument("--report", metavar="FOLDER", help="only print the per-part report of a trained folder")
     ap.add_argument("--report-json", help="also write the report there")
     a = ap.parse_args()
@@ -476,6 +526,8 @@ def main():
     te_d = dataset.load_split(os.path.join(a.data, "test.npz"))
     mean = np.load(os.path.join(a.data, "Mean.npy")).astype(np.float64)
     std = np.load(os.path.join(a.data, "Std.npy")).astype(np.float64)
+    if a.composites:
+        d = add_composites(d, a.composites, a.seed)
     X = torch.from_numpy((d["features"] - mean) / std).float()
     Xte = torch.from_numpy((te_d["features"] - mean) / std).float()
     toks = [[C.pos_tokens(c) for c in cs] for cs in d["captions"]]
