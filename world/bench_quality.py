@@ -23,6 +23,7 @@ why guidance helps or not: the attention on the guided token, and sweeps over la
 import argparse
 import hashlib
 import json
+import math
 import os
 import re
 import subprocess
@@ -63,12 +64,28 @@ def _upper_text(up):
     return C._fill(pres, None, "his", SIDE, False), C._fill(ger, None, "his", SIDE, False)
 
 
-def prompts():
-    """[(prompt, spec, kind)] kind 'composite' (held out) or 'single'."""
+def _second_phrasing(lo, up):
+    """Another subject ("a woman"), the grammar's second template of each part (a synonym), and the
+    left hand; a one-handed action takes its first later template that names the hand."""
+    key = {"jog": "jog", "hop": "hop"}.get(lo, lo)
+    lt = C.LOCO[key][1 if len(C.LOCO[key]) > 1 else 0][0]
+    ups = C.UPPER[up]
+    ut = ups[1 if len(ups) > 1 else 0]
+    if up in P.ONE_HANDED:
+        ut = next((t for t in ups[1:] if "{side}" in t[0]), ups[0])
+    return "a woman %s while %s" % (C._fill(lt, None, "her", 0, False), C._fill(ut[1], None, "her", 0, False))
+
+
+def prompts(phrasings=2):
+    """[(prompt, spec, kind)] kind 'composite' (held out), 'composite2' (the same pairs in a second
+    phrasing, issue 15) or 'single'."""
     out = []
     for lo, up in dataset.held_out_pairs(8):
         out.append(("a person %s while %s" % (_loco_text(lo)[0], _upper_text(up)[1]),
                     dict(loco=lo, upper=up, side=SIDE, style=None), "composite"))
+    if phrasings > 1:
+        for lo, up in dataset.held_out_pairs(8):
+            out.append((_second_phrasing(lo, up), dict(loco=lo, upper=up, side=0, style=None), "composite2"))
     for lo in P.LOCOMOTION:
         if lo != "stand":
             out.append(("a person %s" % _loco_text(lo)[0], dict(loco=lo, upper=None, side=SIDE, style=None), "single"))
@@ -113,7 +130,8 @@ class Runner:
         tok = cand[min(fixed["candidate"], len(cand) - 1)][0] if cand else 1
         if mode == "fixed":
             return ["--mode", "fixed", "--token", str(tok), "--layer", str(fixed["layer"]),
-                    "--tstop", str(fixed["tstop"]), "--eta", str(fixed.get("eta", a.eta))]
+                    "--tstop", str(fixed["tstop"]), "--eta", str(fixed.get("eta", a.eta))] + (
+                        ["--step-rule", a.step_rule] if a.step_rule != "raw" else [])
         if mode == "aande":
             return ["--mode", "aande", "--token", str(tok)]
         tm = "tts" if mode == "multiact-tts" else "action-detail"
@@ -258,6 +276,9 @@ def fixed_theta(a):
     if a.eta is None:
         m = re.search(r"φ: η = ([0-9.eE+-]+)", text)
         a.eta = float(m.group(1)) if m else 0.02
+    if a.step_rule is None:
+        m = re.search(r"φ: .*step rule (raw|normalized)", text)
+        a.step_rule = m.group(1) if m else "raw"
     if a.fixed:
         c, l, t = (int(x) for x in a.fixed.split(","))
         return {"candidate": c, "layer": l, "tstop": t}
@@ -284,10 +305,13 @@ def summarize(rows, kinds):
     keys = ["all", "part_loco", "part_upper", "err", "r1", "r3", "skate", "jitter"]
     out = {}
     for kind in kinds:
-        sel = [r for r in rows if r["kind"] == kind]
+        sel = [r for r in rows if r["kind"] in _kinds(kind)]
         out[kind] = {k: float(np.mean([r[k] for r in sel if r.get(k) is not None]))
                      if any(r.get(k) is not None for r in sel) else None for k in keys}
     return out
+
+
+KINDS = ["composite", "composite2", "composites", "single"]
 
 
 def evaluate(name, feats_per_prompt, plist, scorer, rng):
@@ -388,26 +412,40 @@ def fmt(x, pct=False):
     return ("%.2f" % x) if pct else ("%.2f" % x if abs(x) < 100 else "%.0f" % x)
 
 
+def sign_test(win, loss):
+    """Two-sided exact sign test (binomial, p = 1/2) on the discordant pairs."""
+    n, k = win + loss, min(win, loss)
+    if n == 0:
+        return 1.0
+    tail = sum(math.comb(n, i) for i in range(k + 1)) / 2.0 ** n
+    return min(1.0, 2.0 * tail)
+
+
+def _kinds(kind):
+    return ("composite", "composite2") if kind == "composites" else (kind,)
+
+
 def paired(rows, name, kind, base="backbone"):
-    """samples (same prompt, same seed) where `name` has every part and `base` not, and the reverse."""
-    a = {r["prompt"]: r["ok"] for r in rows if r["mode"] == name and r["kind"] == kind}
-    b = {r["prompt"]: r["ok"] for r in rows if r["mode"] == base and r["kind"] == kind}
+    """samples (same prompt, same seed) where `name` has every part and `base` not, the reverse, and
+    the sign test's p; kind "composites" pools both phrasings."""
+    a = {r["prompt"]: r["ok"] for r in rows if r["mode"] == name and r["kind"] in _kinds(kind)}
+    b = {r["prompt"]: r["ok"] for r in rows if r["mode"] == base and r["kind"] in _kinds(kind)}
     if name == base or not b or not a:
         return None
     win = sum(x and not y for p in a for x, y in zip(a[p], b[p]))
     loss = sum(y and not x for p in a for x, y in zip(a[p], b[p]))
-    return win, loss
+    return win, loss, sign_test(win, loss)
 
 
 def table(summary, order, kind, rows):
-    lines = ["| %s | every part + co-occur | won / lost vs backbone | locomotion part | upper-body part | dual MM-dist |"
+    lines = ["| %s | every part + co-occur | won / lost vs backbone (sign test p) | locomotion part | upper-body part | dual MM-dist |"
              " R-prec top-1 / top-3 | skating ratio | jitter (m/s³) |" % kind,
              "|---|---|---|---|---|---|---|---|---|"]
     for name in order:
         s = summary[name][kind]
         pw = paired(rows, name, kind) if not name.startswith("generator") else None
         lines.append("| %s | %s | %s | %s | %s | %s | %s / %s | %s | %s |" % (
-            name, fmt(s["all"], 1), "%d / %d" % pw if pw else "–", fmt(s["part_loco"], 1), fmt(s["part_upper"], 1),
+            name, fmt(s["all"], 1), "%d / %d (%.3g)" % pw if pw else "–", fmt(s["part_loco"], 1), fmt(s["part_upper"], 1),
             fmt(s["err"]), fmt(s["r1"], 1), fmt(s["r3"], 1), fmt(s["skate"], 1), fmt(s["jitter"])))
     return "\n".join(lines)
 
@@ -471,17 +509,21 @@ def main():
     ap.add_argument("--modes", default=",".join(MODES))
     ap.add_argument("--eta", type=float, default=None,
                     help="φ's η of the fixed mode (default: the calibration report's, else 0.02; the multiact modes take the rules file's)")
+    ap.add_argument("--step-rule", default=None, choices=["raw", "normalized"],
+                    help="φ's step rule of the fixed mode (default: the calibration report's, else raw)")
     ap.add_argument("--cache", default=None, help="folder of cached runs (default OUT/runs)")
     ap.add_argument("--sweep", action="store_true", help="add the layer / η sweeps and attention diagnostics")
     ap.add_argument("--sequential", action="store_true",
                     help="add STMC's sequential benchmark: 15 s timelines of three training locomotions")
+    ap.add_argument("--phrasings", type=int, default=2, choices=[1, 2],
+                    help="2: also each held-out pair in a second phrasing (issue 15)")
     ap.add_argument("--layers", type=int, default=8)
     ap.add_argument("--etas", default="0.02,0.2,2,20,200", help="η values of the sweep, or 'calibrated' for the fixed η only")
     a = ap.parse_args()
     torch.set_num_threads(1)
     os.makedirs(a.out, exist_ok=True)
     t0 = time.time()
-    plist = prompts()
+    plist = prompts(a.phrasings)
     fixed = fixed_theta(a)
     a.etas = [a.eta] if a.etas == "calibrated" else [float(x) for x in a.etas.split(",")]
     runner = Runner(a)
@@ -489,6 +531,7 @@ def main():
     modes = a.modes.split(",")
     res = {"config": {"seeds": a.seeds, "first_seed": a.seed, "frames": a.frames, "model": os.path.relpath(a.model, ROOT),
                       "evaluator": os.path.relpath(a.evaluator, ROOT), "fixed_theta": fixed, "fixed_eta": a.eta,
+                      "fixed_step_rule": a.step_rule,
                       "paramgate": os.path.relpath(a.paramgate, ROOT),
                       "prompts": [p for p, _, _ in plist]}, "rows": [], "thetas": {}}
     summary = {}
@@ -497,7 +540,7 @@ def main():
     rng = np.random.default_rng(0)
     rows = evaluate("generator clips", [Fr[i * n:(i + 1) * n] for i in range(len(plist))], plist, scorer, rng)
     res["rows"] += rows
-    summary["generator clips (ceiling)"] = summarize(rows, ["composite", "single"])
+    summary["generator clips (ceiling)"] = summarize(rows, KINDS)
     for mode in modes:
         tm = time.time()
         F, th = [], []
@@ -512,10 +555,11 @@ def main():
         rows = evaluate(mode, F, plist, scorer, rng)
         res["rows"] += rows
         res["thetas"][mode] = th
-        summary[mode] = summarize(rows, ["composite", "single"])
-        print("%-13s composites: every part %.3f  err %.3f   singles: every part %.3f   (%.0f s)" % (
-            mode, summary[mode]["composite"]["all"], summary[mode]["composite"]["err"],
-            summary[mode]["single"]["all"], time.time() - tm), flush=True)
+        summary[mode] = summarize(rows, KINDS)
+        pw = paired(res["rows"], mode, "composites")
+        print("%-13s composites: every part %.3f  err %.3f%s   singles: every part %.3f   (%.0f s)" % (
+            mode, summary[mode]["composites"]["all"], summary[mode]["composites"]["err"],
+            "  won %d lost %d p %.3g" % pw if pw else "", summary[mode]["single"]["all"], time.time() - tm), flush=True)
     res["summary"] = summary
     if a.sequential:
         res["sequential"] = sequential(a, runner)
@@ -527,13 +571,20 @@ def main():
         sum(k == "composite" for _, _, k in plist), a.seeds, a.frames), "",
           table(summary, order, "composite", res["rows"]), "",
           "(won / lost: samples of the same prompt and seed where the mode shows every part and the backbone "
-          "does not, and the reverse)", "",
+          "does not, and the reverse; p: two-sided exact sign test on them)", ""]
+    if any(k == "composite2" for _, _, k in plist):
+        md += ["The same pairs in a second phrasing (another subject, the grammar's second template of each "
+               "part, the left hand):", "", table(summary, order, "composite2", res["rows"]), "",
+               "Both phrasings pooled (%d prompts × %d seeds):" % (
+                   sum(k in ("composite", "composite2") for _, _, k in plist), a.seeds), "",
+               table(summary, order, "composites", res["rows"]), ""]
+    md += [
           "Single-action prompts (%d prompts × %d seeds):" % (sum(k == "single" for _, _, k in plist), a.seeds), "",
           table(summary, order, "single", res["rows"])]
     md += ["", "Per held-out prompt, every part + co-occur (upper-body part) by mode:", "",
            "| prompt | " + " | ".join(order) + " |", "|---|" + "---|" * len(order)]
     for i, (p, _, k) in enumerate(plist):
-        if k != "composite":
+        if k not in ("composite", "composite2"):
             continue
         cells = []
         for name in ["generator clips"] + modes:

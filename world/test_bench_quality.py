@@ -65,6 +65,33 @@ class TestMeasures(unittest.TestCase):
         for p, _, _ in ps:                                  # every word has a lemma/POS for the evaluator
             B.C.pos_tokens(p)
 
+    def test_second_phrasing_changes_subject_words_and_hand(self):
+        comp2 = [p for p in B.prompts() if p[2] == "composite2"]
+        self.assertEqual(len(comp2), 16)
+        self.assertEqual(comp2[0][0], "a woman walks backwards while waving with her left hand")
+        self.assertEqual(B.required(comp2[0][1]), ["walk_bwd", "wave_one:0"])
+        first = [p for p in B.prompts() if p[2] == "composite"]
+        for (p1, s1, _), (p2, s2, _) in zip(first, comp2):
+            self.assertEqual((s1["loco"], s1["upper"]), (s2["loco"], s2["upper"]))
+            self.assertNotEqual(p1, p2)
+            self.assertTrue(p2.startswith("a woman "))
+            if s2["upper"] in B.P.ONE_HANDED:               # the hand is named, and it is the left one
+                self.assertIn("left", p2.split(" while ")[1])
+        self.assertEqual(len(B.prompts(1)), 16 + 12 + 11)
+
+    def test_sign_test_against_hand_computed_binomial_tails(self):
+        self.assertAlmostEqual(B.sign_test(0, 5), 2 * 1 / 32)            # 2·P(X ≤ 0), n = 5
+        self.assertAlmostEqual(B.sign_test(9, 3), 2 * (1 + 12 + 66 + 220) / 4096)
+        self.assertEqual(B.sign_test(4, 4), 1.0)
+        self.assertEqual(B.sign_test(0, 0), 1.0)
+        self.assertLess(B.sign_test(20, 5), 0.05)
+        rows = [dict(mode="backbone", prompt="p", kind="composite", ok=[False, False, True, True]),
+                dict(mode="m", prompt="p", kind="composite", ok=[True, False, True, False]),
+                dict(mode="backbone", prompt="q", kind="composite2", ok=[False, False]),
+                dict(mode="m", prompt="q", kind="composite2", ok=[True, True])]
+        self.assertEqual(B.paired(rows, "m", "composite")[:2], (1, 1))
+        self.assertEqual(B.paired(rows, "m", "composites")[:2], (3, 1))   # both phrasings pooled
+
     def test_co_occurrence_needs_overlapping_masks(self):
         T = 80
         a = np.zeros(T, bool)
