@@ -33,24 +33,28 @@ def main():
     ap.add_argument("--work", default="build/world")
     ap.add_argument("--type", default="f16", choices=["f32", "f16", "bf16", "q8_0"])
     ap.add_argument("--eval-type", default="f32", choices=["f32", "f16", "bf16", "q8_0"])
+    ap.add_argument("--mdm", default=None, help="the MDM training folder (default WORK/mdm2, else WORK/mdm)")
+    ap.add_argument("--eval-dir", default=None, help="the evaluator training folder (default WORK/eval)")
     ap.add_argument("--demo", default=os.path.join(ROOT, "models", "demo.mact"))
     ap.add_argument("--eval", default=os.path.join(ROOT, "models", "eval.mact"))
     a = ap.parse_args()
     w = a.work
     rel = os.path.join(w, "release")
-    with open(os.path.join(w, "mdm", "args.json")) as f:
+    mdm = a.mdm or next(d for d in (os.path.join(w, "mdm2"), os.path.join(w, "mdm"))
+                        if os.path.exists(os.path.join(d, "model.pt")))
+    with open(os.path.join(mdm, "args.json")) as f:
         args = json.load(f)
     save = os.path.join(rel, "save", "world_trans_dec_%d_bert" % args["latent_dim"])
     ckpt = os.path.join(save, "model%09d.pt" % args["num_steps"])
-    copy(os.path.join(w, "mdm", "model.pt"), ckpt)
-    copy(os.path.join(w, "mdm", "args.json"), os.path.join(save, "args.json"))
+    copy(os.path.join(mdm, "model.pt"), ckpt)
+    copy(os.path.join(mdm, "args.json"), os.path.join(save, "args.json"))
     bert = os.path.join(rel, "distilbert-world-uncased")
     if os.path.isdir(bert):
         shutil.rmtree(bert)
     shutil.copytree(os.path.join(w, "text", "distilbert"), bert)
     for n in ("Mean.npy", "Std.npy"):
         copy(os.path.join(w, n), os.path.join(rel, "dataset", "HumanML3D", n))
-    e = os.path.join(w, "eval")
+    e = a.eval_dir or os.path.join(w, "eval")
     copy(os.path.join(e, "t2m", "text_mot_match", "model", "finest.tar"),
          os.path.join(rel, "t2m", "text_mot_match", "model", "finest.tar"))
     for n in ("our_vab_data.npy", "our_vab_words.pkl", "our_vab_idx.pkl"):
