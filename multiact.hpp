@@ -237,6 +237,15 @@ typedef enum multiact_mode {
 
 #define MULTIACT_MAX_GUIDED_TOKENS 8
 
+// The update of one guidance iteration (docs/method.md, "Normalised step").
+typedef enum multiact_step_rule {
+    MULTIACT_STEP_GATE       = -1,  // multiact_multiact_params only: the blob's rule
+    MULTIACT_STEP_RAW        = 0,   // x_t ← x_t − η ∇L (the paper; the default)
+    // x_t ← x_t − η ‖x_t‖ ∇L / ‖∇L‖: η is the fraction of the sample's norm (Frobenius,
+    // its [T][263] normalized features) x_t moves per iteration; ‖∇L‖ = 0 → no update.
+    MULTIACT_STEP_NORMALIZED = 1
+} multiact_step_rule;
+
 typedef struct multiact_guidance_params {
     multiact_mode mode;          // default MULTIACT_MODE_BACKBONE
     // MultiAct θ and φ: L = (1/N) Σ_i (1 − A_ℓ[i, m])², x_t ← x_t − η ∇L, r times, at steps t > tstop.
@@ -248,13 +257,14 @@ typedef struct multiact_guidance_params {
     // Optional [n][n_tokens]: a different token set per sample of the batch
     // (test-time scaling runs one candidate token per sample); overrides tokens/word.
     const int32_t* sample_tokens;
-    float   eta;           // η (default 0.02)
+    float   eta;           // η (default 0.02); with MULTIACT_STEP_NORMALIZED a fraction of ‖x_t‖ per iteration
     int32_t iters;         // r (default 18)
     // Attend-and-Excite*: step = aande_scale · sqrt(linspace(1, 0.5, steps)[k]) for loop steps k < aande_steps,
     // refinement at k = 0/10/20 to scores 0.05/0.5/0.8 with at most aande_refine iterations.
     float   aande_scale;   // default 20
     int32_t aande_steps;   // default 25
     int32_t aande_refine;  // default 20
+    multiact_step_rule step_rule;  // MultiAct's update (default MULTIACT_STEP_RAW, the paper's)
 } multiact_guidance_params;
 
 multiact_guidance_params multiact_guidance_default_params(void);
@@ -538,6 +548,7 @@ typedef struct multiact_paramgate_rules {
     const char* const*  ref_prompts;    // [n_refs]
     const int32_t*      ref_layers;     // [n_refs] best layer ℓ̄, each one of S
     const float*        ref_emb;        // [n_refs][dim] [CLS] embeddings (stored as IEEE half)
+    multiact_step_rule  step_rule;      // φ's update rule: RAW (0, as zero-initialized) or NORMALIZED
 } multiact_paramgate_rules;
 
 // Checks rules and writes them as a blob (atomically).
@@ -563,6 +574,7 @@ typedef struct multiact_paramgate_info {
     int32_t  n_steps, steps[MULTIACT_PARAMGATE_MAX_SET];    // T, t0 > t1 > …
     float    kappa[MULTIACT_PARAMGATE_MAX_SET];             // n_steps - 1 thresholds
     int32_t  n_refs, dim;                             // reference prompts, [CLS] width
+    multiact_step_rule step_rule;                     // φ's update rule (RAW for a version-1 blob)
 } multiact_paramgate_info;
 
 multiact_status multiact_paramgate_get_info(const multiact_paramgate* gate, multiact_paramgate_info* info);
@@ -579,6 +591,7 @@ typedef struct multiact_paramgate_choice {
     int32_t n_candidates;              // action-detail candidates (first MULTIACT_MAX_CANDIDATES)
     multiact_action_token candidates[MULTIACT_MAX_CANDIDATES];
     int32_t pick;                      // index of `token` in candidates (-1 when there are none)
+    multiact_step_rule step_rule;      // φ's update rule from the blob
 } multiact_paramgate_choice;
 
 // θ for a prompt whose backbone motion scored backbone_err (multiact_eval_deviation's
@@ -596,6 +609,7 @@ typedef struct multiact_multiact_params {
     // k steps after the last guided step (t = t̂ - k, clamped at 0) every
     // candidate's predicted x̂0 is scored, and only the winner is finished.
     int32_t early_decision;
+    multiact_step_rule step_rule;  // default MULTIACT_STEP_GATE (the blob's rule); RAW or NORMALIZED overrides it
 } multiact_multiact_params;
 
 multiact_multiact_params multiact_multiact_default_params(void);

@@ -32,6 +32,7 @@ extern "C" multiact_guidance_params multiact_guidance_default_params(void) {
     g.aande_scale = 20.0f;
     g.aande_steps = 25;
     g.aande_refine = 20;
+    g.step_rule = MULTIACT_STEP_RAW;
     return g;
 }
 

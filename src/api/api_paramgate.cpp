@@ -67,5 +67,6 @@ extern "C" multiact_multiact_params multiact_multiact_default_params(void) {
     p.keep_backbone = 0;
     p.max_candidates = 4;
     p.early_decision = -1;
+    p.step_rule = MULTIACT_STEP_GATE;
     return p;
 }

@@ -66,6 +66,7 @@ multiact_status pre_step(void* user, const generate_state& g, int32_t t, float* 
                 for (int32_t i = 0; i < gd.n_tokens; i++) gp.tokens[i] = c.tokens[b * gd.n_tokens + i];
                 gp.eta = gd.eta;
                 gp.iters = gd.iters;
+                gp.step_rule = (int32_t)gd.step_rule;  // checked in check_params
                 st = guide_multiact(m->mdm, s->pool, &s->guide, *g.text, b, c.c, xb, g.T, gp, nullptr, err);
             } else {
                 aande_params ap;
@@ -132,6 +133,10 @@ multiact_status check_params(const multiact_session* s, const multiact_generate_
                         (int)hp.diffusion_steps - 1);
         if (gd->iters < 0 || gd->iters > 10000 || !std::isfinite(gd->eta) || gd->eta < 0)
             return fail(err, MULTIACT_ERR_INVALID_ARG, "guidance eta %g / iters %d invalid", (double)gd->eta, (int)gd->iters);
+        int32_t rule = 0;  // as the mode: read as an integer
+        std::memcpy(&rule, &gd->step_rule, sizeof rule);
+        if (rule != MULTIACT_STEP_RAW && rule != MULTIACT_STEP_NORMALIZED)
+            return fail(err, MULTIACT_ERR_INVALID_ARG, "guidance step_rule %d unknown (0 = raw, 1 = normalized)", (int)rule);
     }
     if (gd->mode == MULTIACT_MODE_AANDE &&
         (!std::isfinite(gd->aande_scale) || gd->aande_steps < 0 || gd->aande_refine < 0 || gd->aande_refine > 1000))

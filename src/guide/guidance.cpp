@@ -197,6 +197,8 @@ multiact_status guide_multiact(const mdm_model& m, pool* p, arena* work, const m
                          multiact_error* err) {
     if (gp.iters < 0 || !(gp.eta >= 0.0f) || !std::isfinite(gp.eta))
         return fail(err, MULTIACT_ERR_INVALID_ARG, "guidance iterations %d / step size %g invalid", (int)gp.iters, (double)gp.eta);
+    if (gp.step_rule != GUIDE_STEP_RAW && gp.step_rule != GUIDE_STEP_NORMALIZED)
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "guidance step_rule %d unknown (0 = raw, 1 = normalized)", (int)gp.step_rule);
     const int64_t n = (int64_t)T * m.hp.n_features;
     const size_t mark = work->mark();
     float* grad = work->alloc_n<float>((size_t)n);
@@ -207,7 +209,22 @@ multiact_status guide_multiact(const mdm_model& m, pool* p, arena* work, const m
         st = guide_multiact_grad(m, p, work, text, b, c, x, T, gp, &L, grad, err);
         if (st != MULTIACT_OK) break;
         if (losses) losses[it] = L;
-        for (int64_t i = 0; i < n; i++) x[i] -= gp.eta * grad[i];
+        if (gp.step_rule == GUIDE_STEP_RAW) {
+            for (int64_t i = 0; i < n; i++) x[i] -= gp.eta * grad[i];
+            continue;
+        }
+        // Normalised: both norms at the current iterate, summed in index order in
+        // double on this thread (the same bits for any thread count). A zero or
+        // non-finite ‖∇L‖ (or ‖x‖) gives no direction: this iteration makes no update.
+        double xx = 0.0, gg = 0.0;
+        for (int64_t i = 0; i < n; i++) {
+            xx += (double)x[i] * (double)x[i];
+            gg += (double)grad[i] * (double)grad[i];
+        }
+        const double scale = (double)gp.eta * std::sqrt(xx) / std::sqrt(gg);
+        if (!(gg > 0.0) || !std::isfinite(gg) || !std::isfinite(scale)) continue;
+        const float s = (float)scale;
+        for (int64_t i = 0; i < n; i++) x[i] -= s * grad[i];
     }
     work->rewind(mark);
     return st;

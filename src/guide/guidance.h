@@ -5,6 +5,9 @@
 // MultiAct: for layer ℓ and token m, A_ℓ ∈ R^{N×M} is the head-averaged
 // cross-attention of the conditional pass, and
 //     L_atn = (1/N) Σ_i (1 − A_ℓ[i, m])²,   x_t ← x_t − η ∇_{x_t} L_atn   (r times).
+// The normalised rule (beyond the paper; docs/method.md, "Normalised step")
+// instead moves x_t by the fraction η of its own norm per iteration:
+//     x_t ← x_t − η ‖x_t‖ ∇L / ‖∇L‖   (Frobenius norms over the sample's [T][F]).
 // The gradient runs through the input projection, positional encoding and
 // layers 0…ℓ up to layer ℓ's cross-attention softmax; later layers are not run.
 #pragma once
@@ -20,12 +23,17 @@ namespace multiact {
 
 constexpr int GUIDE_MAX_TOKENS = 8;
 
+// The update of one guidance iteration (values of multiact_step_rule).
+constexpr int32_t GUIDE_STEP_RAW = 0;         // x ← x − η ∇L (the paper)
+constexpr int32_t GUIDE_STEP_NORMALIZED = 1;  // x ← x − η ‖x‖ ∇L / ‖∇L‖
+
 struct guide_params {
     int32_t layer = 5;                   // ℓ
     int32_t n_tokens = 1;                // 1 = the paper; more = sum of the tokens' losses
     int32_t tokens[GUIDE_MAX_TOKENS] = {1};  // WordPiece indices ([CLS] = 0)
     float   eta = 0.02f;                 // η
     int32_t iters = 18;                  // r
+    int32_t step_rule = GUIDE_STEP_RAW;  // GUIDE_STEP_RAW or GUIDE_STEP_NORMALIZED
 };
 
 // Attend-and-Excite* (docs/method.md §7.3): all layers averaged, [CLS] dropped,
@@ -57,8 +65,9 @@ multiact_status guide_prepare_step(const mdm_model& m, pool* p, arena* scratch, 
                              multiact_error* err);
 
 // MultiAct guidance of sample b of `text` at timestep t: r iterations of
-// x ← x − η ∇L on x [T][F] (normalized features), in place. `work` is rewound
-// between iterations. losses (optional, [iters]) receives L before each update.
+// x ← x − η ∇L (or the normalised rule of gp.step_rule) on x [T][F]
+// (normalized features), in place. `work` is rewound between iterations.
+// losses (optional, [iters]) receives L before each update.
 multiact_status guide_multiact(const mdm_model& m, pool* p, arena* work, const mdm_text& text, int32_t b,
                          const guide_step_consts& c, float* x, int32_t T, const guide_params& gp, float* losses,
                          multiact_error* err);

@@ -17,7 +17,9 @@ namespace multiact {
 
 namespace {
 
-// Every paramgate.* key a version-1 rules file has; any other paramgate.* key is refused.
+// Every paramgate.* key a version-1 rules file has; version 2 adds the optional
+// STEP_RULE; any other paramgate.* key is refused.
+constexpr char STEP_RULE[] = "paramgate.step_rule";
 const char* const KEYS[] = {"paramgate.version",  "paramgate.model_hash", "paramgate.token_mode", "paramgate.keep_backbone",
                             "paramgate.eta",      "paramgate.iters",      "paramgate.layers",     "paramgate.steps",
                             "paramgate.kappa",    "paramgate.dim",        "paramgate.ref_layers", "paramgate.ref_prompts"};
@@ -39,15 +41,21 @@ multiact_status rules_from(const mact_file& f, paramgate_rules* out, multiact_er
         if (kv.key.compare(0, 10, "paramgate.") != 0) continue;
         bool known = false;
         for (const char* k : KEYS) known = known || kv.key == k;
+        known = known || kv.key == STEP_RULE;
         if (!known) return fail(err, MULTIACT_ERR_FORMAT, "paramgate rules: unknown key '%s'", kv.key.c_str());
     }
     uint32_t version = 0, iters = 0, dim = 0;
     multiact_status st = f.get_u32("paramgate.version", &version, err);
     if (st != MULTIACT_OK) return st;
-    if (version != PARAMGATE_VERSION)
-        return fail(err, MULTIACT_ERR_VERSION, "paramgate rules version %u; this build reads version %u", version,
+    if (version < 1 || version > PARAMGATE_VERSION)
+        return fail(err, MULTIACT_ERR_VERSION, "paramgate rules version %u; this build reads versions 1..%u", version,
                     PARAMGATE_VERSION);
     paramgate_rules g;
+    if (f.find_kv(STEP_RULE)) {  // absent: the raw rule (every version-1 file)
+        if (version < 2)
+            return fail(err, MULTIACT_ERR_FORMAT, "paramgate rules: '%s' in a version-1 file (it needs version 2)", STEP_RULE);
+        if ((st = f.get_u32(STEP_RULE, &g.step_rule, err)) != MULTIACT_OK) return st;
+    }
     if ((st = f.get_u64("paramgate.model_hash", &g.model_hash, err)) != MULTIACT_OK ||
         (st = f.get_u32("paramgate.token_mode", &g.token_mode, err)) != MULTIACT_OK ||
         (st = f.get_bool("paramgate.keep_backbone", &g.keep_backbone, err)) != MULTIACT_OK ||
@@ -105,6 +113,8 @@ multiact_status paramgate_validate(const paramgate_rules& g, multiact_error* err
     if (g.token_mode > 1) return fail(err, MULTIACT_ERR_FORMAT, "paramgate: token mode %u unknown", g.token_mode);
     if (!std::isfinite(g.eta) || g.eta < 0 || g.iters < 0 || g.iters > 10000)
         return fail(err, MULTIACT_ERR_FORMAT, "paramgate: φ = (η %g, r %d) out of range", (double)g.eta, (int)g.iters);
+    if (g.step_rule > 1)
+        return fail(err, MULTIACT_ERR_FORMAT, "paramgate: step_rule %u unknown (0 = raw, 1 = normalized)", g.step_rule);
     if (g.layers.empty() || g.layers.size() > 64)
         return fail(err, MULTIACT_ERR_FORMAT, "paramgate: %zu candidate layers (need 1..64)", g.layers.size());
     for (size_t i = 0; i < g.layers.size(); i++) {
@@ -160,7 +170,8 @@ multiact_status paramgate_serialize(const paramgate_rules& g, std::vector<uint8_
     if (st != MULTIACT_OK) return st;
     mact_writer w;
     w.add_str("general.architecture", PARAMGATE_ARCH);
-    w.add_u32("paramgate.version", PARAMGATE_VERSION);
+    // The lowest version that holds the rules: raw rules give the bytes of a version-1 file.
+    w.add_u32("paramgate.version", g.step_rule != 0 ? 2u : 1u);
     w.add_u64("paramgate.model_hash", g.model_hash);
     w.add_u32("paramgate.token_mode", g.token_mode);
     w.add_bool("paramgate.keep_backbone", g.keep_backbone);
@@ -172,6 +183,7 @@ multiact_status paramgate_serialize(const paramgate_rules& g, std::vector<uint8_
     w.add_u32("paramgate.dim", (uint32_t)g.dim);
     w.add_i32_array("paramgate.ref_layers", g.ref_layer);
     w.add_str_array("paramgate.ref_prompts", g.ref_prompts);
+    if (g.step_rule != 0) w.add_u32(STEP_RULE, g.step_rule);
     std::vector<uint8_t> emb;
     emb.reserve(g.ref_emb.size() * 2);
     for (uint16_t h : g.ref_emb) emb.push_back((uint8_t)(h & 0xff)), emb.push_back((uint8_t)(h >> 8));

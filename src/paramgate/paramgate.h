@@ -4,7 +4,7 @@
 // A rules file is a .mact container (io/mact.h) read by the same validated
 // reader as the models; docs/paramgate_format.md lists every key. In short:
 //   general.architecture    str   "multiact_paramgate" (a model or evaluator is refused, and vice versa)
-//   paramgate.version       u32   1
+//   paramgate.version       u32   1, or 2 when the file has paramgate.step_rule (both are read)
 //   paramgate.model_hash    u64   multiact_model_info.file_hash of the backbone it was calibrated for
 //   paramgate.token_mode    u32   0 = action-detail, 1 = test-time scaling
 //   paramgate.keep_backbone bool  keep the backbone motion as a candidate
@@ -16,6 +16,7 @@
 //   paramgate.dim           u32   [CLS] width, 1..4096
 //   paramgate.ref_layers    [i32] best layer of each reference (one of S), 0..65536 of them
 //   paramgate.ref_prompts   [str] the reference prompts (UTF-8, at most 4096 bytes each)
+//   paramgate.step_rule     u32   version 2 only, optional: φ's update, 0 = raw (also when absent), 1 = normalized
 //   tensor paramgate.ref_emb      f16 [n_refs, dim] [CLS] embeddings (finite); absent when n_refs = 0
 #pragma once
 
@@ -26,7 +27,7 @@
 
 namespace multiact {
 
-constexpr uint32_t PARAMGATE_VERSION = 1;                  // paramgate.version
+constexpr uint32_t PARAMGATE_VERSION = 2;                  // newest paramgate.version read (1 and 2)
 constexpr char     PARAMGATE_ARCH[] = "multiact_paramgate";  // general.architecture
 
 struct paramgate_rules {
@@ -35,6 +36,7 @@ struct paramgate_rules {
     bool     keep_backbone = false;
     float    eta = 0.02f;
     int32_t  iters = 18;
+    uint32_t step_rule = 0;      // 0 raw (x − η∇L), 1 normalized (guide/guidance.h); written as version 2
     std::vector<int32_t> layers;            // S
     std::vector<int32_t> steps;             // T, t0 > t1 > …
     std::vector<float>   kappa;             // |T| - 1 thresholds

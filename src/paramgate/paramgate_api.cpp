@@ -45,12 +45,16 @@ multiact_status rules_of(const multiact_paramgate_rules& in, paramgate_rules* ou
     const int32_t mode = enum_value(in.token_mode);
     if (mode != MULTIACT_TOKEN_MODE_ACTION_DETAIL && mode != MULTIACT_TOKEN_MODE_TTS)
         return fail(err, MULTIACT_ERR_INVALID_ARG, "%s: token mode %d unknown", fn, (int)mode);
+    const int32_t rule = enum_value(in.step_rule);
+    if (rule != MULTIACT_STEP_RAW && rule != MULTIACT_STEP_NORMALIZED)
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "%s: step_rule %d unknown (0 = raw, 1 = normalized)", fn, (int)rule);
     paramgate_rules g;
     g.model_hash = in.model_hash;
     g.token_mode = (uint32_t)mode;
     g.keep_backbone = in.keep_backbone != 0;
     g.eta = in.eta;
     g.iters = in.iters;
+    g.step_rule = (uint32_t)rule;
     g.layers.assign(in.layers, in.layers + in.n_layers);
     g.steps.assign(in.steps, in.steps + in.n_steps);
     if (in.n_steps > 1) g.kappa.assign(in.kappa, in.kappa + (in.n_steps - 1));
@@ -159,6 +163,7 @@ multiact_status paramgate_get_info(const multiact_paramgate* gate, multiact_para
     for (size_t i = 0; i < r.kappa.size() && i < MULTIACT_PARAMGATE_MAX_SET; i++) info->kappa[i] = r.kappa[i];
     info->n_refs = r.n_refs();
     info->dim = r.dim;
+    info->step_rule = (multiact_step_rule)r.step_rule;
     return MULTIACT_OK;
 }
 
@@ -193,6 +198,7 @@ multiact_status paramgate_choose(multiact_session* session, const multiact_param
     out->tstop = multiact::paramgate_step(r, backbone_err);
     out->eta = r.eta;
     out->iters = r.iters;
+    out->step_rule = (multiact_step_rule)r.step_rule;
     // m: the action-detail pick.
     std::vector<action_token> cands;
     if ((st = multiact::action_tokens(m->tok, prompt, &cands, err)) != MULTIACT_OK) return st;
@@ -241,6 +247,10 @@ multiact_status generate_multiact(multiact_session* session, const deviation_sco
     if (mp.early_decision < -1 || mp.early_decision > 1000)
         return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_generate_multiact: early_decision %d outside -1..1000",
                     (int)mp.early_decision);
+    const int32_t rule_in = enum_value(mp.step_rule);
+    if (rule_in != MULTIACT_STEP_GATE && rule_in != MULTIACT_STEP_RAW && rule_in != MULTIACT_STEP_NORMALIZED)
+        return fail(err, MULTIACT_ERR_INVALID_ARG,
+                    "multiact_generate_multiact: step_rule %d unknown (-1 = the blob's, 0 = raw, 1 = normalized)", (int)rule_in);
     const int32_t T = params->n_frames, F = MULTIACT_N_FEATURES, J = MULTIACT_N_JOINTS * 3;
     if (T < 1 || T > session->params.max_frames)
         return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_generate_multiact: n_frames %d outside 1..%d", (int)T,
@@ -260,6 +270,7 @@ multiact_status generate_multiact(multiact_session* session, const deviation_sco
     if ((st = impl::paramgate_choose(session, gate, prompt, rep.backbone.dual, seed, mp.max_candidates, &rep.choice, err)) !=
         MULTIACT_OK)
         return st;
+    if (rule_in != MULTIACT_STEP_GATE) rep.choice.step_rule = (multiact_step_rule)rule_in;  // φ as used
     const multiact_paramgate_choice& ch = rep.choice;
     std::vector<int32_t> toks;
     if (mode == MULTIACT_TOKEN_MODE_TTS)
@@ -288,6 +299,7 @@ multiact_status generate_multiact(multiact_session* session, const deviation_sco
         gd.tstop = ch.tstop;
         gd.eta = ch.eta;
         gd.iters = ch.iters;
+        gd.step_rule = ch.step_rule;
         gd.n_tokens = 1;
         gd.sample_tokens = toks.data();
         std::vector<const char*> prompts((size_t)n, prompt);
