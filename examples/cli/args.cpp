@@ -126,4 +126,15 @@ bool to_int_list(const char* opt, const char* s, long long lo, long long hi, std
     }
 }
 
+bool to_step_rule(const char* opt, const char* s, int* out, std::string* why) {
+    const std::string v = s;
+    if (v == "raw") *out = 0;
+    else if (v == "normalized") *out = 1;
+    else {
+        *why = std::string(opt) + ": '" + v + "' is not raw (the paper's x - eta grad) or normalized (x - eta |x| grad/|grad|)";
+        return false;
+    }
+    return true;
+}
+
 }  // namespace cli

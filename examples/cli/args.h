@@ -35,5 +35,7 @@ bool to_float(const char* opt, const char* s, double lo, double hi, double* out,
 // A comma-separated list of integers in lo..hi ("49,48,10"), appended to *out.
 bool to_int_list(const char* opt, const char* s, long long lo, long long hi, std::vector<long long>* out,
                  std::string* why);
+// Guidance step rule by name: "raw" → 0 (MULTIACT_STEP_RAW), "normalized" → 1 (MULTIACT_STEP_NORMALIZED).
+bool to_step_rule(const char* opt, const char* s, int* out, std::string* why);
 
 }  // namespace cli

@@ -33,6 +33,7 @@ struct gen_options {
     std::vector<long long> tokens, attention_steps;
     long long   layer = 5, tstop = 47, iters = 18, attention_layer = 5;
     double      eta = 0.02, aande_scale = 20;
+    int         step_rule = -1;  // --step-rule: -1 unset (raw; with multiact the blob's), 0 raw, 1 normalized
     bool        layer_set = false, tstop_set = false, eta_set = false, iters_set = false, scale_set = false;
     bool        attention_layer_set = false;
 };
@@ -57,9 +58,12 @@ const char* const ABOUT =
     "  attention_sNN.npy   [steps, frames, tokens] float32, steps as in steps.txt\n"
     "  attention_sNN.png   heatmaps, one panel per step; tokens.txt: the token strings\n"
     "Modes: backbone (MDM + CFG), fixed (MultiAct, one θ = token/layer/tstop for the\n"
-    "prompt: --token or --word, --layer, --tstop, --eta, --iters), aande\n"
+    "prompt: --token or --word, --layer, --tstop, --eta, --iters, --step-rule), aande\n"
     "(Attend-and-Excite*: --token or --word, --aande-scale). `multiact tokens` shows\n"
     "the token indices, `multiact info` the model's layers.\n"
+    "--step-rule normalized (fixed, multiact) replaces the paper's x <- x - eta grad by\n"
+    "x <- x - eta |x| grad / |grad| (norms over the sample's frames x 263 features): eta is\n"
+    "then the fraction of |x_t| moved per iteration, e.g. 0.001..0.02 (docs/method.md).\n"
     "Timelines (STMC, docs/timeline.md): --mode stmc, onetext or singletrack with\n"
     "--at \"0:4 a person walks forward\" --at \"3:8 a person waves his right hand\" or\n"
     "--timeline FILE (lines 'text # start # end # body parts'); no prompt or --frames.";
@@ -70,8 +74,8 @@ bool check_mode_options(const gen_options& o, std::string* why) {
     if (o.mode == "multiact") {  // ParamGate chooses θ: none of it may be given
         if (!o.tokens.empty() || !o.word.empty() || o.layer_set || o.tstop_set || o.eta_set || o.iters_set ||
             o.scale_set) {
-            *why = "--mode multiact chooses token, layer and tstop with ParamGate (phi comes from the blob): "
-                   "drop --token/--word/--layer/--tstop/--eta/--iters/--aande-scale";
+            *why = "--mode multiact chooses token, layer and tstop with ParamGate (phi comes from the blob; "
+                   "only --step-rule may override its rule): drop --token/--word/--layer/--tstop/--eta/--iters/--aande-scale";
             return false;
         }
         if (!o.attention_out.empty()) {
@@ -109,6 +113,10 @@ bool check_mode_options(const gen_options& o, std::string* why) {
             }
     if (!fixed && (o.layer_set || o.tstop_set || o.eta_set || o.iters_set)) {
         *why = "--layer, --tstop, --eta and --iters set MultiAct's θ and φ: they need --mode fixed";
+        return false;
+    }
+    if (!fixed && o.step_rule >= 0) {
+        *why = "--step-rule sets MultiAct's update: it needs --mode fixed or --mode multiact";
         return false;
     }
     if (!aande && o.scale_set) {
@@ -202,6 +210,9 @@ int cmd_generate(int argc, char** argv, int first) {
          [&](const char* v, std::string* w) { o.eta_set = true; return to_float("--eta", v, 0.0, 1000.0, &o.eta, w); }},
         {"--iters", "R", "φ: gradient steps r per guided step, 0..1000 (default 18)",
          [&](const char* v, std::string* w) { o.iters_set = true; return to_int("--iters", v, 0, 1000, &o.iters, w); }},
+        {"--step-rule", "R", "φ: update rule, raw (default, the paper: x - η∇L) or normalized (x - η‖x‖∇L/‖∇L‖, η a "
+                             "fraction of ‖x‖); with --mode multiact it overrides the blob's rule (its η is kept)",
+         [&](const char* v, std::string* w) { return to_step_rule("--step-rule", v, &o.step_rule, w); }},
         {"--aande-scale", "S", "A&E* step size factor, 0..1000 (default 20)",
          [&](const char* v, std::string* w) {
              o.scale_set = true;
@@ -237,7 +248,7 @@ int cmd_generate(int argc, char** argv, int first) {
         if (o.frames > 0 || o.seconds > 0) tc.conflict = "--frames/--seconds";
         if (!o.prompt.empty() || !a.positional.empty()) tc.conflict = "a prompt";
         if (!o.tokens.empty() || !o.word.empty() || o.layer_set || o.tstop_set || o.eta_set || o.iters_set || o.scale_set ||
-            !o.attention_out.empty() || multiact_requested(mo))
+            o.step_rule >= 0 || !o.attention_out.empty() || multiact_requested(mo))
             tc.conflict = "a guidance or attention option";
         return run_timeline(tc, to);
     }
@@ -315,6 +326,7 @@ int cmd_generate(int argc, char** argv, int first) {
     gd.tstop = (int32_t)o.tstop;
     gd.eta = (float)o.eta;
     gd.iters = (int32_t)o.iters;
+    gd.step_rule = o.step_rule == 1 ? MULTIACT_STEP_NORMALIZED : MULTIACT_STEP_RAW;
     gd.aande_scale = (float)o.aande_scale;
     multiact_generate_params gp = multiact_generate_default_params();
     gp.n_frames = T;
@@ -337,6 +349,7 @@ int cmd_generate(int argc, char** argv, int first) {
         g.n_frames = T;
         g.bvh = o.bvh;
         for (int32_t i = 0; i < n; i++) g.seeds.push_back(o.seed + (uint64_t)i);
+        mo.step_rule = o.step_rule;
         const int rc = run_multiact(model, mo, o.prompt, g.seeds, T, (float)o.guidance, threads, &g.features, &g.joints);
         multiact_model_free(model);
         if (rc != 0) return rc == 130 ? complain(130, "generate: cancelled; nothing was written") : rc;
@@ -390,8 +403,9 @@ int cmd_generate(int argc, char** argv, int first) {
     if (gd.mode == MULTIACT_MODE_FIXED) {
         char span[48] = "no step";
         if (gd.tstop < n_steps - 1) std::snprintf(span, sizeof span, "t = %d..%d", (int)n_steps - 1, (int)gd.tstop + 1);
-        std::snprintf(buf, sizeof buf, ", layer %d, tstop %d), guiding %s; phi = (eta %g, iters %d)", (int)gd.layer,
-                      (int)gd.tstop, span, (double)gd.eta, (int)gd.iters);
+        std::snprintf(buf, sizeof buf, ", layer %d, tstop %d), guiding %s; phi = (eta %g, iters %d%s)", (int)gd.layer,
+                      (int)gd.tstop, span, (double)gd.eta, (int)gd.iters,
+                      gd.step_rule == MULTIACT_STEP_NORMALIZED ? ", step normalized: eta x |x_t| per iteration" : "");
         theta = "fixed, theta = (token" + std::string(gd.n_tokens > 1 ? "s " : " ") +
                 quoted_tokens(model, ids, gd.tokens, gd.n_tokens) + buf;
     } else if (gd.mode == MULTIACT_MODE_AANDE) {

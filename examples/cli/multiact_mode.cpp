@@ -73,6 +73,7 @@ int run_multiact(multiact_model* model, const multiact_options& o, const std::st
     mp.keep_backbone = o.keep_backbone ? 1 : 0;
     mp.max_candidates = (int32_t)o.candidates;
     mp.early_decision = (int32_t)o.early;
+    mp.step_rule = o.step_rule < 0 ? MULTIACT_STEP_GATE : o.step_rule == 1 ? MULTIACT_STEP_NORMALIZED : MULTIACT_STEP_RAW;
     multiact_generate_params gp = multiact_generate_default_params();
     gp.n_frames = n_frames;
     gp.guidance_scale = guidance;
@@ -113,9 +114,9 @@ int run_multiact(multiact_model* model, const multiact_options& o, const std::st
                         rep.n_tried ? "kept the backbone (better than every candidate)" : "no candidate tokens",
                         (double)rep.err);
         else
-            std::printf("  result   θ = (token %d \"%s\", layer %d, t̂ %d), φ = (η %g, r %d), err %.4f\n", (int)c.token,
+            std::printf("  result   θ = (token %d \"%s\", layer %d, t̂ %d), φ = (η %g, r %d%s), err %.4f\n", (int)c.token,
                         c.pick >= 0 ? c.candidates[c.pick].word : "?", (int)c.layer, (int)c.tstop, (double)c.eta,
-                        (int)c.iters, (double)rep.err);
+                        (int)c.iters, c.step_rule == MULTIACT_STEP_NORMALIZED ? ", normalized step" : "", (double)rep.err);
     }
     multiact_session_free(s);
     multiact_evaluator_free(ev);

@@ -19,6 +19,7 @@ struct multiact_options {
     bool        keep_backbone = false;
     long long   candidates = 4;   // 1..MULTIACT_MAX_CANDIDATES
     long long   early = -1;       // --early-decision K (tts): -1 = off, the paper's full run of every candidate
+    int         step_rule = -1;   // --step-rule of cmd_generate: -1 = the blob's, 0 raw, 1 normalized
 };
 
 // --paramgate, --evaluator, --token-mode, --keep-backbone, --candidates, --early-decision.

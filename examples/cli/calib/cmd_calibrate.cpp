@@ -52,6 +52,7 @@ struct cal_options {
     uint64_t  seed = 0;
     double    eta = 0.02, conf = 0.7;
     long long iters = 18;
+    int step_rule = 0;  // 0 raw, 1 normalized
     std::string token_mode = "tts";
     bool prune = false;
 };
@@ -99,6 +100,9 @@ int cmd_calibrate(int argc, char** argv, int first) {
          [&](const char* v, std::string* w) { return to_float("--eta", v, 0, 1e6, &o.eta, w); }},
         {"--iters", "R", "φ: iterations r (default 18)",
          [&](const char* v, std::string* w) { return to_int("--iters", v, 0, 10000, &o.iters, w); }},
+        {"--step-rule", "R", "φ: update rule raw (default, x - η∇L) or normalized (x - η‖x‖∇L/‖∇L‖, η a fraction of ‖x‖), "
+                             "stored in the blob",
+         [&](const char* v, std::string* w) { return to_step_rule("--step-rule", v, &o.step_rule, w); }},
         {"--token-mode", "M", "token mode stored in the blob: tts (default) or action-detail",
          [&](const char* v, std::string* w) {
              o.token_mode = v;
@@ -236,8 +240,10 @@ int cmd_calibrate(int argc, char** argv, int first) {
             std::fclose(f);
         }
         char id[160];
-        std::snprintf(id, sizeof id, "model %016llx evaluator %016llx frames %d eta %.9g iters %d\n",
-                      (unsigned long long)info.file_hash, (unsigned long long)h, (int)o.frames, o.eta, (int)o.iters);
+        // A raw-rule run keeps the line of datasets computed before the rule existed.
+        std::snprintf(id, sizeof id, "model %016llx evaluator %016llx frames %d eta %.9g iters %d%s\n",
+                      (unsigned long long)info.file_hash, (unsigned long long)h, (int)o.frames, o.eta, (int)o.iters,
+                      o.step_rule == 1 ? " step normalized" : "");
         const std::string idp = csv + ".id";
         std::string old;
         if (FILE* f = std::fopen(idp.c_str(), "rb")) {
@@ -332,6 +338,7 @@ int cmd_calibrate(int argc, char** argv, int first) {
                 gd.tstop = u.tstop;
                 gd.eta = (float)o.eta;
                 gd.iters = (int32_t)o.iters;
+                gd.step_rule = o.step_rule == 1 ? MULTIACT_STEP_NORMALIZED : MULTIACT_STEP_RAW;
                 gd.n_tokens = 1;
                 gd.tokens[0] = u.tok.index;
                 st = multiact_generate_guided(session, pp.data(), seeds.data(), S, &gp, &gd, feats.data(), nullptr, &err);
@@ -431,6 +438,7 @@ int cmd_calibrate(int argc, char** argv, int first) {
     g.model_hash = info.file_hash;
     g.eta = (float)o.eta;
     g.iters = (int32_t)o.iters;
+    g.step_rule = o.step_rule == 1 ? MULTIACT_STEP_NORMALIZED : MULTIACT_STEP_RAW;
     g.token_mode = o.token_mode == "tts" ? MULTIACT_TOKEN_MODE_TTS : MULTIACT_TOKEN_MODE_ACTION_DETAIL;
     const std::string blob = o.out + "/paramgate.mact";
     std::vector<const char*> ref_prompts;

@@ -29,6 +29,7 @@ multiact_paramgate_rules gate_fit::view(std::vector<const char*>* prompts) const
     r.ref_prompts = prompts->data();
     r.ref_layers = ref_layer.data();
     r.ref_emb = ref_emb.data();
+    r.step_rule = step_rule;
     return r;
 }
 

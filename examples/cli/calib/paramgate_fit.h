@@ -17,6 +17,7 @@ struct gate_fit {
     bool     keep_backbone = false;
     float    eta = 0.02f;
     int32_t  iters = 18;
+    multiact_step_rule step_rule = MULTIACT_STEP_RAW;  // φ's update rule
     std::vector<int32_t> layers;            // S
     std::vector<int32_t> steps;             // T, t0 > t1 > …
     std::vector<float>   kappa;             // |T| - 1 thresholds
