@@ -224,9 +224,12 @@ TEST_CASE("paramgate rules file: corrupt, truncated, wrong version and malformed
     }
     SUBCASE("a newer rules version") {
         mact_writer w = rules_writer(g, "paramgate.version");
-        w.add_u32("paramgate.version", 2);
+        w.add_u32("paramgate.version", 3);
         CHECK(parse(bytes_of(w), &err) == MULTIACT_ERR_VERSION);
-        CHECK(has(err, "rules version 2"));
+        CHECK(has(err, "rules version 3"));
+        w = rules_writer(g, "paramgate.version");
+        w.add_u32("paramgate.version", 0);
+        CHECK(parse(bytes_of(w), &err) == MULTIACT_ERR_VERSION);
     }
     SUBCASE("bad magic, and the old MAPG blob") {
         std::vector<uint8_t> b = good;
@@ -349,6 +352,68 @@ TEST_CASE("paramgate rules file: corrupt, truncated, wrong version and malformed
         h.ref_prompts[2] = std::string("nul\0inside", 10);
         CHECK(paramgate_serialize(h, &b, &err) == MULTIACT_ERR_FORMAT);
         CHECK(has(err, "UTF-8 without NUL"));
+    }
+}
+
+TEST_CASE("paramgate rules file: the step rule (version 2) round trips; version 1 and raw rules read as raw") {
+    paramgate_rules g = sample_rules();
+    multiact_error err{};
+    paramgate_rules r;
+    // Raw rules are written as the version-1 file they always were (no new key).
+    CHECK(g.step_rule == 0);
+    CHECK(blob_of(g) == bytes_of(rules_writer(g)));
+    // A version-1 file reads as raw.
+    std::vector<uint8_t> v1 = bytes_of(rules_writer(g));
+    g.step_rule = 1;
+    REQUIRE(paramgate_parse(v1.data(), v1.size(), &r, &err) == MULTIACT_OK);
+    CHECK(r.step_rule == 0);
+    // Normalized: version 2 with paramgate.step_rule = 1, every other field kept.
+    const std::vector<uint8_t> b = blob_of(g);
+    REQUIRE(paramgate_parse(b.data(), b.size(), &r, &err) == MULTIACT_OK);
+    CHECK(r.step_rule == 1);
+    CHECK(r.eta == g.eta);
+    CHECK(r.layers == g.layers);
+    CHECK(r.kappa == g.kappa);
+    CHECK(r.ref_emb == g.ref_emb);
+    CHECK(blob_of(r) == b);
+    mact_file f;
+    REQUIRE(f.open_memory(b.data(), b.size(), true, &err) == MULTIACT_OK);
+    uint32_t version = 0, rule = 9;
+    CHECK(f.get_u32("paramgate.version", &version, &err) == MULTIACT_OK);
+    CHECK(version == 2);
+    CHECK(f.get_u32("paramgate.step_rule", &rule, &err) == MULTIACT_OK);
+    CHECK(rule == 1);
+    CHECK(f.metadata().size() == 14);
+    // Version 2 without the key: raw.
+    mact_writer w = rules_writer(g, "paramgate.version");
+    w.add_u32("paramgate.version", 2);
+    std::vector<uint8_t> v2 = bytes_of(w);
+    REQUIRE(paramgate_parse(v2.data(), v2.size(), &r, &err) == MULTIACT_OK);
+    CHECK(r.step_rule == 0);
+    // Bad values and a key the version does not have.
+    w = rules_writer(g, "paramgate.version");
+    w.add_u32("paramgate.version", 2);
+    w.add_u32("paramgate.step_rule", 7);
+    CHECK(parse(bytes_of(w), &err) == MULTIACT_ERR_FORMAT);
+    CHECK_MESSAGE(has(err, "step_rule 7"), err.message);
+    w = rules_writer(g, "paramgate.version");
+    w.add_u32("paramgate.version", 2);
+    w.add_f32("paramgate.step_rule", 1.0f);
+    CHECK(parse(bytes_of(w), &err) == MULTIACT_ERR_MODEL);
+    CHECK_MESSAGE(has(err, "step_rule"), err.message);
+    w = rules_writer(g);
+    w.add_u32("paramgate.step_rule", 1);
+    CHECK(parse(bytes_of(w), &err) == MULTIACT_ERR_FORMAT);
+    CHECK_MESSAGE(has(err, "version-1"), err.message);
+    g.step_rule = 2;
+    std::vector<uint8_t> none;
+    CHECK(paramgate_serialize(g, &none, &err) == MULTIACT_ERR_FORMAT);
+    CHECK(has(err, "step_rule 2"));
+    // The shipped blobs are version-1 files: raw, as calibrated.
+    for (const char* path : {"models/paramgate.mact", "models/paramgate_paper_phi.mact"}) {
+        CAPTURE(path);
+        REQUIRE_MESSAGE(paramgate_read_file(path, &r, &err) == MULTIACT_OK, err.message);
+        CHECK(r.step_rule == 0);
     }
 }
 
