@@ -134,6 +134,7 @@ $(FIXDIR)/%/.stamp: test/ref/gen_%.py $(wildcard test/ref/*.py) $(wildcard weigh
 	@touch $@
 # Guidance fixtures differentiate the MDM twins that gen_mdm.py writes.
 $(FIXDIR)/guidance/.stamp: $(FIXDIR)/mdm/.stamp
+$(FIXDIR)/steprule/.stamp: $(FIXDIR)/mdm/.stamp
 fixtures: $(FIX_STAMPS)
 
 # Small C++ programs that Python tests drive (e.g. numpy reading our files).

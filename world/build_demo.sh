@@ -14,7 +14,12 @@ STEPS_TEXT=${STEPS_TEXT:-1000}
 # The shipped MDM: 1600 steps (cosine schedule for 1600), resumed to 2000 (schedule for 2000),
 # then resumed to 6000 (schedule for 6000: a warm restart at lr 4.6e-4).
 STEPS_MDM=${STEPS_MDM:-"1600 2000 6000"}
-STEPS_EVAL=${STEPS_EVAL:-2000}
+# Demo world v2 (issue 15): the v1 MDM, as its f16 release holds it, continued for STEPS_MDM2 steps
+# (a fresh AdamW, warm-up and cosine decay from 3e-4) with MDM's velocity and foot-contact losses.
+STEPS_MDM2=${STEPS_MDM2:-3000}
+# The evaluator: 4000 steps with 4000 extra composites of training pairs (v1: 2000 steps, none).
+STEPS_EVAL=${STEPS_EVAL:-4000}
+EVAL_COMPOSITES=${EVAL_COMPOSITES:-4000}
 TYPE=${TYPE:-f16}
 DEMO=${DEMO:-models/demo.mact}
 EVAL=${EVAL:-models/eval.mact}
@@ -32,7 +37,7 @@ stage "evaluator (in the background) and MDM"
 EVAL_PID=""
 if [ ! -f "$WORK/eval/t2m/text_mot_match/model/finest.tar" ]; then
     "$PY" world/train_eval.py --data "$WORK" --out "$WORK/eval" --steps "$STEPS_EVAL" --seed "$SEED" \
-        > "$WORK/eval.log" 2>&1 &
+        --composites "$EVAL_COMPOSITES" > "$WORK/eval.log" 2>&1 &
     EVAL_PID=$!
 fi
 for S in $STEPS_MDM; do LAST=$S; done
@@ -45,15 +50,22 @@ if [ ! -f "$WORK/mdm/model.pt" ] || [ "$DONE" != "$LAST" ]; then
         DONE=$S
     done
 fi
+if [ ! -f "$WORK/mdm2/model.pt" ]; then
+    [ -f "$WORK/demo_v1.mact" ] || "$PY" weights_converter/convert.py mdm --mdm "$WORK/mdm/model.pt" \
+        --bert "$WORK/text/distilbert" --mean "$WORK/Mean.npy" --std "$WORK/Std.npy" --type "$TYPE" \
+        --name multiact-world-demo -o "$WORK/demo_v1.mact"
+    "$PY" world/train_mdm.py --data "$WORK" --text "$WORK/text/distilbert" --out "$WORK/mdm2" --init "$WORK/demo_v1.mact" \
+        --steps "$STEPS_MDM2" --lr 3e-4 --lambda-vel 1.0 --lambda-foot 0.5 --seed "$SEED"
+fi
 if [ -n "$EVAL_PID" ]; then
     wait "$EVAL_PID" || { echo "evaluator training failed, see $WORK/eval.log"; exit 1; }
     tail -n 1 "$WORK/eval.log"
 fi
 
 stage "export through weights_converter/convert.py"
-if [ ! -f "$DEMO" ] || [ ! -f "$EVAL" ] || [ "$WORK/mdm/model.pt" -nt "$DEMO" ] || \
+if [ ! -f "$DEMO" ] || [ ! -f "$EVAL" ] || [ "$WORK/mdm2/model.pt" -nt "$DEMO" ] || \
    [ "$WORK/eval/t2m/text_mot_match/model/finest.tar" -nt "$EVAL" ]; then
-    "$PY" world/export.py --work "$WORK" --type "$TYPE" --demo "$DEMO" --eval "$EVAL"
+    "$PY" world/export.py --work "$WORK" --mdm "$WORK/mdm2" --type "$TYPE" --demo "$DEMO" --eval "$EVAL"
 fi
 
 stage "ParamGate: φ's step size η for this model, then the calibration (multiact calibrate)"

@@ -509,6 +509,8 @@ def main():
     ap.add_argument("--part-frac", type=float, default=1 / 3, help="share of text slots holding a part text")
     ap.add_argument("--composites", type=int, default=0,
                     help="extra composites of training pairs generated for the evaluator (issue 15)")
+    ap.add_argument("--side-pairs", action="store_true",
+                    help="half of each batch: the same actions on the other side (hard negatives for the hand)")
     ap.add_argument("--report", metavar="FOLDER", help="only print the per-part report of a trained folder")
     ap.add_argument("--report-json", help="also write the report there")
     a = ap.parse_args()
@@ -564,6 +566,10 @@ def main():
             pids.append(gs)
         PW, PO, PN = (torch.stack([p[j] for p in ptext]) for j in range(3))
         print("part positives: %d distinct part texts, part-frac %.3f" % (len(ptext), a.part_frac), flush=True)
+    by_side = {}
+    for i in range(n_tr):
+        s = d["specs"][i]
+        by_side.setdefault((s["loco"], s["upper"], s["side"]), []).append(i)
     model = Evaluator()
     opt = torch.optim.Adam(model.parameters(), lr=a.lr)
     ck = os.path.join(a.out, "ckpt.pt")
@@ -583,6 +589,15 @@ def main():
         for g in opt.param_groups:
             g["lr"] = lr
         bi = rng.integers(n_tr, size=a.batch)
+        if a.side_pairs:
+            # the second half of the batch: for each one-handed clip of the first half, a clip of the
+            # same locomotion and action on the other side, so that "his right hand" has a hard negative
+            h = a.batch // 2
+            for b in range(h):
+                s = d["specs"][bi[b]]
+                mates = by_side.get((s["loco"], s["upper"], 1 - s["side"]))
+                if s["upper"] in ONE_HANDED and mates:
+                    bi[h + b] = mates[int(rng.integers(len(mates)))]
         x, L = motion_batch(X, d["offsets"], d["lengths"], bi, rng)
         cj = rng.integers(3, size=a.batch)
         wv, oh, n = (torch.stack([TA[i][c][j] for i, c in zip(bi, cj)]) for j in range(3))
