@@ -68,12 +68,15 @@ if [ ! -f "$DEMO" ] || [ ! -f "$EVAL" ] || [ "$WORK/mdm2/model.pt" -nt "$DEMO" ]
     "$PY" world/export.py --work "$WORK" --mdm "$WORK/mdm2" --type "$TYPE" --demo "$DEMO" --eval "$EVAL"
 fi
 
-stage "ParamGate: φ's step size η for this model, then the calibration (multiact calibrate)"
-# The paper's η = 0.02 was set for its 512-wide MDM. A quick probe on the calibration prompts (one
-# layer, one t̂, two candidate tokens) scores each η by the "fixed best θ" dual MM-dist; the full
-# calibration then runs at the best η (models/paramgate.mact) and at the paper's η
+stage "ParamGate: φ's step rule and size for this model, then the calibration (multiact calibrate)"
+# The paper's raw step η ∇L with η = 0.02 was set for its 512-wide MDM; on this model the gradient
+# is ~1e-5 of x_t, so that step changes nothing. A quick probe on the calibration prompts (one layer,
+# one t̂, two candidate tokens) scores each (rule, η) by the "fixed best θ" dual MM-dist: the raw
+# rule at the η v1's probe chose (0.02 … 2000 probed then, models/eta_probe.txt of v1) and the
+# normalised rule x ← x − η‖x‖∇L/‖∇L‖ (docs/method.md) at two fractions of ‖x_t‖. The full
+# calibration then runs at the best (models/paramgate.mact) and at the paper's φ
 # (models/paramgate_paper_phi.mact). The benchmark's held-out prompts play no part in this choice.
-ETAS=${ETAS:-"0.02 2 20 200 2000"}
+PROBES=${PROBES:-"raw:20 normalized:0.001 normalized:0.002 normalized:0.005"}
 CAL="--model $DEMO --evaluator $EVAL --prompts models/calib_prompts.txt --seeds 2 --frames 120"
 if [ ! -f "$WORK/calib/paramgate.mact" ] || [ "$DEMO" -nt "$WORK/calib/paramgate.mact" ] || \
    [ "$EVAL" -nt "$WORK/calib/paramgate.mact" ]; then
@@ -81,30 +84,35 @@ if [ ! -f "$WORK/calib/paramgate.mact" ] || [ "$DEMO" -nt "$WORK/calib/paramgate
     BEST=""
     BEST_ERR=""
     : > "$WORK/eta_probe.txt"
-    for E in $ETAS; do
-        rm -rf "$WORK/eta_probe_$E"
-        build/multiact calibrate $CAL --out "$WORK/eta_probe_$E" --candidates 2 --layers 5 --steps 46 --eta "$E" \
-            > "$WORK/eta_probe_$E.log"
-        ERR=$(awk '/fixed best θ/ {print $4}' "$WORK/eta_probe_$E.log")
-        BB=$(awk '/^  backbone/ {print $2}' "$WORK/eta_probe_$E.log")
-        echo "η $E: fixed θ $ERR (backbone $BB)" | tee -a "$WORK/eta_probe.txt"
+    for P in $PROBES; do
+        R=${P%%:*}
+        E=${P#*:}
+        rm -rf "$WORK/eta_probe_${R}_$E"
+        build/multiact calibrate $CAL --out "$WORK/eta_probe_${R}_$E" --candidates 2 --layers 5 --steps 46 \
+            --eta "$E" --step-rule "$R" > "$WORK/eta_probe_${R}_$E.log"
+        ERR=$(awk '/fixed best θ/ {print $4}' "$WORK/eta_probe_${R}_$E.log")
+        BB=$(awk '/^  backbone/ {print $2}' "$WORK/eta_probe_${R}_$E.log")
+        echo "$R η $E: fixed θ $ERR (backbone $BB)" | tee -a "$WORK/eta_probe.txt"
         if [ -z "$BEST" ] || awk -v a="$ERR" -v b="$BEST_ERR" 'BEGIN { exit !(a < b) }'; then
-            BEST=$E
+            BEST=$P
             BEST_ERR=$ERR
         fi
     done
-    echo "chosen η = $BEST" | tee -a "$WORK/eta_probe.txt"
-    for E in "$BEST" 0.02; do
-        rm -rf "$WORK/calib_eta$E"
-        build/multiact calibrate $CAL --out "$WORK/calib_eta$E" --candidates 3 --eta "$E" > "$WORK/calib_eta$E.log"
-    done
-    cp "$WORK/calib_eta0.02/paramgate.mact" models/paramgate_paper_phi.mact
-    cp "$WORK/calib_eta0.02.log" models/calib_report_paper_phi.txt
+    BR=${BEST%%:*}
+    BE=${BEST#*:}
+    echo "chosen: step rule $BR, η = $BE" | tee -a "$WORK/eta_probe.txt"
+    rm -rf "$WORK/calib_best" "$WORK/calib_paper"
+    build/multiact calibrate $CAL --out "$WORK/calib_best" --candidates 3 --eta "$BE" --step-rule "$BR" \
+        > "$WORK/calib_best.log"
+    build/multiact calibrate $CAL --out "$WORK/calib_paper" --candidates 3 --eta 0.02 > "$WORK/calib_paper.log"
+    cp "$WORK/calib_paper/paramgate.mact" models/paramgate_paper_phi.mact
+    cp "$WORK/calib_paper.log" models/calib_report_paper_phi.txt
     cp "$WORK/eta_probe.txt" models/eta_probe.txt
     rm -rf "$WORK/calib"
-    cp -r "$WORK/calib_eta$BEST" "$WORK/calib"
+    cp -r "$WORK/calib_best" "$WORK/calib"
     cp "$WORK/calib/paramgate.mact" models/paramgate.mact
-    (echo "φ: η = $BEST (probe: models/eta_probe.txt), r = 18"; cat "$WORK/calib_eta$BEST.log") > models/calib_report.txt
+    (echo "φ: η = $BE, step rule $BR (probe: models/eta_probe.txt), r = 18"; cat "$WORK/calib_best.log") \
+        > models/calib_report.txt
 fi
 
 stage "tests"
