@@ -25,7 +25,7 @@ def benchmark_prompts():
     sys.path.insert(0, os.path.join(B.ROOT, "world"))
     sys.path.insert(0, B.ROOT)
     import bench_quality  # noqa: E402  (world/: needs torch and numpy)
-    return [p for p, _, _ in bench_quality.prompts()]
+    return [p for p, _, _ in bench_quality.prompts(1)]
 
 
 @unittest.skipUnless(os.path.exists(B.CLI) and os.path.exists(TOOL), "build/multiact or test_tools/motion_rotations missing")
@@ -35,7 +35,7 @@ class Continuity(unittest.TestCase):
             prompts = benchmark_prompts()
         except ImportError as e:
             self.skipTest("world/bench_quality.py does not import here (%s)" % e)
-        self.assertEqual(len(prompts), 39)
+        self.assertEqual(len(prompts), 39)  # one phrasing: 16 held-out composites + 23 singles
         if os.environ.get("MULTIACT_BVH_ALL_PROMPTS") != "1":
             prompts = prompts[::8]
         tmp = tempfile.mkdtemp(prefix="multiact_bvh_cont_")
