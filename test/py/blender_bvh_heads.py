@@ -18,8 +18,10 @@ import_bvh.open = lambda f, mode="r", *a, **k: builtins.open(f, mode.replace("U"
 argv = sys.argv[sys.argv.index("--") + 1:]
 path, scale, out = argv[0], float(argv[1]), argv[2]
 bpy.ops.wm.read_factory_settings(use_empty=True)
+# QUATERNION: with NATIVE, Blender re-expresses each rotation as a bone-space Euler in float, which at
+# a gimbal lock (an elbow bent to 90 degrees) turns a bone by 0.8 degrees (world/README.md, "Demo world v2").
 bpy.ops.import_anim.bvh(filepath=path, global_scale=scale, frame_start=1, use_fps_scale=False,
-                        update_scene_fps=True, update_scene_duration=True, rotate_mode="NATIVE",
+                        update_scene_fps=True, update_scene_duration=True, rotate_mode="QUATERNION",
                         axis_forward="-Z", axis_up="Y")
 arm = next(o for o in bpy.context.scene.objects if o.type == "ARMATURE")
 scene = bpy.context.scene
