@@ -280,6 +280,25 @@ TEST_CASE("step rule api: normalized is bit-identical at 1 and 2 threads, uses e
     CHECK(at.front() == at.back());
 }
 
+namespace {
+
+// Action-detail rules with θ at one layer and one step, φ = (0.02, 18), for this model.
+multiact_paramgate_rules one_layer_rules(const multiact_model_info& info, const int32_t* layers, const int32_t* steps) {
+    multiact_paramgate_rules r{};
+    r.model_hash = info.file_hash;
+    r.token_mode = MULTIACT_TOKEN_MODE_ACTION_DETAIL;
+    r.eta = 0.02f;
+    r.iters = 18;
+    r.n_layers = 1;
+    r.layers = layers;
+    r.n_steps = 1;
+    r.steps = steps;
+    r.dim = info.text_dim;
+    return r;
+}
+
+}  // namespace
+
 TEST_CASE("step rule: bad values are errors that name step_rule") {
     twin W;
     multiact_error err{};
@@ -302,16 +321,7 @@ TEST_CASE("step rule: bad values are errors that name step_rule") {
     multiact_model_info info{};
     REQUIRE(multiact_model_get_info(e.m, &info) == MULTIACT_OK);
     const int32_t layers[1] = {4}, steps[1] = {47};
-    multiact_paramgate_rules r{};
-    r.model_hash = info.file_hash;
-    r.token_mode = MULTIACT_TOKEN_MODE_ACTION_DETAIL;
-    r.eta = 0.02f;
-    r.iters = 18;
-    r.n_layers = 1;
-    r.layers = layers;
-    r.n_steps = 1;
-    r.steps = steps;
-    r.dim = info.text_dim;
+    multiact_paramgate_rules r = one_layer_rules(info, layers, steps);
     const int32_t three = 3;
     std::memcpy(&r.step_rule, &three, sizeof three);
     CHECK(multiact_paramgate_create(&r, &err) == nullptr);
@@ -336,16 +346,7 @@ TEST_CASE("step rule paramgate: a blob carries its rule to info, choice and gene
     multiact_model_info info{};
     REQUIRE(multiact_model_get_info(e.m, &info) == MULTIACT_OK);
     const int32_t layers[1] = {4}, steps[1] = {47};
-    multiact_paramgate_rules r{};
-    r.model_hash = info.file_hash;
-    r.token_mode = MULTIACT_TOKEN_MODE_ACTION_DETAIL;
-    r.eta = 0.02f;
-    r.iters = 18;
-    r.n_layers = 1;
-    r.layers = layers;
-    r.n_steps = 1;
-    r.steps = steps;
-    r.dim = info.text_dim;
+    multiact_paramgate_rules r = one_layer_rules(info, layers, steps);
     r.step_rule = MULTIACT_STEP_NORMALIZED;
     const std::string path = "/tmp/test_step_rule_" + std::to_string((long long)getpid()) + ".mact";
     REQUIRE_MESSAGE(multiact_paramgate_write(path.c_str(), &r, &err) == MULTIACT_OK, err.message);
