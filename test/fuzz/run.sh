@@ -1,6 +1,6 @@
 #!/bin/sh
 # run.sh BUILD SECONDS NICE TARGET... — runs each fuzz target of BUILD (built by
-# `make fuzz-build`) for SECONDS, checksum on and off, one at a time, and
+# `make fuzz-build`) for SECONDS, checksum on and off side by side, and
 # prints per run: executions, exec/s, coverage, new corpus files, crashes.
 # Seed corpora are put together under BUILD/seeds/<target> from
 # test/fuzz/seeds, the generated twins (make_seeds) and the small fixtures;
@@ -58,14 +58,21 @@ for t in "$@"; do
     # Only the container targets have a checksum-off twin (prompt and args read no container).
     variants=""
     [ -x "$B/fuzz_${t}_nocrc" ] && variants=_nocrc
+    # The two variants of a target run side by side (CI has 2 cores), then both rows print.
     for v in "" $variants; do
         name=$t$v
         mkdir -p "$B/corpus/$name" "$B/crashes/$name"
+        ( rc=0
+          $NICE "$B/fuzz_$name" -max_total_time="$SECS" -print_final_stats=1 -timeout=20 -rss_limit_mb=2048 \
+              -max_len=$len -dict="test/fuzz/dict/$dict.dict" -artifact_prefix="$B/crashes/$name/" \
+              "$B/corpus/$name" "$B/seeds/$t" > "$B/logs/$name.log" 2>&1 || rc=$?
+          echo $rc > "$B/logs/$name.rc" ) &
+    done
+    wait
+    for v in "" $variants; do
+        name=$t$v
         log=$B/logs/$name.log
-        rc=0
-        $NICE "$B/fuzz_$name" -max_total_time="$SECS" -print_final_stats=1 -timeout=20 -rss_limit_mb=2048 \
-            -max_len=$len -dict="test/fuzz/dict/$dict.dict" -artifact_prefix="$B/crashes/$name/" \
-            "$B/corpus/$name" "$B/seeds/$t" > "$log" 2>&1 || rc=$?
+        rc=$(cat "$B/logs/$name.rc")
         execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
         speed=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log" | tail -1)
         cov=$(grep -o 'cov: [0-9]*' "$log" | tail -1 | cut -d' ' -f2)
@@ -73,8 +80,8 @@ for t in "$@"; do
         ncorp=$(ls "$B/corpus/$name" | wc -l)
         ncrash=$(ls "$B/crashes/$name" | wc -l)
         printf '%-16s %12s %9s %7s %7s %7s %s\n' "$name" "${execs:-?}" "${speed:-?}" "${cov:-?}" "${ft:-?}" "$ncorp" \
-            "$ncrash$( [ $rc -ne 0 ] && echo " (exit $rc, see $log)")"
-        [ $rc -eq 0 ] && [ "$ncrash" -eq 0 ] || status=1
+            "$ncrash$( [ "$rc" -ne 0 ] && echo " (exit $rc, see $log)")"
+        [ "$rc" -eq 0 ] && [ "$ncrash" -eq 0 ] || status=1
     done
 done
 exit $status
