@@ -39,11 +39,13 @@ def expected_emb():
 
 
 def rules_metadata(model_hash=0x8000000000000001, token_mode=1, keep=True, eta=0.375, iters=18, layers=LAYERS,
-                   steps=(48, 47, 46, -1), kappa=(-1.5, 0.25, 0.25), dim=DIM, prompts=PROMPTS, arch="multiact_paramgate"):
-    """The rules' metadata in the order and with the types docs/paramgate_format.md gives."""
-    return {
+                   steps=(48, 47, 46, -1), kappa=(-1.5, 0.25, 0.25), dim=DIM, prompts=PROMPTS, arch="multiact_paramgate",
+                   step_rule=None):
+    """The rules' metadata in the order and with the types docs/paramgate_format.md gives; a step rule
+    makes it a version-2 file."""
+    meta = {
         "general.architecture": arch,
-        "paramgate.version": ("u32", 1),
+        "paramgate.version": ("u32", 1 if step_rule is None else 2),
         "paramgate.model_hash": ("u64", model_hash),
         "paramgate.token_mode": ("u32", token_mode),
         "paramgate.keep_backbone": keep,
@@ -56,6 +58,9 @@ def rules_metadata(model_hash=0x8000000000000001, token_mode=1, keep=True, eta=0
         "paramgate.ref_layers": np.array([layers[r % len(layers)] for r in range(len(prompts))], dtype=np.int32),
         "paramgate.ref_prompts": list(prompts),
     }
+    if step_rule is not None:
+        meta["paramgate.step_rule"] = ("u32", step_rule)
+    return meta
 
 
 def f32_bits(x):
@@ -144,6 +149,29 @@ class RulesFiles(unittest.TestCase):
         self.assertEqual(d["ref_layers"], [4, 4, 4])
         self.assertEqual([bytes.fromhex(h).decode("utf-8") for h in d["ref_prompts_hex"]], prompts)
         self.assertEqual(d["ref_emb_f16"], emb.astype("<f2").view("<u2").reshape(-1).tolist())
+
+    def test_version_2_step_rule_both_ways(self):
+        # The C++ writer's normalized rules: version 2, the key last before the tensor, bytes that
+        # mact.py writes the same; mact.py's version-2 file read back by the library.
+        cpp2 = os.path.join(self.dir, "cpp2.mact")
+        p = subprocess.run([TOOL, "write2", cpp2], capture_output=True, text=True)
+        self.assertEqual(p.returncode, 0, p.stderr)
+        meta, _, _ = mact.read_mact(cpp2)
+        self.assertEqual(list(meta.keys()), list(rules_metadata(step_rule=1).keys()))
+        self.assertEqual((meta["paramgate.version"], meta["paramgate.step_rule"]), (2, 1))
+        py2 = os.path.join(self.dir, "py2.mact")
+        mact.write_mact(py2, rules_metadata(step_rule=1), [("paramgate.ref_emb", expected_emb(), "f16")])
+        with open(py2, "rb") as a, open(cpp2, "rb") as b:
+            self.assertEqual(a.read(), b.read())
+        for path, rule in ((self.cpp, 0), (cpp2, 1)):
+            rc, d = self.dump(path)
+            self.assertEqual(rc, 0, d)
+            self.assertEqual(d["step_rule"], rule)
+        bad = os.path.join(self.dir, "rule7.mact")
+        mact.write_mact(bad, rules_metadata(step_rule=7), [("paramgate.ref_emb", expected_emb(), "f16")])
+        rc, msg = self.dump(bad)
+        self.assertEqual(rc, 1)
+        self.assertIn("step_rule 7 unknown", msg)
 
     def test_cpp_round_trip_through_its_dump(self):
         rc, d = self.dump(self.cpp)

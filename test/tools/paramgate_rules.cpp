@@ -2,6 +2,7 @@
 // library so that test/py/test_paramgate_file.py can check them against
 // weights_converter/mact.py.
 //   paramgate_rules write PATH   deterministic rules (below), via paramgate_write_file
+//   paramgate_rules write2 PATH  the same with step_rule 1 (normalized): a version-2 file
 //   paramgate_rules dump PATH    paramgate_read_file, every field as one JSON object on stdout
 // The rules written (every value exact in its storage type, so Python recomputes them):
 //   model_hash 0x8000000000000001, token_mode 1, keep_backbone true, eta 0.375, iters 18,
@@ -61,6 +62,7 @@ void ints(const char* key, const std::vector<int32_t>& v) {
 void dump(const paramgate_rules& g) {
     std::printf("{\"model_hash\": \"%016llx\", \"token_mode\": %u, \"keep_backbone\": %s, \"eta_bits\": %u, \"iters\": %d, ",
                 (unsigned long long)g.model_hash, g.token_mode, g.keep_backbone ? "true" : "false", bits(g.eta), (int)g.iters);
+    std::printf("\"step_rule\": %u, ", g.step_rule);
     ints("layers", g.layers);
     ints("steps", g.steps);
     std::printf("\"kappa_bits\": [");
@@ -81,13 +83,17 @@ void dump(const paramgate_rules& g) {
 }  // namespace
 
 int main(int argc, char** argv) {
-    if (argc != 3 || (std::strcmp(argv[1], "write") != 0 && std::strcmp(argv[1], "dump") != 0)) {
-        std::fprintf(stderr, "usage: paramgate_rules write|dump PATH\n");
+    const bool write1 = argc == 3 && std::strcmp(argv[1], "write") == 0;
+    const bool write2 = argc == 3 && std::strcmp(argv[1], "write2") == 0;
+    if (argc != 3 || (!write1 && !write2 && std::strcmp(argv[1], "dump") != 0)) {
+        std::fprintf(stderr, "usage: paramgate_rules write|write2|dump PATH\n");
         return 2;
     }
     multiact_error err{};
-    if (argv[1][0] == 'w') {
-        if (paramgate_write_file(argv[2], sample(), &err) != MULTIACT_OK) {
+    if (write1 || write2) {
+        paramgate_rules g = sample();
+        if (write2) g.step_rule = 1;
+        if (paramgate_write_file(argv[2], g, &err) != MULTIACT_OK) {
             std::fprintf(stderr, "%s\n", err.message);
             return 1;
         }
