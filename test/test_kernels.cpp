@@ -128,6 +128,10 @@ static std::string expected_kernel_name() {
     if (e == "avx2" && __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
         __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512dq"))
         e = __builtin_cpu_supports("avx512vnni") ? "avx512-vnni" : "avx512";
+    if (e == "avx512-vnni") {
+        unsigned a7, b7, c7, d7;  // AVX512_BF16: CPUID.(7,1):EAX bit 5
+        if (__get_cpuid_count(7, 1, &a7, &b7, &c7, &d7) && (a7 & (1u << 5))) e = "avx512-bf16";
+    }
 #endif
 #if MULTIACT_BUILD_NEON && defined(__ARM_FEATURE_DOTPROD)
     e = "neon-dotprod";

@@ -38,6 +38,10 @@ static features detect() {
                __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
                __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512dq");
     f.avx512vnni = f.avx512 && __builtin_cpu_supports("avx512vnni");
+    {
+        unsigned a, b, c, d;  // CPUID.(EAX=7, ECX=1):EAX bit 5 = AVX512_BF16
+        f.avx512bf16 = f.avx512vnni && __get_cpuid_count(7, 1, &a, &b, &c, &d) && (a & (1u << 5));
+    }
 #elif defined(__aarch64__) && defined(__ARM_NEON)
     f.neon = true;  // aarch64: chosen at compile time
 #if defined(__ARM_FEATURE_DOTPROD)
@@ -62,6 +66,7 @@ static int list_usable(const backend* out[kMaxBackends]) {
 #if MULTIACT_BUILD_AVX512
     if (f.avx512) out[n++] = &be_avx512;
     if (f.avx512vnni) out[n++] = &be_avx512_vnni;
+    if (f.avx512bf16) out[n++] = &be_avx512_bf16;
 #endif
 #if MULTIACT_BUILD_NEON
     if (f.neon) out[n++] = &be_neon;

@@ -4,7 +4,8 @@
 // A backend carries both the matrix kernels and the row kernels, so the two
 // can never come from different ISAs. Backends: scalar (always; the oracle),
 // avx2 (AVX2+FMA+F16C), avx512 (F/BW/VL/DQ), avx512-vnni (int8 GEMM with
-// VPDPBUSD), neon or neon-dotprod (aarch64). Compiled by the target flags
+// VPDPBUSD), avx512-bf16 (avx512-vnni + the bf16 dot with VDPBF16PS), neon or
+// neon-dotprod (aarch64). Compiled by the target flags
 // (-march=native), or with MULTIACT_DISPATCH=1 every x86 backend is compiled
 // (the Makefile gives isa_avx2.cpp / isa_avx512.cpp their -m flags) and the
 // CPU is asked at run time. Both ways the CPU is asked once, and a backend is
@@ -19,7 +20,18 @@
 //                 gemm_nn: c = accumulate ? c + acc : acc
 //   q8_0:         acc = 0; for block b in order: isum = sum of int8 products (exact int32),
 //                 acc = fma(float(isum), d_x[b] * d_w[b], acc);  y = acc + bias
-// A SIMD kernel vectorizes across output elements, never across k.
+//   bf16 dot (compute mode bf16, kernels.h linear_bf16): bf(v) = v rounded to bf16 as
+//                 VCVTNEPS2BF16 does (f32 denormal -> +-0, NaN -> quiet NaN, else RNE);
+//                 x[m][k] and w[n][k] (f16 through its exact f32) are taken as bf(.), and an
+//                 odd K gets one zero pair element. acc = 0; for each pair p in order:
+//                 acc = st(acc, x[2p+1] w[2p+1]); acc = st(acc, x[2p] w[2p]); y = acc + bias,
+//                 where st(a, q) = the exact a + q rounded (RNE) to 24 bits with an unbounded
+//                 exponent, then +-0 (sign kept) if its magnitude is below 2^-126 (inputs below
+//                 2^-126 count as +-0). This is VDPBF16PS per lane as measured on Zen 5 (odd
+//                 element first, exact products, DAZ, FTZ after each add with tininess after
+//                 rounding: fma under MXCSR FTZ|DAZ); test_bf16.cpp checks it on the CPU.
+// A SIMD kernel vectorizes across output elements, never across k (the bf16
+// pair is the one exception: its order above is part of the rule).
 //
 // Canonical arithmetic of the row kernels (also followed exactly by every
 // backend: bit-identical to the scalar oracle, for finite inputs):
@@ -101,6 +113,12 @@ struct backend {
     void (*q8_pack)(const weight& W, void* dst);
     void (*linear_q8_packed)(const weight& W, const void* packed, const float* bias, const void* xq, int64_t M,
                              float* y, int64_t ldy, int64_t n0, int64_t n1);
+    // ---- bf16 dot (canonical arithmetic above) on the shared layouts of kernels.h:
+    // activations as bf16 pairs (rows xs words apart), weights as 16-row panels of pairs.
+    void (*bf16_prepare)(const float* x, int64_t ldx, int64_t K, int64_t m0, int64_t m1, uint32_t* xb, int64_t xs);
+    // y[0:M, n0:n1] (n0 a multiple of 16) of a weight with `pairs` k pairs.
+    void (*linear_bf16)(const uint32_t* wp, int64_t pairs, const float* bias, const uint32_t* xb, int64_t xs,
+                        int64_t M, float* y, int64_t ldy, int64_t n0, int64_t n1);
 };
 
 // What this CPU (and its OS) can run; detected once.
@@ -108,6 +126,7 @@ struct features {
     bool avx2;        // AVX2 + FMA + F16C, YMM state saved
     bool avx512;      // AVX-512 F/BW/VL/DQ (+ the above), ZMM state saved
     bool avx512vnni;  // + AVX512-VNNI
+    bool avx512bf16;  // + AVX512-BF16 (CPUID.(7,1):EAX bit 5)
     bool neon, dotprod;
 };
 const features& cpu_features();
@@ -129,6 +148,7 @@ extern const backend be_avx2;
 #if MULTIACT_BUILD_AVX512
 extern const backend be_avx512;
 extern const backend be_avx512_vnni;
+extern const backend be_avx512_bf16;
 #endif
 #if MULTIACT_BUILD_NEON
 extern const backend be_neon;  // "neon-dotprod" when compiled with the dot-product extension
@@ -142,6 +162,9 @@ void conv1d_with(const backend& b, pool* p, const float* x, int64_t L_in, int64_
 size_t q8_x_bytes_scalar(int64_t M, int64_t K);
 void linear_q8_scalar(const weight& W, const float* bias, const void* xq, int64_t M, float* y, int64_t ldy,
                       int64_t n0, int64_t n1);
+void bf16_prepare_scalar(const float* x, int64_t ldx, int64_t K, int64_t m0, int64_t m1, uint32_t* xb, int64_t xs);
+void linear_bf16_scalar(const uint32_t* wp, int64_t pairs, const float* bias, const uint32_t* xb, int64_t xs,
+                        int64_t M, float* y, int64_t ldy, int64_t n0, int64_t n1);
 
 #if MULTIACT_BUILD_AVX2
 // AVX2 Q8_0 pieces (block_q8_0 rows + f32 scales), shared with the AVX-512 backend without VNNI.
@@ -151,6 +174,15 @@ void q8_prepare_avx2(const float* x, int64_t ldx, int64_t K, int64_t m0, int64_t
 float dot_q8_0_avx2(int64_t n, const block_q8_0* x, const block_q8_0* y);
 void linear_q8_avx2(const weight& W, const float* bias, const void* xq, int64_t M, float* y, int64_t ldy,
                     int64_t n0, int64_t n1);
+#endif
+#if MULTIACT_BUILD_AVX512
+// isa_bf16_avx512.cpp: the bf16 rounding of activations (AVX-512F) and the VDPBF16PS GEMM.
+void bf16_prepare_avx512(const float* x, int64_t ldx, int64_t K, int64_t m0, int64_t m1, uint32_t* xb, int64_t xs);
+void linear_bf16_dpbf16(const uint32_t* wp, int64_t pairs, const float* bias, const uint32_t* xb, int64_t xs,
+                        int64_t M, float* y, int64_t ldy, int64_t n0, int64_t n1);
+// The same bits with f32 FMAs under MXCSR FTZ|DAZ (AVX-512 without AVX512-BF16).
+void linear_bf16_fma512(const uint32_t* wp, int64_t pairs, const float* bias, const uint32_t* xb, int64_t xs,
+                        int64_t M, float* y, int64_t ldy, int64_t n0, int64_t n1);
 #endif
 
 }  // namespace isa

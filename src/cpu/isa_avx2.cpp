@@ -185,6 +185,8 @@ const backend be_avx2 = {
     nullptr,
     nullptr,
     nullptr,
+    bf16_prepare_scalar,
+    linear_bf16_scalar,
 };
 
 }  // namespace isa

@@ -3,6 +3,7 @@
 // through a function-level target (a run-time dispatch build compiles it
 // without global VNNI flags).
 //
+// avx512-bf16 is avx512-vnni with the VDPBF16PS bf16 dot.
 // f32/f16/bf16 GEMM: vec_gemm.h with 6 x 64 register tiles (4 vectors) and
 // panels of 128 k; row kernels: vec_rows.h.
 #include "cpu/isa.h"
@@ -329,6 +330,8 @@ const backend be_avx512 = {
     nullptr,
     nullptr,
     nullptr,
+    bf16_prepare_avx512,
+    linear_bf16_fma512,
 };
 
 const backend be_avx512_vnni = {
@@ -350,6 +353,32 @@ const backend be_avx512_vnni = {
     q8_pack_bytes_vnni,
     q8_pack_vnni,
     linear_q8_packed_vnni,
+    bf16_prepare_avx512,
+    linear_bf16_fma512,
+};
+
+// avx512-vnni with the bf16 dot on VDPBF16PS (isa_bf16_avx512.cpp).
+const backend be_avx512_bf16 = {
+    "avx512-bf16",
+    G::linear_fp,
+    q8u_x_bytes,
+    q8u_prepare,
+    linear_q8_vnni,
+    G::gemm_nt,
+    G::gemm_nn,
+    vec::dot_f32<V>,
+    dot_q8_0_avx2,
+    quantize_row_q8_0_avx512,
+    vec::softmax_row<V>,
+    vec::layer_norm_row<V>,
+    vec::gelu_row<V>,
+    vec::silu_row<V>,
+    vec::conv_tile<V>,
+    q8_pack_bytes_vnni,
+    q8_pack_vnni,
+    linear_q8_packed_vnni,
+    bf16_prepare_avx512,
+    linear_bf16_dpbf16,
 };
 
 }  // namespace isa

@@ -114,6 +114,8 @@ const backend be_neon = {
     nullptr,
     nullptr,
     nullptr,
+    bf16_prepare_scalar,
+    linear_bf16_scalar,
 };
 
 }  // namespace isa

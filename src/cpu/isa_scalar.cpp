@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "core/mathf.h"
+#include "cpu/bf16_rule.h"
 #include "cpu/isa.h"
 #include "cpu/kernels.h"
 
@@ -198,11 +199,43 @@ void linear_q8_scalar(const weight& W, const float* bias, const void* xq, int64_
     }
 }
 
+// bf16 dot: activations as pairs lo = bf(x[2p]), hi = bf(x[2p + 1]) (zero past K).
+void bf16_prepare_scalar(const float* x, int64_t ldx, int64_t K, int64_t m0, int64_t m1, uint32_t* xb, int64_t xs) {
+    const int64_t pairs = (K + 1) / 2;
+    for (int64_t m = m0; m < m1; m++) {
+        const float* xm = x + m * ldx;
+        uint32_t* o = xb + m * xs;
+        for (int64_t p = 0; p < pairs; p++) {
+            const uint32_t lo = bf16_round(xm[2 * p]);
+            const uint32_t hi = 2 * p + 1 < K ? bf16_round(xm[2 * p + 1]) : 0u;
+            o[p] = lo | hi << 16;
+        }
+    }
+}
+
+// The bf16 dot rule over the panels of kernels.h: word (g * pairs + p) * 16 + i holds
+// the pair p of weight row 16 g + i.
+void linear_bf16_scalar(const uint32_t* wp, int64_t pairs, const float* bias, const uint32_t* xb, int64_t xs,
+                        int64_t M, float* y, int64_t ldy, int64_t n0, int64_t n1) {
+    for (int64_t m = 0; m < M; m++)
+        for (int64_t n = n0; n < n1; n++) {
+            const uint32_t* w = wp + (n / 16) * pairs * 16 + n % 16;
+            const uint32_t* xm = xb + m * xs;
+            float acc = 0.0f;
+            for (int64_t p = 0; p < pairs; p++) {
+                const uint32_t a = xm[p], b = w[p * 16];
+                acc = bf16_step(acc, bf16_value((uint16_t)(a >> 16)), bf16_value((uint16_t)(b >> 16)));
+                acc = bf16_step(acc, bf16_value((uint16_t)a), bf16_value((uint16_t)b));
+            }
+            y[m * ldy + n] = bias ? acc + bias[n] : acc;
+        }
+}
+
 const backend be_scalar = {
     "scalar",           linear_fp_scalar,      q8_x_bytes_scalar, q8_prepare_scalar, linear_q8_scalar,
     gemm_nt_rect_scalar, gemm_nn_rect_scalar,  dot_f32_scalar,    dot_q8_0_scalar,   quantize_row_q8_0_ref,
     softmax_row_scalar, layer_norm_row_scalar, gelu_row_scalar,   silu_row_scalar,   conv_tile_scalar,
-    nullptr, nullptr, nullptr,
+    nullptr, nullptr, nullptr, bf16_prepare_scalar, linear_bf16_scalar,
 };
 
 }  // namespace isa

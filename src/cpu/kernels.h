@@ -30,6 +30,21 @@ void   linear_packed(pool* p, const weight& W, const void* packed, const float* 
 void   linear_scalar(const weight& W, const float* bias, const float* x, int64_t ldx, int64_t M, float* y,
                      int64_t ldy, void* scratch);
 
+// ---- bf16 dot (compute mode bf16; canonical arithmetic in cpu/isa.h)
+// Weights (f32, f16 or bf16; not Q8_0: bytes = 0) packed once into 16-row
+// panels: word (g * pairs + p) * 16 + i holds bf(W[16 g + i][2p]) in its low
+// half and bf(W[16 g + i][2p + 1]) in its high half (zero past rows or cols),
+// pairs = ceil(cols / 2). The layout is the same for every backend.
+size_t linear_bf16_pack_bytes(const weight& W);
+void   linear_bf16_pack(const weight& W, void* dst);  // dst 64-byte aligned
+// Scratch of linear_bf16: the M activation rows as bf16 pairs.
+size_t linear_bf16_scratch_bytes(int64_t M, int64_t K);
+void   linear_bf16(pool* p, const weight& W, const void* packed, const float* bias, const float* x, int64_t ldx,
+                   int64_t M, float* y, int64_t ldy, void* scratch);
+// The rule written out from W itself (no packing, no threads): the tests' oracle.
+void   linear_bf16_ref(const weight& W, const float* bias, const float* x, int64_t ldx, int64_t M, float* y,
+                       int64_t ldy);
+
 // ---- dense f32 products used by attention
 // C[i, j] = alpha * sum_k A[i, k] * B[j, k]           (A·Bᵀ)  i < M, j < N
 void gemm_nt_f32(pool* p, int64_t M, int64_t N, int64_t K, float alpha, const float* A, int64_t lda,
