@@ -106,16 +106,24 @@ typedef struct multiact_error {
 const char* multiact_status_string(multiact_status st);
 // "MAJOR.MINOR.PATCH" of the library that was linked (the macros above are the header's).
 const char* multiact_version_string(void);
-// Backend in use: "scalar", "avx2", "avx512", "avx512-vnni", "neon" or "neon-dotprod"
+// Backend in use: "scalar", "avx2", "avx512", "avx512-vnni", "avx512-bf16", "neon" or "neon-dotprod"
 // (the environment variable MULTIACT_KERNELS=<name> picks a lower usable one, for tests).
 const char* multiact_kernel_name(void);
 
 // ------------------------------------------------------------------ model
 typedef struct multiact_model multiact_model;
 
+// Arithmetic of the denoiser's step-loop matrices (multiact_model_params.compute).
+#define MULTIACT_COMPUTE_STORAGE 0  // the storage type's own arithmetic (f32 FMAs, or Q8_0 int8 dots)
+// bf16 dot products (VDPBF16PS where the CPU has AVX512-BF16, the same bits emulated
+// elsewhere): activations and weights rounded to bf16, a bf16 copy of the MDM matrices
+// made at load. f32, f16 and bf16 files; a Q8_0 file fails to load with it.
+#define MULTIACT_COMPUTE_BF16 1
+
 typedef struct multiact_model_params {
     int32_t use_mmap;         // map the file where the platform can (default 1)
     int32_t verify_checksum;  // check the container checksum at load (default 1)
+    int32_t compute;          // MULTIACT_COMPUTE_STORAGE (0, default) or MULTIACT_COMPUTE_BF16; models only
 } multiact_model_params;
 
 multiact_model_params multiact_model_default_params(void);
@@ -132,6 +140,7 @@ typedef struct multiact_model_info {
     int32_t  diffusion_steps;
     uint64_t weights_bytes;     // bytes of tensor data
     uint64_t file_hash;         // identity of the container (ParamGate checks it)
+    int32_t  compute;           // the multiact_model_params.compute it was loaded with
 } multiact_model_info;
 
 multiact_status multiact_model_get_info(const multiact_model* model, multiact_model_info* info);

@@ -2,7 +2,9 @@
 // shapes. One JSON object per line:
 //   {"bench":"gemm","impl":"multiact","type":"f32","M":120,"K":512,"N":512,"threads":1,"ms":..,"ms_min":..,
 //    "gflops":..,"note":"kernels avx512-vnni"}   (ms = median of --reps runs after 3 warm-ups)
-// Usage: bench_gemm [--threads 1,2] [--types f32,f16,bf16,q8_0] [--reps N] [--quick]
+// Usage: bench_gemm [--threads 1,2] [--types f32,f16,bf16,q8_0] [--reps N] [--quick] [--compute bf16]
+// --compute bf16: kernels.h linear_bf16 (the bf16 dot of compute mode bf16) instead, rows with
+// "compute":"bf16", "gmacs" and the MDM's N = 3072 shape too; Q8_0 has no bf16 form.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -52,7 +54,7 @@ int main(int argc, char** argv) {
     std::vector<int> threads = {1, 2};
     std::vector<std::string> types = {"f32", "f16", "bf16", "q8_0"};
     int reps = 15;
-    bool quick = false;
+    bool quick = false, bf16 = false;
     for (int i = 1; i < argc; i++) {
         if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) {
             threads.clear();
@@ -63,8 +65,11 @@ int main(int argc, char** argv) {
             reps = std::max(1, std::atoi(argv[++i]));
         } else if (!std::strcmp(argv[i], "--quick")) {
             quick = true;
+        } else if (!std::strcmp(argv[i], "--compute") && i + 1 < argc) {
+            bf16 = !std::strcmp(argv[++i], "bf16");
         } else {
-            std::fprintf(stderr, "usage: %s [--threads 1,2] [--types f32,f16,bf16,q8_0] [--reps N] [--quick]\n", argv[0]);
+            std::fprintf(stderr, "usage: %s [--threads 1,2] [--types f32,f16,bf16,q8_0] [--reps N] [--quick] [--compute bf16]\n",
+                         argv[0]);
             return 2;
         }
     }
@@ -75,9 +80,13 @@ int main(int argc, char** argv) {
         shapes.resize(2);
         Ms = {120, 392};
     }
+    if (bf16) {
+        shapes.push_back({512, 3072});
+        types.erase(std::remove(types.begin(), types.end(), std::string("q8_0")), types.end());
+    }
     std::fprintf(stderr, "bench_gemm: kernels %s\n", multiact_kernel_name());
 
-    const int64_t maxK = 1024, maxN = 1536, maxM = 392;
+    const int64_t maxK = 1024, maxN = 3072, maxM = 392;
     uint64_t seed = 42;
     std::vector<float> x((size_t)(maxM * maxK)), w((size_t)(maxN * maxK)), bias((size_t)maxN);
     std::vector<float> y((size_t)(maxM * maxN));
@@ -123,24 +132,36 @@ int main(int argc, char** argv) {
                 std::vector<uint8_t> pk(multiact::linear_pack_bytes(W) + 64);
                 void* pkd = reinterpret_cast<void*>((reinterpret_cast<uintptr_t>(pk.data()) + 63) & ~(uintptr_t)63);
                 if (pk.size() > 64) multiact::linear_pack(W, pkd);
-                for (int packed = 0; packed < (pk.size() > 64 ? 2 : 1); packed++)
+                if (bf16) {
+                    pk.assign(multiact::linear_bf16_pack_bytes(W) + 64, 0);
+                    pkd = reinterpret_cast<void*>((reinterpret_cast<uintptr_t>(pk.data()) + 63) & ~(uintptr_t)63);
+                    multiact::linear_bf16_pack(W, pkd);
+                }
+                for (int packed = bf16 ? 1 : 0; packed < (pk.size() > 64 ? 2 : 1); packed++)
                 for (int64_t M : Ms) {
-                    std::vector<uint8_t> scratch(multiact::linear_scratch_bytes(W, M) + 1);
+                    std::vector<uint8_t> scratch(bf16 ? multiact::linear_bf16_scratch_bytes(M, s.K)
+                                                      : multiact::linear_scratch_bytes(W, M) + 1);
                     std::vector<double> ms;
                     for (int r = 0; r < reps + 3; r++) {
                         auto t0 = std::chrono::steady_clock::now();
-                        multiact::linear_packed(p, W, packed ? pkd : nullptr, bias.data(), x.data(), s.K, M, y.data(),
-                                                s.N, scratch.data());
+                        if (bf16)
+                            multiact::linear_bf16(p, W, pkd, bias.data(), x.data(), s.K, M, y.data(), s.N, scratch.data());
+                        else
+                            multiact::linear_packed(p, W, packed ? pkd : nullptr, bias.data(), x.data(), s.K, M,
+                                                    y.data(), s.N, scratch.data());
                         auto t1 = std::chrono::steady_clock::now();
                         if (r >= 3) ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
                     }
                     std::sort(ms.begin(), ms.end());
                     const double med = ms[ms.size() / 2];
                     const double gflops = 2.0 * (double)M * (double)s.K * (double)s.N / (med * 1e6);
+                    char extra[96] = "";
+                    if (bf16) std::snprintf(extra, sizeof extra, "\"compute\":\"bf16\",\"gmacs\":%.2f,", gflops / 2.0);
                     std::printf("{\"bench\":\"gemm\",\"impl\":\"multiact\",\"type\":\"%s\",\"M\":%lld,\"K\":%lld,"
                                 "\"N\":%lld,\"threads\":%d,\"ms\":%.4f,\"ms_min\":%.4f,\"gflops\":%.2f,"
-                                "\"note\":\"kernels %s%s\"}\n",
+                                "%s\"note\":\"kernels %s%s\"}\n",
                                 tn.c_str(), (long long)M, (long long)s.K, (long long)s.N, nt, med, ms[0], gflops,
+                                extra,
                                 multiact_kernel_name(), packed ? ", weights packed at load" : "");
                     std::fflush(stdout);
                 }

@@ -5,6 +5,7 @@
 // MULTIACT_BENCH_FRAMES=120 / MULTIACT_BENCH_THREADS=2 narrow the lists).
 // Each storage type runs in its own child process so that its peak RSS (VmHWM)
 // is its own. JSON lines for bench/run.py (text_tokens: for its MAC count).
+// MULTIACT_BENCH_COMPUTE=bf16 loads with MULTIACT_COMPUTE_BF16 (rows get "compute":"bf16"; no q8_0).
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -48,6 +49,9 @@ static int run_type(const char* typ) {
     multiact_error err{};
     multiact_model_params mp = multiact_model_default_params();
     mp.verify_checksum = 0;  // the CRC pass would touch every page of the file: not part of a run
+    const char* cm = std::getenv("MULTIACT_BENCH_COMPUTE");
+    const bool bf16 = cm && !std::strcmp(cm, "bf16");
+    if (bf16) mp.compute = MULTIACT_COMPUTE_BF16;
     multiact_model* m = multiact_model_load(path.c_str(), &mp, &err);
     if (!m) {
         std::fprintf(stderr, "bench_generate: %s\n", err.message);
@@ -90,10 +94,10 @@ static int run_type(const char* typ) {
             std::sort(ms.begin(), ms.end());
             multiact_memory_report rep{};
             multiact_session_memory(s, &rep);
-            std::printf("{\"bench\":\"generate\",\"impl\":\"multiact\",\"frames\":%d,\"threads\":%d,\"type\":\"%s\","
+            std::printf("{\"bench\":\"generate\",\"impl\":\"multiact\",\"frames\":%d,\"threads\":%d,\"type\":\"%s\",%s"
                         "\"ms\":%.1f,\"ms_max\":%.1f,\"peak_rss_mb\":%.1f,\"text_tokens\":%d,"
                         "\"note\":\"kernels %s, session %.1f MiB, scratch %.1f MiB\"}\n",
-                        frames, threads, typ, ms.front(), ms.back(), peak_rss_mb(), (int)n_tokens, multiact_kernel_name(),
+                        frames, threads, typ, bf16 ? "\"compute\":\"bf16\"," : "", ms.front(), ms.back(), peak_rss_mb(), (int)n_tokens, multiact_kernel_name(),
                         rep.session_bytes / 1048576.0, rep.scratch_bytes / 1048576.0);
             std::fflush(stdout);
         }
@@ -106,7 +110,9 @@ static int run_type(const char* typ) {
 int main(int argc, char** argv) {
     if (argc == 3 && std::strcmp(argv[1], "--type") == 0) return run_type(argv[2]);
     int rc = 0;
+    const char* cm = std::getenv("MULTIACT_BENCH_COMPUTE");
     for (const char* typ : {"f32", "bf16", "f16", "q8_0"}) {
+        if (cm && !std::strcmp(cm, "bf16") && !std::strcmp(typ, "q8_0")) continue;  // no bf16 form
         std::fflush(stdout);
         const pid_t pid = fork();
         if (pid == 0) {

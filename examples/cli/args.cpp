@@ -137,4 +137,15 @@ bool to_step_rule(const char* opt, const char* s, int* out, std::string* why) {
     return true;
 }
 
+bool to_compute(const char* opt, const char* s, int* out, std::string* why) {
+    const std::string v = s;
+    if (v == "storage") *out = 0;
+    else if (v == "bf16") *out = 1;
+    else {
+        *why = std::string(opt) + ": '" + v + "' is not storage (the weight type's own arithmetic) or bf16 (bf16 dot products)";
+        return false;
+    }
+    return true;
+}
+
 }  // namespace cli

@@ -37,5 +37,7 @@ bool to_int_list(const char* opt, const char* s, long long lo, long long hi, std
                  std::string* why);
 // Guidance step rule by name: "raw" → 0 (MULTIACT_STEP_RAW), "normalized" → 1 (MULTIACT_STEP_NORMALIZED).
 bool to_step_rule(const char* opt, const char* s, int* out, std::string* why);
+// Compute mode by name: "storage" → MULTIACT_COMPUTE_STORAGE (0), "bf16" → MULTIACT_COMPUTE_BF16 (1).
+bool to_compute(const char* opt, const char* s, int* out, std::string* why);
 
 }  // namespace cli

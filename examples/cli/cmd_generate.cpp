@@ -33,7 +33,8 @@ struct gen_options {
     std::vector<long long> tokens, attention_steps;
     long long   layer = 5, tstop = 47, iters = 18, attention_layer = 5;
     double      eta = 0.02, aande_scale = 20;
-    int         step_rule = -1;  // --step-rule: -1 unset (raw; with multiact the blob's), 0 raw, 1 normalized
+    int         step_rule = -1;
+    int         compute = MULTIACT_COMPUTE_STORAGE;  // --compute  // --step-rule: -1 unset (raw; with multiact the blob's), 0 raw, 1 normalized
     bool        layer_set = false, tstop_set = false, eta_set = false, iters_set = false, scale_set = false;
     bool        attention_layer_set = false;
 };
@@ -166,6 +167,8 @@ int cmd_generate(int argc, char** argv, int first) {
          [&](const char* v, std::string* w) { return to_int("--samples", v, 1, 32, &o.samples, w); }},
         {"--guidance", "S", "classifier-free guidance scale, 0..20 (default 2.5)",
          [&](const char* v, std::string* w) { return to_float("--guidance", v, 0.0, 20.0, &o.guidance, w); }},
+        {"--compute", "MODE", CLI_COMPUTE_HELP,
+         [&](const char* v, std::string* w) { return to_compute("--compute", v, &o.compute, w); }},
         {"--threads", "N", "worker threads, 1..256 (default: all cores)",
          [&](const char* v, std::string* w) { return to_int("--threads", v, 1, 256, &o.threads, w); }},
         {"--out", "DIR", "output folder, created if missing (default multiact_out)",
@@ -243,7 +246,7 @@ int cmd_generate(int argc, char** argv, int first) {
     }
     if (timeline_requested(o.mode, to)) {  // STMC timelines: examples/cli/timeline_mode.cpp
         timeline_common tc;
-        tc.model = o.model, tc.out = o.out, tc.mode = o.mode, tc.seed = o.seed, tc.samples = (int32_t)o.samples;
+        tc.model = o.model, tc.compute = o.compute, tc.out = o.out, tc.mode = o.mode, tc.seed = o.seed, tc.samples = (int32_t)o.samples;
         tc.threads = (int32_t)o.threads, tc.guidance = o.guidance, tc.render = o.render, tc.bvh = o.bvh;
         if (o.frames > 0 || o.seconds > 0) tc.conflict = "--frames/--seconds";
         if (!o.prompt.empty() || !a.positional.empty()) tc.conflict = "a prompt";
@@ -276,7 +279,7 @@ int cmd_generate(int argc, char** argv, int first) {
     if (!dirs_creatable(o.out, &why)) return complain(1, "generate: --out: %s", why.c_str());
     if (!o.attention_out.empty() && !dirs_creatable(o.attention_out, &why))
         return complain(1, "generate: --attention-out: %s", why.c_str());
-    multiact_model* model = load_model(o.model.c_str());
+    multiact_model* model = load_model(o.model.c_str(), o.compute);
     if (!model) return 1;
     multiact_error err{};
     int32_t n_tok = 0;

@@ -21,7 +21,7 @@ int complain(int code, const char* fmt, ...) {
     return code;
 }
 
-multiact_model* load_model(const char* path) {
+multiact_model* load_model(const char* path, int compute) {
     std::string p = path ? path : "";
     if (p.empty()) {
         p = find_default_model();
@@ -37,7 +37,9 @@ multiact_model* load_model(const char* path) {
         return nullptr;
     }
     multiact_error err{};
-    multiact_model* m = multiact_model_load(p.c_str(), nullptr, &err);
+    multiact_model_params mp = multiact_model_default_params();
+    mp.compute = compute;
+    multiact_model* m = multiact_model_load(p.c_str(), &mp, &err);
     if (!m) complain(1, "cannot load model '%s': %s", p.c_str(), err.message);
     return m;
 }
@@ -97,19 +99,22 @@ int cmd_tokens(int argc, char** argv, int first) {
 
 int cmd_info(int argc, char** argv, int first) {
     std::string model;
+    int compute = MULTIACT_COMPUTE_STORAGE;
     const std::vector<option> opts = {
         {"--model", "PATH", "model file (.mact); default models/demo.mact",
          [&](const char* v, std::string*) { model = v; return true; }},
+        {"--compute", "MODE", CLI_COMPUTE_HELP,
+         [&](const char* v, std::string* w) { return to_compute("--compute", v, &compute, w); }},
     };
     parsed a;
     std::string why;
     if (!parse(argc, argv, first, opts, &a, &why)) return complain(2, "info: %s", why.c_str());
     if (a.help) {
-        print_help(stdout, "multiact info [--model PATH]", "Prints the architecture and sizes of a model file.", opts);
+        print_help(stdout, "multiact info [--model PATH] [--compute storage|bf16]", "Prints the architecture and sizes of a model file.", opts);
         return 0;
     }
     if (!a.positional.empty()) return complain(2, "info: unexpected argument '%s'", a.positional[0].c_str());
-    multiact_model* m = load_model(model.c_str());
+    multiact_model* m = load_model(model.c_str(), compute);
     if (!m) return 1;
     multiact_model_info info{};
     multiact_status st = multiact_model_get_info(m, &info);
@@ -117,6 +122,7 @@ int cmd_info(int argc, char** argv, int first) {
     if (st != MULTIACT_OK) return complain(1, "info: %s", multiact_status_string(st));
     std::printf("architecture     %s\n", info.architecture);
     std::printf("weight type      %s\n", info.weight_type);
+    std::printf("compute          %s\n", info.compute == MULTIACT_COMPUTE_BF16 ? "bf16 dot products" : "storage type");
     std::printf("MDM decoder      latent %d, %d layers, %d heads, ff %d\n", (int)info.latent_dim, (int)info.n_layers,
                 (int)info.n_heads, (int)info.ff_size);
     std::printf("text encoder     dim %d, %d layers, %d heads, ff %d\n", (int)info.text_dim, (int)info.text_layers,

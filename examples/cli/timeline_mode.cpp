@@ -155,7 +155,7 @@ int run_timeline(const timeline_common& c, const timeline_options& t) {
     };
     std::string why;
     if (!dirs_creatable(c.out, &why)) return done(complain(1, "generate: --out: %s", why.c_str()));
-    multiact_model* model = load_model(c.model.c_str());
+    multiact_model* model = load_model(c.model.c_str(), c.compute);
     if (!model) return done(1);
     int32_t threads = c.threads;
     if (threads <= 0) threads = (int32_t)std::max(1u, std::min(16u, std::thread::hardware_concurrency()));

@@ -30,6 +30,7 @@ bool timeline_requested(const std::string& mode, const timeline_options& t);
 // What `generate` parsed that a timeline run uses or must refuse.
 struct timeline_common {
     std::string model, out, mode;
+    int compute = 0;  // MULTIACT_COMPUTE_* (--compute)
     uint64_t    seed = 10;
     int32_t     samples = 1, threads = 0;
     double      guidance = 2.5;

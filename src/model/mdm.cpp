@@ -44,7 +44,12 @@ void par_gelu(pool* p, float* x, int64_t n) {
 
 size_t linear_scratch_max(const mdm_model& m, int64_t M) {
     size_t s = 0;
-    auto see = [&](const weight& W) { size_t b = linear_scratch_bytes(W, M); if (b > s) s = b; };
+    auto see = [&](const weight& W) {
+        size_t b = linear_scratch_bytes(W, M);
+        if (m.hp.compute == MULTIACT_COMPUTE_BF16 && linear_bf16_scratch_bytes(M, W.cols) > b)
+            b = linear_bf16_scratch_bytes(M, W.cols);
+        if (b > s) s = b;
+    };
     see(m.input); see(m.output); see(m.te0); see(m.te2); see(m.embed_text);
     for (int l = 0; l < m.hp.n_layers; l++) {
         const mdm_layer& L = m.layers[l];
@@ -62,14 +67,27 @@ size_t linear_scratch_bound(const mdm_hparams& hp, int64_t M) {
     w.typ = TYPE_Q8_0;
     w.rows = 1;
     w.cols = (K + QK8_0 - 1) / QK8_0 * QK8_0;
-    return linear_scratch_bytes(w, M);
+    const size_t q = linear_scratch_bytes(w, M), b = hp.compute == MULTIACT_COMPUTE_BF16 ? linear_bf16_scratch_bytes(M, K) : 0;
+    return q > b ? q : b;
+}
+
+// A step-loop matrix: the bf16 dot when the model was loaded for it, else the storage arithmetic.
+void step_linear(const mdm_model& m, pool* p, const weight& W, const void* packed, const float* bias, const float* x,
+                 int64_t ldx, int64_t M, float* y, int64_t ldy, void* scratch) {
+    if (m.hp.compute == MULTIACT_COMPUTE_BF16)
+        linear_bf16(p, W, packed, bias, x, ldx, M, y, ldy, scratch);
+    else
+        linear_packed(p, W, packed, bias, x, ldx, M, y, ldy, scratch);
 }
 
 }  // namespace
 
-multiact_status mdm_load(const mact_file& f, const char* prefix, mdm_model* m, multiact_error* err) {
+multiact_status mdm_load(const mact_file& f, const char* prefix, mdm_model* m, multiact_error* err, int32_t compute) {
     *m = mdm_model{};
     mdm_hparams& hp = m->hp;
+    if (compute != MULTIACT_COMPUTE_STORAGE && compute != MULTIACT_COMPUTE_BF16)
+        return fail(err, MULTIACT_ERR_INVALID_ARG,
+                    "compute = %d: expected MULTIACT_COMPUTE_STORAGE (0) or MULTIACT_COMPUTE_BF16 (1)", (int)compute);
     const std::string pre = prefix ? prefix : "";
     const meta_entry meta[] = {
         {"latent_dim", 8, 8192, &hp.latent_dim, nullptr},    {"layers", 1, MDM_MAX_LAYERS, &hp.n_layers, nullptr},
@@ -149,8 +167,10 @@ multiact_status mdm_load(const mact_file& f, const char* prefix, mdm_model* m, m
         L.ca_v_b = ca_in_b + 2 * D;
     }
 
-    // Pre-packed copies of the step loop's matrices (kernels.h linear_pack).
+    // Pre-packed copies of the step loop's matrices (kernels.h linear_pack, or
+    // linear_bf16_pack in compute mode bf16).
     {
+        const bool bf = compute == MULTIACT_COMPUTE_BF16;
         struct job { const weight* w; const void** dst; };
         std::vector<job> jobs;
         for (int l = 0; l < hp.n_layers; l++) {
@@ -163,20 +183,29 @@ multiact_status mdm_load(const mact_file& f, const char* prefix, mdm_model* m, m
             jobs.push_back({&L.lin2, &L.pk_lin2});
         }
         jobs.push_back({&m->output, &m->pk_output});
+        auto bytes = [&](const weight& w) { return bf ? linear_bf16_pack_bytes(w) : linear_pack_bytes(w); };
+        for (const job& j : jobs)
+            if (bf && !bytes(*j.w))
+                return fail(err, MULTIACT_ERR_INVALID_ARG,
+                            "compute = MULTIACT_COMPUTE_BF16 needs f32, f16 or bf16 matrices; '%s' weights are %s",
+                            pre.c_str(), type_name(j.w->typ));
         size_t total = 0;
-        for (const job& j : jobs) total += (linear_pack_bytes(*j.w) + 63) / 64 * 64;
+        for (const job& j : jobs) total += (bytes(*j.w) + 63) / 64 * 64;
         if (total) {
             m->packed.resize(total + 64);
             uint8_t* at = reinterpret_cast<uint8_t*>((reinterpret_cast<uintptr_t>(m->packed.data()) + 63) & ~(uintptr_t)63);
             for (const job& j : jobs) {
-                const size_t b = linear_pack_bytes(*j.w);
+                const size_t b = bytes(*j.w);
                 if (!b) continue;
-                linear_pack(*j.w, at);
+                if (bf) linear_bf16_pack(*j.w, at);
+                else linear_pack(*j.w, at);
                 *j.dst = at;
                 at += (b + 63) / 64 * 64;
             }
         }
     }
+
+    hp.compute = compute;
 
     // Model constants of the unconditional branch: W_v b_text + b_v per layer.
     m->uncond_v.assign((size_t)(hp.n_layers * D), 0.0f);
@@ -321,7 +350,7 @@ multiact_status mdm_denoise(const mdm_model& m, pool* p, arena* scratch, const m
         const mdm_layer& L = m.layers[l];
         // Self-attention. In layer 0 both branches have the same input: compute it once.
         const int64_t Rs = (l == 0) ? BT : R, nseq = (l == 0) ? B : nb * B;
-        linear_packed(p, L.sa_qkv, L.pk_sa_qkv, L.sa_qkv_b, h, D, Rs, qkv, 3 * D, ks);
+        step_linear(m, p, L.sa_qkv, L.pk_sa_qkv, L.sa_qkv_b, h, D, Rs, qkv, 3 * D, ks);
         attention_args sa;
         sa.n_seq = nseq; sa.heads = H; sa.head_dim = hd; sa.Tq = T; sa.Tk = T;
         sa.q = qkv; sa.ldq = 3 * D; sa.q_seq = T * 3 * D;
@@ -330,14 +359,14 @@ multiact_status mdm_denoise(const mdm_model& m, pool* p, arena* scratch, const m
         sa.o = att; sa.ldo = D; sa.o_seq = T * D;
         sa.scores = scores; sa.n_slots = nth; sa.slot_floats = T * keys; sa.scale = scale;
         attention(p, sa);
-        linear_packed(p, L.sa_out, L.pk_sa_out, L.sa_out_b, att, D, Rs, tmp, D, ks);
+        step_linear(m, p, L.sa_out, L.pk_sa_out, L.sa_out_b, att, D, Rs, tmp, D, ks);
         add_norm(p, tmp, h, Rs, D, L.n1_w, L.n1_b, hp.ln_eps);
         if (l == 0 && nb == 2) std::memcpy(h + BT * D, h, (size_t)(BT * D) * sizeof(float));
 
         // Cross-attention. Per step only W_v te is needed (see mdm.h).
         linear(p, L.ca_v, nullptr, te, D, 1, vte, D, ks);
         if (has_c) {
-            linear_packed(p, L.ca_q, L.pk_ca_q, L.ca_q_b, h + c0 * D, D, BT, qkv, D, ks);
+            step_linear(m, p, L.ca_q, L.pk_ca_q, L.ca_q_b, h + c0 * D, D, BT, qkv, D, ks);
             attention_args ca;
             ca.n_seq = B; ca.heads = H; ca.head_dim = hd; ca.Tq = T; ca.Tk = N;
             ca.q = qkv; ca.ldq = D; ca.q_seq = T * D;
@@ -349,25 +378,25 @@ multiact_status mdm_denoise(const mdm_model& m, pool* p, arena* scratch, const m
             ca.avg = s.attn && l == s.attn_layer ? s.attn : nullptr;
             attention(p, ca);
             add_row_broadcast(att, BT, D, vte);  // P (V_txt + W_v te) = P V_txt + W_v te
-            linear_packed(p, L.ca_out, L.pk_ca_out, L.ca_out_b, att, D, BT, tmp + c0 * D, D, ks);
+            step_linear(m, p, L.ca_out, L.pk_ca_out, L.ca_out_b, att, D, BT, tmp + c0 * D, D, ks);
         }
         if (has_u) {
             // out_proj(W_v b_text + b_v + W_v te), the same row for every frame.
             const float* uv = &m.uncond_v[(size_t)(l * D)];
             for (int64_t i = 0; i < D; i++) urow[i] = uv[i] + vte[i];
-            linear(p, L.ca_out, L.ca_out_b, urow, D, 1, urow + D, D, ks);
+            step_linear(m, p, L.ca_out, L.pk_ca_out, L.ca_out_b, urow, D, 1, urow + D, D, ks);
             for (int64_t r = 0; r < BT; r++) std::memcpy(tmp + (u0 + r) * D, urow + D, (size_t)D * sizeof(float));
         }
         add_norm(p, tmp, h, R, D, L.n2_w, L.n2_b, hp.ln_eps);
 
         // Feed-forward.
-        linear_packed(p, L.lin1, L.pk_lin1, L.lin1_b, h, D, R, ff, FF, ks);
+        step_linear(m, p, L.lin1, L.pk_lin1, L.lin1_b, h, D, R, ff, FF, ks);
         par_gelu(p, ff, R * FF);
-        linear_packed(p, L.lin2, L.pk_lin2, L.lin2_b, ff, FF, R, tmp, D, ks);
+        step_linear(m, p, L.lin2, L.pk_lin2, L.lin2_b, ff, FF, R, tmp, D, ks);
         add_norm(p, tmp, h, R, D, L.n3_w, L.n3_b, hp.ln_eps);
     }
 
-    linear_packed(p, m.output, m.pk_output, m.output_b, h, D, R, out, F, ks);
+    step_linear(m, p, m.output, m.pk_output, m.output_b, h, D, R, out, F, ks);
     const int64_t n = BT * F;
     if (nb == 2) {
         const float* c = out;

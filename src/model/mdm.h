@@ -38,6 +38,7 @@ struct mdm_hparams {
     int32_t pe_rows = 0;           // rows of the positional table
     float   ln_eps = 1e-5f;
     float   guidance_scale = 2.5f; // container default for CFG
+    int32_t compute = 0;           // MULTIACT_COMPUTE_*: the step loop's matrices in bf16 dots when 1 (mdm_load)
 };
 
 struct mdm_layer {
@@ -48,7 +49,8 @@ struct mdm_layer {
     const float *ca_q_b = nullptr, *ca_kv_b = nullptr, *ca_v_b = nullptr, *ca_out_b = nullptr;
     const float *lin1_b = nullptr, *lin2_b = nullptr;
     const float *n1_w = nullptr, *n1_b = nullptr, *n2_w = nullptr, *n2_b = nullptr, *n3_w = nullptr, *n3_b = nullptr;
-    // The same matrices pre-packed at load for the active backend (linear_pack; null: none).
+    // The same matrices pre-packed at load: for the active backend (linear_pack; null: none),
+    // or with hp.compute = bf16 as bf16 panels (linear_bf16_pack).
     const void *pk_sa_qkv = nullptr, *pk_sa_out = nullptr, *pk_ca_q = nullptr, *pk_ca_out = nullptr;
     const void *pk_lin1 = nullptr, *pk_lin2 = nullptr;
 };
@@ -77,7 +79,9 @@ struct mdm_model {
 
 // Reads "<prefix>..." tensors (MDM state-dict names) and "<prefix>latent_dim"-style
 // metadata ("mdm.layers", "mdm.heads", ...) from f. The file must outlive m.
-multiact_status mdm_load(const mact_file& f, const char* prefix, mdm_model* m, multiact_error* err);
+// compute = MULTIACT_COMPUTE_BF16 packs the step loop's matrices as bf16 (not for Q8_0).
+multiact_status mdm_load(const mact_file& f, const char* prefix, mdm_model* m, multiact_error* err,
+                         int32_t compute = 0);
 
 // The per-prompt part of the cross-attention.
 struct mdm_text {

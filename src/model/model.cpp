@@ -28,6 +28,10 @@ uint64_t container_hash(const mact_file& f) {
 }
 
 multiact_status load_into(multiact_model* m, const char* path, const multiact_model_params& params, multiact_error* err) {
+    if (params.compute != MULTIACT_COMPUTE_STORAGE && params.compute != MULTIACT_COMPUTE_BF16)
+        return fail(err, MULTIACT_ERR_INVALID_ARG,
+                    "multiact_model_params.compute = %d: expected MULTIACT_COMPUTE_STORAGE (0) or MULTIACT_COMPUTE_BF16 (1)",
+                    (int)params.compute);
     multiact_status st = m->file.open(path, params.use_mmap != 0, params.verify_checksum != 0, err);
     if (st != MULTIACT_OK) return st;
     const mact_file& f = m->file;
@@ -39,7 +43,7 @@ multiact_status load_into(multiact_model* m, const char* path, const multiact_mo
     if ((st = f.get_str_array("tokenizer.vocab", &vocab, err)) != MULTIACT_OK) return st;
     if ((st = m->tok.init(vocab, err)) != MULTIACT_OK) return st;
     if ((st = bert_load(f, "bert.", &m->bert, err)) != MULTIACT_OK) return st;
-    if ((st = mdm_load(f, "mdm.", &m->mdm, err)) != MULTIACT_OK) return st;
+    if ((st = mdm_load(f, "mdm.", &m->mdm, err, params.compute)) != MULTIACT_OK) return st;
     if (m->mdm.hp.text_dim != m->bert.hp.dim)
         return fail(err, MULTIACT_ERR_MODEL, "mdm.text_dim %d differs from bert.dim %d", (int)m->mdm.hp.text_dim,
                     (int)m->bert.hp.dim);
@@ -169,6 +173,7 @@ void model_info(const multiact_model& model, multiact_model_info* info) {
     info->diffusion_steps = h.diffusion_steps;
     info->weights_bytes = model.file.data_size();
     info->file_hash = model.file_hash;
+    info->compute = model.mdm.hp.compute;
 }
 
 // ================================================================ text
