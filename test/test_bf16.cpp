@@ -284,3 +284,219 @@ TEST_CASE("bf16: no packed form for Q8_0; missing packed data or scratch gives N
     linear_bf16(nullptr, bw.w, nullptr, nullptr, x, 3, 1, y, 2, nullptr);
     CHECK((std::isnan(y[0]) && std::isnan(y[1])));
 }
+
+// ---------------------------------------------------------------- the MDM in compute mode bf16
+
+namespace multiact_test {
+uint64_t heap_allocations();  // test/alloc_hooks.cpp
+}
+
+#include "core/arena.h"
+#include "io/mact.h"
+#include "model/mdm.h"
+
+namespace {
+
+struct bf_fwd {
+    std::vector<float> cond, uncond;
+};
+
+// One denoiser pass (t = 37, both branches) of the gen_mdm.py fixture inputs.
+void forward(const std::string& model, int32_t compute, int n_threads, bf_fwd* r) {
+    mact_file f;
+    multiact_error err{};
+    REQUIRE_MESSAGE(f.open(multiact_test::fixture("mdm/" + model + ".mact").c_str(), true, true, &err) == MULTIACT_OK,
+                    err.message);
+    mdm_model m;
+    REQUIRE_MESSAGE(mdm_load(f, "mdm.", &m, &err, compute) == MULTIACT_OK, err.message);
+    const mdm_hparams& hp = m.hp;
+    CHECK(hp.compute == compute);
+    multiact_test::npy x = multiact_test::must_load_npy(multiact_test::fixture("mdm/fwd_x.npy"));
+    multiact_test::npy H =
+        multiact_test::must_load_npy(multiact_test::fixture("mdm/fwd_H_" + std::to_string(hp.text_dim) + ".npy"));
+    multiact_test::npy pad = multiact_test::must_load_npy(multiact_test::fixture("mdm/fwd_pad.npy"));
+    const int B = (int)x.shape[0], T = (int)x.shape[1], N = (int)H.shape[1];
+    std::vector<float> xv = x.f32(), Hv = H.f32();
+    std::vector<uint8_t> padv(pad.bytes.begin(), pad.bytes.end());
+    pool* p = n_threads > 1 ? pool_create(n_threads, &err) : nullptr;
+    arena keep, scratch;
+    REQUIRE(arena_init(&keep, mdm_text_bytes(hp, B, N) + 64, &err) == MULTIACT_OK);
+    const size_t sb = mdm_scratch_bytes(hp, B, T, N, n_threads), tb = mdm_text_scratch_bytes(hp, B, N);
+    REQUIRE(arena_init(&scratch, sb > tb ? sb : tb, &err) == MULTIACT_OK);
+    mdm_text text;
+    REQUIRE(mdm_encode_text(m, p, &keep, &scratch, Hv.data(), padv.data(), B, N, &text, &err) == MULTIACT_OK);
+    const size_t n = (size_t)B * T * hp.n_features;
+    std::vector<float> raw(2 * n), x0(n);
+    mdm_step s;
+    s.B = B;
+    s.T = T;
+    s.t = 37;
+    s.x_t = xv.data();
+    s.x0 = x0.data();
+    s.text = &text;
+    s.raw = raw.data();
+    CHECK_MESSAGE(mdm_denoise(m, p, &scratch, s, &err) == MULTIACT_OK, err.message);
+    CHECK(scratch.peak <= sb);
+    r->cond.assign(raw.begin(), raw.begin() + (long)n);
+    r->uncond.assign(raw.begin() + (long)n, raw.end());
+    pool_free(p);
+    arena_free(&keep);
+    arena_free(&scratch);
+}
+
+// max |a - b| / max |b| over both branches.
+double rel_err(const bf_fwd& r, const std::string& ref) {
+    const std::vector<float> c = multiact_test::must_load_npy(multiact_test::fixture("mdm/" + ref + "_fwd_cond.npy")).f32();
+    const std::vector<float> u =
+        multiact_test::must_load_npy(multiact_test::fixture("mdm/" + ref + "_fwd_uncond.npy")).f32();
+    REQUIRE(c.size() == r.cond.size());
+    REQUIRE(u.size() == r.uncond.size());
+    const double e = std::fmax(multiact_test::max_abs_diff(r.cond.data(), c.data(), c.size()),
+                               multiact_test::max_abs_diff(r.uncond.data(), u.data(), u.size()));
+    const double s = std::fmax(multiact_test::max_abs(c.data(), c.size()), multiact_test::max_abs(u.data(), u.size()));
+    return e / s;
+}
+
+bool same_fwd(const bf_fwd& a, const bf_fwd& b) { return same(a.cond, b.cond) && same(a.uncond, b.uncond); }
+
+}  // namespace
+
+TEST_CASE("bf16: MDM forward in compute mode bf16 vs PyTorch f32 on the same weights, full-size twins") {
+    // Tolerance: bf(.) keeps 8 significant bits, so every activation and (for f16 files) every
+    // weight carries a relative error of at most 2^-9; a product then at most ~2^-8 = 3.9e-3, and a
+    // sum of K products with independent rounding errors a relative error of about that size of
+    // its typical magnitude. Eight post-norm layers of five such matrices in series (the norms
+    // keep the scale, residuals add the errors): about sqrt(40) * 3.9e-3 = 2.5e-2 of the output
+    // scale if the layers' errors were independent and not damped. Measured 2.5e-3 (bf16 file) and
+    // 4.8e-3 (f16 file: its weights are rounded too); bound 2.5e-2.
+    // PyTorch's own bf16 matmul accumulates differently, so the reference is f32 (gen_mdm.py).
+    for (const char* model : {"full_bf16", "full_f16"}) {
+        bf_fwd r;
+        forward(model, MULTIACT_COMPUTE_BF16, 2, &r);
+        const double e = rel_err(r, model);
+        std::printf("[bf16] forward %s in bf16 dots vs torch f32 on its weights: max abs err / max |out| = %.3g\n", model, e);
+        CHECK(e < 2.5e-2);
+        CHECK(e > 1e-5);  // the bf16 path really ran (storage mode is within 1e-4 absolute)
+        // Against the f32 model the weight rounding adds to it.
+        const double e32 = rel_err(r, "full_f32");
+        std::printf("[bf16] forward %s in bf16 dots vs torch f32 model: %.3g\n", model, e32);
+        CHECK(e32 < 5e-2);
+    }
+}
+
+TEST_CASE("bf16: MDM forward is bit-identical for 1 and 2 threads and on every backend") {
+    bf_fwd a, b;
+    forward("full_bf16", MULTIACT_COMPUTE_BF16, 1, &a);
+    forward("full_bf16", MULTIACT_COMPUTE_BF16, 2, &b);
+    CHECK(same_fwd(a, b));
+    // Every backend on the small twin (the scalar oracle is slow at full size).
+    const isa::backend& keep = isa::active();
+    bf_fwd ref;
+    isa::force_backend(isa::be_scalar);
+    forward("small_f32", MULTIACT_COMPUTE_BF16, 1, &ref);
+    for (const isa::backend* be : backends()) {
+        INFO("backend ", be->name);
+        isa::force_backend(*be);
+        bf_fwd r;
+        forward("small_f32", MULTIACT_COMPUTE_BF16, 2, &r);
+        CHECK(same_fwd(ref, r));
+    }
+    isa::force_backend(keep);
+    // Storage mode is untouched by the option: differs from bf16 mode.
+    bf_fwd st;
+    forward("small_f32", MULTIACT_COMPUTE_STORAGE, 1, &st);
+    CHECK(!same_fwd(ref, st));
+}
+
+TEST_CASE("bf16: load rejects a bad compute value and Q8_0 weights, naming what is wrong") {
+    multiact_error err{};
+    multiact_model_params mp = multiact_model_default_params();
+    CHECK(mp.compute == MULTIACT_COMPUTE_STORAGE);
+    mp.compute = 7;
+    CHECK(multiact_model_load(multiact_test::fixture("mdm/small_f32.mact").c_str(), &mp, &err) == nullptr);
+    CHECK(err.status == MULTIACT_ERR_INVALID_ARG);
+    CHECK(std::string(err.message).find("multiact_model_params.compute = 7") != std::string::npos);
+    mp.compute = -1;
+    CHECK(multiact_model_load(multiact_test::fixture("mdm/small_f32.mact").c_str(), &mp, &err) == nullptr);
+    CHECK(err.status == MULTIACT_ERR_INVALID_ARG);
+    mp.compute = MULTIACT_COMPUTE_BF16;
+    err = multiact_error{};
+    CHECK(multiact_model_load(multiact_test::fixture("mdm/full_q8_0.mact").c_str(), &mp, &err) == nullptr);
+    CHECK(err.status == MULTIACT_ERR_INVALID_ARG);
+    CHECK(std::string(err.message).find("q8_0") != std::string::npos);
+    CHECK(std::string(err.message).find("MULTIACT_COMPUTE_BF16") != std::string::npos);
+    // Direct loader: the same checks.
+    mact_file f;
+    REQUIRE(f.open(multiact_test::fixture("mdm/small_f32.mact").c_str(), true, true, &err) == MULTIACT_OK);
+    mdm_model m;
+    CHECK(mdm_load(f, "mdm.", &m, &err, 2) == MULTIACT_ERR_INVALID_ARG);
+    CHECK(std::string(err.message).find("compute = 2") != std::string::npos);
+}
+
+TEST_CASE("bf16: the memory report counts the bf16 copy; model info reports the mode; the step loop allocates nothing") {
+    multiact_error err{};
+    const std::string path = multiact_test::fixture("mdm/small_f32.mact");
+    multiact_model* ms = multiact_model_load(path.c_str(), nullptr, &err);
+    REQUIRE_MESSAGE(ms, err.message);
+    multiact_model_params mp = multiact_model_default_params();
+    mp.compute = MULTIACT_COMPUTE_BF16;
+    multiact_model* mb = multiact_model_load(path.c_str(), &mp, &err);
+    REQUIRE_MESSAGE(mb, err.message);
+    multiact_model_info info{};
+    REQUIRE(multiact_model_get_info(mb, &info) == MULTIACT_OK);
+    CHECK(info.compute == MULTIACT_COMPUTE_BF16);
+    const int64_t D = info.latent_dim, FF = info.ff_size, F = MULTIACT_N_FEATURES;
+    // The step loop's matrices as 16-row panels of k pairs (4 bytes), each 64-byte rounded.
+    auto panel = [](int64_t rows, int64_t cols) {
+        const uint64_t b = (uint64_t)((rows + 15) / 16 * 16) * (uint64_t)((cols + 1) / 2) * 4;
+        return (b + 63) / 64 * 64;
+    };
+    const uint64_t per_layer = panel(3 * D, D) + 3 * panel(D, D) + panel(FF, D) + panel(D, FF);
+    const uint64_t copy = (uint64_t)info.n_layers * per_layer + panel(F, D) + 64;
+    REQUIRE(multiact_model_get_info(ms, &info) == MULTIACT_OK);
+    CHECK(info.compute == MULTIACT_COMPUTE_STORAGE);
+
+    multiact_session_params sp = multiact_session_default_params();
+    sp.n_threads = 2;
+    sp.max_batch = 2;
+    multiact_session* ss = multiact_session_create(ms, &sp, &err);
+    multiact_session* sb = multiact_session_create(mb, &sp, &err);
+    REQUIRE((ss && sb));
+    multiact_memory_report rs{}, rb{};
+    REQUIRE(multiact_session_memory(ss, &rs) == MULTIACT_OK);
+    REQUIRE(multiact_session_memory(sb, &rb) == MULTIACT_OK);
+    CHECK(rb.weights_bytes - rs.weights_bytes == copy);
+    CHECK(rb.scratch_bytes >= rs.scratch_bytes);
+
+    struct log_t {
+        std::vector<uint64_t> allocs;
+    } log;
+    log.allocs.reserve(64);
+    multiact_generate_params gp = multiact_generate_default_params();
+    gp.n_frames = MULTIACT_MAX_FRAMES;
+    gp.progress = [](int32_t, int32_t, void* u) {
+        static_cast<log_t*>(u)->allocs.push_back(multiact_test::heap_allocations());
+        return 0;
+    };
+    gp.progress_user = &log;
+    const char* prompts[2] = {"a person walks forward", "a person jumps"};
+    const uint64_t seeds[2] = {1, 2};
+    std::vector<float> fa((size_t)2 * MULTIACT_MAX_FRAMES * MULTIACT_N_FEATURES), fb(fa.size());
+    REQUIRE_MESSAGE(multiact_generate(sb, prompts, seeds, 2, &gp, fa.data(), nullptr, &err) == MULTIACT_OK, err.message);
+    REQUIRE(log.allocs.size() == 50);
+    CHECK(log.allocs.front() == log.allocs.back());
+    REQUIRE(multiact_session_memory(sb, &rb) == MULTIACT_OK);
+    CHECK(rb.scratch_peak <= rb.scratch_bytes);
+    for (float v : fa) REQUIRE(std::isfinite(v));
+    // The same seeds give the same motion again; storage mode gives a different one.
+    gp.progress = nullptr;
+    std::vector<float> fa2(fa.size());
+    REQUIRE(multiact_generate(sb, prompts, seeds, 2, &gp, fa2.data(), nullptr, &err) == MULTIACT_OK);
+    CHECK(same(fa, fa2));
+    REQUIRE(multiact_generate(ss, prompts, seeds, 2, &gp, fb.data(), nullptr, &err) == MULTIACT_OK);
+    CHECK(!same(fa, fb));
+    multiact_session_free(ss);
+    multiact_session_free(sb);
+    multiact_model_free(ms);
+    multiact_model_free(mb);
+}

@@ -14,7 +14,7 @@ using multiact_test::must_load_npy;
 
 namespace {
 
-const multiact_model_params kLoadParams = {1, 1};  // use_mmap, verify_checksum
+const multiact_model_params kLoadParams = {1, 1, MULTIACT_COMPUTE_STORAGE};  // use_mmap, verify_checksum, compute
 
 struct ev_guard {
     multiact_evaluator* ev = nullptr;

@@ -44,16 +44,17 @@ void par_gelu(pool* p, float* x, int64_t n) {
 
 size_t linear_scratch_max(const mdm_model& m, int64_t M) {
     size_t s = 0;
-    auto see = [&](const weight& W) {
+    const bool bf = m.hp.compute == MULTIACT_COMPUTE_BF16;
+    auto see = [&](const weight& W, bool step) {  // step: a step-loop matrix (bf16 dot in compute mode bf16)
         size_t b = linear_scratch_bytes(W, M);
-        if (m.hp.compute == MULTIACT_COMPUTE_BF16 && linear_bf16_scratch_bytes(M, W.cols) > b)
-            b = linear_bf16_scratch_bytes(M, W.cols);
+        if (bf && step && linear_bf16_scratch_bytes(M, W.cols) > b) b = linear_bf16_scratch_bytes(M, W.cols);
         if (b > s) s = b;
     };
-    see(m.input); see(m.output); see(m.te0); see(m.te2); see(m.embed_text);
+    see(m.input, false); see(m.output, true); see(m.te0, false); see(m.te2, false); see(m.embed_text, false);
     for (int l = 0; l < m.hp.n_layers; l++) {
         const mdm_layer& L = m.layers[l];
-        see(L.sa_qkv); see(L.sa_out); see(L.ca_q); see(L.ca_kv); see(L.ca_v); see(L.ca_out); see(L.lin1); see(L.lin2);
+        see(L.sa_qkv, true); see(L.sa_out, true); see(L.ca_q, true); see(L.ca_kv, false); see(L.ca_v, false);
+        see(L.ca_out, true); see(L.lin1, true); see(L.lin2, true);
     }
     return s;
 }
@@ -67,7 +68,9 @@ size_t linear_scratch_bound(const mdm_hparams& hp, int64_t M) {
     w.typ = TYPE_Q8_0;
     w.rows = 1;
     w.cols = (K + QK8_0 - 1) / QK8_0 * QK8_0;
-    const size_t q = linear_scratch_bytes(w, M), b = hp.compute == MULTIACT_COMPUTE_BF16 ? linear_bf16_scratch_bytes(M, K) : 0;
+    // bf16 activations (compute mode bf16): the step loop's inputs are latent_dim or ff_size wide.
+    const int64_t Kb = hp.ff_size > hp.latent_dim ? hp.ff_size : hp.latent_dim;
+    const size_t q = linear_scratch_bytes(w, M), b = hp.compute == MULTIACT_COMPUTE_BF16 ? linear_bf16_scratch_bytes(M, Kb) : 0;
     return q > b ? q : b;
 }
 
