@@ -175,6 +175,11 @@ float dot_q8_0_avx2(int64_t n, const block_q8_0* x, const block_q8_0* y);
 void linear_q8_avx2(const weight& W, const float* bias, const void* xq, int64_t M, float* y, int64_t ldy,
                     int64_t n0, int64_t n1);
 #endif
+#if MULTIACT_BUILD_AVX2
+// isa_bf16_avx2.cpp: the bf16 dot with f32 FMAs under MXCSR FTZ|DAZ (same bits as VDPBF16PS).
+void linear_bf16_fma256(const uint32_t* wp, int64_t pairs, const float* bias, const uint32_t* xb, int64_t xs,
+                        int64_t M, float* y, int64_t ldy, int64_t n0, int64_t n1);
+#endif
 #if MULTIACT_BUILD_AVX512
 // isa_bf16_avx512.cpp: the bf16 rounding of activations (AVX-512F) and the VDPBF16PS GEMM.
 void bf16_prepare_avx512(const float* x, int64_t ldx, int64_t K, int64_t m0, int64_t m1, uint32_t* xb, int64_t xs);

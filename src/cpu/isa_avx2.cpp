@@ -186,7 +186,7 @@ const backend be_avx2 = {
     nullptr,
     nullptr,
     bf16_prepare_scalar,
-    linear_bf16_scalar,
+    linear_bf16_fma256,
 };
 
 }  // namespace isa
