@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -80,8 +81,10 @@ static int run_type(const char* typ) {
             gp.n_frames = frames;
             std::vector<float> joints((size_t)frames * MULTIACT_N_JOINTS * 3);
             std::vector<double> ms;
+            double cpu_ms = 1e300;  // process CPU time of the fastest-CPU run (all threads; load-independent-ish)
             for (int k = 0; k < reps; k++) {
                 const uint64_t seed = 10 + (uint64_t)k;
+                const std::clock_t c0 = std::clock();
                 const auto t0 = std::chrono::steady_clock::now();
                 if (multiact_generate(s, &prompt, &seed, 1, &gp, nullptr, joints.data(), &err) != MULTIACT_OK) {
                     std::fprintf(stderr, "bench_generate: %s\n", err.message);
@@ -90,15 +93,16 @@ static int run_type(const char* typ) {
                     return 1;
                 }
                 ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+                cpu_ms = std::min(cpu_ms, 1e3 * (double)(std::clock() - c0) / CLOCKS_PER_SEC);
             }
             std::sort(ms.begin(), ms.end());
             multiact_memory_report rep{};
             multiact_session_memory(s, &rep);
             std::printf("{\"bench\":\"generate\",\"impl\":\"multiact\",\"frames\":%d,\"threads\":%d,\"type\":\"%s\",%s"
                         "\"ms\":%.1f,\"ms_max\":%.1f,\"peak_rss_mb\":%.1f,\"text_tokens\":%d,"
-                        "\"note\":\"kernels %s, session %.1f MiB, scratch %.1f MiB\"}\n",
+                        "\"note\":\"kernels %s, session %.1f MiB, scratch %.1f MiB, cpu %.0f ms\"}\n",
                         frames, threads, typ, bf16 ? "\"compute\":\"bf16\"," : "", ms.front(), ms.back(), peak_rss_mb(), (int)n_tokens, multiact_kernel_name(),
-                        rep.session_bytes / 1048576.0, rep.scratch_bytes / 1048576.0);
+                        rep.session_bytes / 1048576.0, rep.scratch_bytes / 1048576.0, cpu_ms);
             std::fflush(stdout);
         }
         multiact_session_free(s);

@@ -384,7 +384,7 @@ TEST_CASE("bf16: MDM forward in compute mode bf16 vs PyTorch f32 on the same wei
     }
 }
 
-TEST_CASE("bf16: MDM forward is bit-identical for 1 and 2 threads and on every backend") {
+TEST_CASE("bf16: MDM forward is bit-identical for 1 and 2 threads (full-size twin) and on every backend (small twin)") {
     bf_fwd a, b;
     forward("full_bf16", MULTIACT_COMPUTE_BF16, 1, &a);
     forward("full_bf16", MULTIACT_COMPUTE_BF16, 2, &b);
