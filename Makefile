@@ -172,7 +172,8 @@ test: test-py test-cpp test-c
 # f16/bf16 end-to-end runs (the mdm and small-twin cases run those kernels).
 ASAN_SKIP := *full*,guidance: q8_0 storage*,api: end to end with q8_0*,api: same seed gives bit-identical*,\
   api: the 50-step loop allocates nothing*,guided api: bit-identical for 1 and 2*,guided api: the guided loop allocates*,\
-  mdm: thread count does not change*,linear: real layer shapes*,sampler: 50-step CFG sample with f16*
+  mdm: thread count does not change*,linear: real layer shapes*,sampler: 50-step CFG sample with f16*,\
+  bf16: the memory report counts*
 comma := ,
 ASAN_ARGS ?= -tce="$(subst $(comma) ,$(comma),$(ASAN_SKIP))"
 asan: fixtures

@@ -68,7 +68,7 @@
 #include <stdint.h>
 
 #define MULTIACT_VERSION_MAJOR 0
-#define MULTIACT_VERSION_MINOR 1
+#define MULTIACT_VERSION_MINOR 2
 #define MULTIACT_VERSION_PATCH 0
 
 #define MULTIACT_N_FEATURES 263   // HumanML3D feature width

@@ -15,11 +15,11 @@ EMU_CPUS  ?= Haswell,-pcid,-x2apic,-tsc-deadline,-hle,-invpcid,-rtm=avx2 Nehalem
 # doctest -tc patterns, comma-separated ("?" stands for a comma inside a name),
 # on one line, as a continuation would add spaces. The scalar kernels are slow
 # (the 50-step small-twin generation takes 27 s natively, 0.5 s with AVX2), so
-# that case runs only where AVX2 is (EMU_TESTS_AVX2), and so does the packed-weights
-# case: the scalar backend has no packed form, so on a pre-AVX CPU it would only
-# compare the scalar oracle with itself (most of the pre-AVX run's 230 s under qemu).
-EMU_TESTS ?= kernels:*,linear: hand*,linear: K = 0*,linear_scalar*,linear: every kernel table*,gemm_nt*,dot_f32*,quantize_row_q8_0*,ops: every SIMD*,bert: small twin*,mdm: one forward matches PyTorch TransformerDecoder? small twin*,motion: recover_from_ric matches*
-EMU_TESTS_AVX2 ?= linear_packed*,api: end to end equals PyTorch (DistilBERT + MDM + sampler + recover_from_ric)? small twin
+# that case runs only where AVX2 is (EMU_TESTS_AVX2), and so do the packed-weights
+# and bf16-linear cases: on a pre-AVX CPU the scalar backend is the only one, so
+# they would compare the scalar oracle with itself (most of that run's 230 s).
+EMU_TESTS ?= kernels:*,linear: hand*,linear: K = 0*,linear_scalar*,linear: every kernel table*,gemm_nt*,dot_f32*,quantize_row_q8_0*,ops: every SIMD*,bert: small twin*,mdm: one forward matches PyTorch TransformerDecoder? small twin*,motion: recover_from_ric matches*,bf16: rounding*,bf16: one linear*,bf16: the accumulation*,bf16: every backend*,bf16: no packed*
+EMU_TESTS_AVX2 ?= linear_packed*,bf16: linear_bf16 equals*,api: end to end equals PyTorch (DistilBERT + MDM + sampler + recover_from_ric)? small twin
 .PHONY: test-emulated-x86
 test-emulated-x86: fixtures
 	$(MAKE) MULTIACT_DISPATCH=1 BUILD=$(EMU_BUILD) FIXDIR=$(FIXDIR) $(EMU_BUILD)/test_multiact $(EMU_BUILD)/multiact
