@@ -25,7 +25,7 @@ import sys
 import time
 
 MEASURED = {"impl", "type", "cfg", "ms", "gflops", "peak_rss_mb", "note", "blas", "ms_min", "ms_max",
-            "text_tokens", "max_err", "wrong", "gmacs", "cpu_share"}
+            "text_tokens", "max_err", "wrong", "gmacs", "cpu_share", "compute"}
 # The compute type whose peak bounds a weight storage type (bench_peak's "compute").
 COMPUTE_OF = {"f32": "f32", "f16": "bf16", "bf16": "bf16", "q8_0": "int8", "int8": "int8"}
 # The PyTorch arithmetic closest to a multiact storage type ("same precision").
@@ -169,11 +169,15 @@ def generation_table(ours, theirs, peaks, hp):
         n = r.get("text_tokens", DEFAULT_TEXT_TOKENS)
         same = [t for t in theirs if key(t) == key(r)]
         best = fastest(same)
-        prec = fastest([t for t in same if t.get("type", "f32") == TORCH_TYPE_OF.get(r.get("type", "f32"))])
+        want = "bf16" if r.get("compute") == "bf16" else TORCH_TYPE_OF.get(r.get("type", "f32"))
+        prec = fastest([t for t in same if t.get("type", "f32") == want])
         macs = sample_macs(hp, r["frames"], n) if hp else None
-        fl = floor_ms(macs, r.get("type", "f32"), r["threads"], peaks) if macs else None
+        # compute mode bf16 (any storage type): bf16 dots, so the bf16 peak bounds it
+        bf16 = r.get("compute") == "bf16"
+        fl = floor_ms(macs, "bf16" if bf16 else r.get("type", "f32"), r["threads"], peaks) if macs else None
         out.append({
-            "frames": r["frames"], "threads": r["threads"], "type": r.get("type", "f32"), "ms": r["ms"],
+            "frames": r["frames"], "threads": r["threads"],
+            "type": r.get("type", "f32") + (", compute bf16" if bf16 else ""), "ms": r["ms"],
             "peak_rss_mb": r.get("peak_rss_mb"), "macs": macs, "floor_ms": fl,
             "pct_floor": 100.0 * fl / r["ms"] if fl and r["ms"] > 0 else None,
             "torch_best": torch_label(best) if best else None, "torch_best_ms": best["ms"] if best else None,
@@ -342,6 +346,9 @@ def main():
         t0 = time.time()
         exe = os.path.join(args.build, "bench", "bench_" + name)
         ours = run([exe], env) if os.path.exists(exe) else []
+        if name == "generate" and ours:
+            # compute mode bf16 (multiact_model_params.compute) of the f32/bf16/f16 files, 120 frames
+            ours += run([exe], dict(env, MULTIACT_BENCH_COMPUTE="bf16", MULTIACT_BENCH_FRAMES="120"))
         script = os.path.join(here, "torch_" + name + ".py")
         theirs = run(["/usr/bin/python3", script], torch_env) if os.path.exists(script) else []
         all_rows += ours + theirs

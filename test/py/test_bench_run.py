@@ -135,6 +135,19 @@ class Pairing(unittest.TestCase):
         self.assertAlmostEqual(g[("bf16", 1)]["pct_floor"], 100.0 * macs / 100e9 / 0.8)
         self.assertIsNone(run.floor_ms(macs, "q8_0", 4, self.peaks))
 
+    def test_compute_bf16_rows(self):
+        # An f32 file in compute mode bf16: paired with the same torch rows (compute is measured, not a
+        # key), compared with bf16 autocast as its precision, and bounded by the bf16 peak.
+        ours = [gen_row("multiact", "f32", 120, 2, 1000.0, compute="bf16")]
+        peaks = dict(self.peaks)
+        peaks[("bf16", 2)] = 400.0
+        g = run.generation_table(ours, self.theirs, peaks, FULL)[0]
+        self.assertEqual(g["type"], "f32, compute bf16")
+        self.assertEqual(g["torch_best"], "bf16 autocast batched")
+        self.assertEqual(g["torch_same"], "bf16 autocast batched")
+        self.assertAlmostEqual(g["x_same"], 2.0)
+        self.assertAlmostEqual(g["pct_floor"], 100.0 * run.sample_macs(FULL, 120, 10) / 400e9 / 1.0)
+
     def test_text_tokens_enter_the_count(self):
         ours = [gen_row("multiact", "f32", 120, 2, 1000.0, text_tokens=13)]
         g = run.generation_table(ours, [], self.peaks, FULL)[0]
