@@ -8,7 +8,8 @@
 // ("multiact-tts-early", k = 0), at 2 threads, on the twin and on the demo
 // model (rows with "model": "demo"). Modes alternate within each repetition
 // (best of MULTIACT_BENCH_REPS, default 2); MULTIACT_BENCH_ONLY picks models. JSON lines for bench/run.py, which
-// prints each mode / backbone per implementation.
+// prints each mode / backbone per implementation. peak_rss_mb: the largest VmHWM over the mode's calls, each
+// measured from a reset just before it (reset_peak_rss), so what earlier calls left resident counts.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -18,6 +19,7 @@
 
 #include <unistd.h>
 
+#include "bench/bench_util.h"
 #include "multiact.hpp"
 
 namespace {
@@ -32,14 +34,16 @@ double now_ms() {
 struct mode_times {
     const char* name;
     std::vector<double> ms;
+    double peak_mb = 0;
 };
 
-void print_row(const char* mode, int threads, const char* typ, const char* model, std::vector<double>& ms, const std::string& note) {
+void print_row(const char* mode, int threads, const char* typ, const char* model, std::vector<double>& ms, double peak_mb,
+               const std::string& note) {
     std::sort(ms.begin(), ms.end());
     std::printf("{\"bench\":\"guided\",\"impl\":\"multiact\",\"mode\":\"%s\",\"frames\":120,\"threads\":%d,\"type\":\"%s\",%s"
-                "\"ms\":%.1f,\"ms_max\":%.1f,\"note\":\"%s\"}\n",
+                "\"ms\":%.1f,\"ms_max\":%.1f,\"peak_rss_mb\":%.1f,\"note\":\"%s\"}\n",
                 mode, threads, typ, model ? (std::string("\"model\":\"") + model + "\",").c_str() : "", ms.front(), ms.back(),
-                note.c_str());
+                peak_mb, note.c_str());
     std::fflush(stdout);
 }
 
@@ -93,6 +97,7 @@ int run_model(const std::string& path, const char* typ, const char* model_key, m
             for (mode_times& mt : modes) {
                 const std::string name = mt.name;
                 if ((name == "guided" && !guided_rows) || (name.rfind("multiact-tts", 0) == 0 && !tts)) continue;
+                const bool rss = reset_peak_rss();
                 const double t0 = now_ms();
                 multiact_status st;
                 if (name == "backbone" || name == "guided") {
@@ -118,6 +123,7 @@ int run_model(const std::string& path, const char* typ, const char* model_key, m
                 }
                 if (st != MULTIACT_OK) return fail_with(err);
                 mt.ms.push_back(now_ms() - t0);
+                if (rss) mt.peak_mb = std::max(mt.peak_mb, peak_rss_mb());
             }
         }
         multiact_memory_report rep{};
@@ -127,7 +133,7 @@ int run_model(const std::string& path, const char* typ, const char* model_key, m
                       rep.guide_peak / 1048576.0);
         for (mode_times& mt : modes)
             if (!mt.ms.empty())
-                print_row(mt.name, threads, typ, model_key, mt.ms,
+                print_row(mt.name, threads, typ, model_key, mt.ms, mt.peak_mb,
                           std::string(mt.name).rfind("multiact-tts", 0) == 0 ? "4 candidates, theta fixed at layer 5, t 46" : note);
         multiact_session_free(s);
     }

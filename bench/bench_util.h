@@ -14,3 +14,12 @@ inline double peak_rss_mb() {
     std::fclose(f);
     return kb / 1024.0;
 }
+
+// Resets VmHWM to the current resident set (Linux: "5" into /proc/self/clear_refs),
+// so that the next peak_rss_mb() is the peak of what runs in between. False where absent.
+inline bool reset_peak_rss() {
+    FILE* f = std::fopen("/proc/self/clear_refs", "w");
+    if (!f) return false;
+    const bool ok = std::fputs("5", f) >= 0;
+    return std::fclose(f) == 0 && ok;
+}

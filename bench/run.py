@@ -251,10 +251,10 @@ def torch_generation_md(tg):
 
 
 def modes_md(pairs):
-    return md_table(["impl", "config", "threads", "mode", "s", "backbone s", "ratio"],
+    return md_table(["impl", "config", "threads", "mode", "s", "backbone s", "ratio", "peak MiB"],
                     [[r.get("impl"), torch_label(r) if r.get("impl") == "torch" else r.get("type", "f32"),
                       r.get("threads", ""), r["mode"], fmt(r["ms"] / 1e3, "%.2f"), fmt(b and b / 1e3, "%.2f"),
-                      fmt(b and r["ms"] / b, "x%.2f")] for r, b in pairs])
+                      fmt(b and r["ms"] / b, "x%.2f"), fmt(r.get("peak_rss_mb"), "%.0f")] for r, b in pairs])
 
 
 def generic_md(ours, theirs):

@@ -118,7 +118,7 @@ gvar* tape::input(float* val, int64_t rows, int64_t cols, int64_t ld, bool requi
     return v;
 }
 
-gvar* tape::linear(gvar* x, const weight& W, const float* bias, const weight* Wt) {
+gvar* tape::linear(gvar* x, const weight& W, const float* bias, const weight* Wt, const void* packed) {
     if (oom_ || !x) return nullptr;
     gvar* y = new_var(x->rows, W.rows, x->requires_grad);
     if (!y) return nullptr;
@@ -129,7 +129,7 @@ gvar* tape::linear(gvar* x, const weight& W, const float* bias, const weight* Wt
         scratch = a_->alloc(sb);
         if (!scratch) { oom_ = true; return nullptr; }
     }
-    multiact::linear(p_, W, bias, x->val, x->ld, x->rows, y->val, y->ld, scratch);
+    multiact::linear_packed(p_, W, packed, bias, x->val, x->ld, x->rows, y->val, y->ld, scratch);
     a_->rewind(m);
     gnode* n = push(GOP_LINEAR, y, x);
     if (!n) return nullptr;

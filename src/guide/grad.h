@@ -62,7 +62,8 @@ public:
     gvar* input(float* val, int64_t rows, int64_t cols, int64_t ld, bool requires_grad);
     // Wt (optional): Wᵀ as its own weight (guide/tweights.h); the backward
     // then runs as a linear layer in Wt's storage type instead of through f32.
-    gvar* linear(gvar* x, const weight& W, const float* bias, const weight* Wt = nullptr);
+    // `packed`: W's pre-packed copy (kernels.h linear_packed, the same bits), or null.
+    gvar* linear(gvar* x, const weight& W, const float* bias, const weight* Wt = nullptr, const void* packed = nullptr);
     gvar* add(gvar* a, gvar* b);
     gvar* add_const(gvar* x, const float* c, int64_t ldc);
     gvar* layer_norm(gvar* x, const float* gamma, const float* beta, float eps);

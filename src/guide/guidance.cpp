@@ -29,12 +29,12 @@ multiact_status build_forward(tape& T, const mdm_model& m, const mdm_text& text,
         sa.n_heads = hp.n_heads;
         sa.head_dim = (int32_t)hd;
         sa.scale = scale;
-        sa.kv = T.linear(h, L.sa_qkv, L.sa_qkv_b, tw ? &tw->sa_qkv[l] : nullptr);
+        sa.kv = T.linear(h, L.sa_qkv, L.sa_qkv_b, tw ? &tw->sa_qkv[l] : nullptr, L.pk_sa_qkv);
         sa.q_col = 0;
         sa.k_col = D;
         sa.v_col = 2 * D;
         sa.n_keys = x->rows;
-        gvar* a = T.linear(T.attention(sa.kv, sa), L.sa_out, L.sa_out_b, tw ? &tw->sa_out[l] : nullptr);
+        gvar* a = T.linear(T.attention(sa.kv, sa), L.sa_out, L.sa_out_b, tw ? &tw->sa_out[l] : nullptr, L.pk_sa_out);
         h = T.layer_norm(T.add(h, a), L.n1_w, L.n1_b, hp.ln_eps);
 
         // Memory K = K_txt + W_k te: the shift is equal for every key and
@@ -48,16 +48,17 @@ multiact_status build_forward(tape& T, const mdm_model& m, const mdm_text& text,
         ca.ld_const = 2 * D;
         ca.n_keys = N;
         ca.key_mask = kmask;
-        gvar* q = T.linear(h, L.ca_q, L.ca_q_b, tw ? &tw->ca_q[l] : nullptr);
+        gvar* q = T.linear(h, L.ca_q, L.ca_q_b, tw ? &tw->ca_q[l] : nullptr, L.pk_ca_q);
         if (l == last) {
             probs[l] = T.attn_probs(q, ca);
             break;
         }
         a = T.attention(q, ca, &probs[l]);
-        a = T.linear(T.add_const(a, c.wv_te + (int64_t)l * D, 0), L.ca_out, L.ca_out_b, tw ? &tw->ca_out[l] : nullptr);
+        a = T.linear(T.add_const(a, c.wv_te + (int64_t)l * D, 0), L.ca_out, L.ca_out_b, tw ? &tw->ca_out[l] : nullptr,
+                     L.pk_ca_out);
         h = T.layer_norm(T.add(h, a), L.n2_w, L.n2_b, hp.ln_eps);
-        gvar* f = T.linear(T.gelu(T.linear(h, L.lin1, L.lin1_b, tw ? &tw->lin1[l] : nullptr)), L.lin2, L.lin2_b,
-                           tw ? &tw->lin2[l] : nullptr);
+        gvar* f = T.linear(T.gelu(T.linear(h, L.lin1, L.lin1_b, tw ? &tw->lin1[l] : nullptr, L.pk_lin1)), L.lin2, L.lin2_b,
+                           tw ? &tw->lin2[l] : nullptr, L.pk_lin2);
         h = T.layer_norm(T.add(h, f), L.n3_w, L.n3_b, hp.ln_eps);
     }
     if (!T.ok()) return fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "guidance arena too small for layers 0..%d", (int)last);

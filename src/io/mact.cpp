@@ -138,6 +138,25 @@ void mact_file::close() {
     kv_.clear();
 }
 
+size_t mact_file::release_pages(const void* p, size_t n) const {
+#if defined(MULTIACT_HAVE_MMAP) && defined(MADV_DONTNEED)
+    if (!map_ || !p || !n) return 0;
+    static const uintptr_t page = (uintptr_t)sysconf(_SC_PAGESIZE);
+    const uintptr_t lo = (uintptr_t)map_, hi = lo + (uintptr_t)size_;
+    const uintptr_t a = (uintptr_t)p, e = a + n;
+    if (page == 0 || (page & (page - 1)) || a < lo || e > hi || e < a) return 0;
+    const uintptr_t b = (a + page - 1) & ~(page - 1), f = e & ~(page - 1);  // whole pages inside
+    if (f <= b) return 0;
+    // A private read-only mapping: the pages were never written, so dropping them loses nothing.
+    if (madvise(reinterpret_cast<void*>(b), (size_t)(f - b), MADV_DONTNEED) != 0) return 0;
+    return (size_t)(f - b);
+#else
+    (void)p;
+    (void)n;
+    return 0;
+#endif
+}
+
 // Prefixes the file name to a parse message, keeping the status.
 static multiact_status with_path(multiact_error* err, multiact_status st, const char* path) {
     if (err && st != MULTIACT_OK) {
@@ -452,8 +471,17 @@ multiact_status mact_file::parse(bool verify_checksum, multiact_error* err) {
     // Fuzzing builds only (docs/fuzzing.md): mutated files get past the CRC to the checks after it.
     verify_checksum = false;
 #endif
+    // Both passes below read every page once; a mapping gives each chunk back as
+    // soon as it is read, so opening never holds the whole file (docs/memory.md).
+    constexpr uint64_t kChunk = (uint64_t)4 << 20;
     if (verify_checksum) {
-        const uint32_t crc = crc32_update(0, b + kHeaderBytes, (size_t)(size - kHeaderBytes));
+        uint32_t crc = 0;
+        for (uint64_t at = kHeaderBytes; at < size;) {
+            const uint64_t end = std::min<uint64_t>((at / kChunk + 1) * kChunk, size);  // chunks end on page boundaries
+            crc = crc32_update(crc, b + at, (size_t)(end - at));
+            release_pages(at == kHeaderBytes ? b : b + at, (size_t)(end - (at == kHeaderBytes ? 0 : at)));
+            at = end;
+        }
         if (crc != stored_crc)
             return fail(err, MULTIACT_ERR_CHECKSUM, "checksum mismatch: stored crc32 %08x, computed %08x (file corrupted)",
                         stored_crc, crc);
@@ -462,12 +490,16 @@ multiact_status mact_file::parse(bool verify_checksum, multiact_error* err) {
         if (t.typ != TYPE_Q8_0) continue;
         const uint8_t* p = static_cast<const uint8_t*>(t.data);
         const uint64_t nblk = t.nbytes / sizeof(block_q8_0);
+        constexpr uint64_t kChunkBlocks = kChunk / sizeof(block_q8_0);
         for (uint64_t k = 0; k < nblk; k++) {
             const uint16_t d = (uint16_t)(p[k * sizeof(block_q8_0)] | (p[k * sizeof(block_q8_0) + 1] << 8));
             if ((d & 0x7c00u) == 0x7c00u)
                 return fail(err, MULTIACT_ERR_FORMAT, "tensor '%s': q8_0 block %llu has a %s scale (0x%04x)", t.name.c_str(),
                             (unsigned long long)k, (d & 0x3ffu) ? "NaN" : "Inf", d);
+            if ((k + 1) % kChunkBlocks == 0)
+                release_pages(p + (k + 1 - kChunkBlocks) * sizeof(block_q8_0), (size_t)(kChunkBlocks * sizeof(block_q8_0)));
         }
+        release_pages(t.data, (size_t)t.nbytes);  // with the pages the chunks' ends left
     }
     checksum_ = stored_crc;
     data_size_ = data_size;

@@ -77,6 +77,15 @@ public:
     uint64_t file_size() const { return size_; }
     const std::vector<mact_tensor>& tensors() const { return tensors_; }
     const std::vector<mact_kv>& metadata() const { return kv_; }
+    // True when the file is a read-only mapping (open with use_mmap), not a heap copy.
+    bool mapped() const { return map_ != nullptr; }
+    const uint8_t* base() const { return base_; }
+    // Hands the pages that lie wholly inside [p, p + n) back to the kernel (madvise
+    // MADV_DONTNEED) when the file is mapped: the bytes stay the same, a later read
+    // faults them in again from the file. A heap copy, or a range outside the
+    // mapping, is left alone. Returns the bytes released. Safe while other threads
+    // read the range (docs/memory.md).
+    size_t release_pages(const void* p, size_t n) const;
 
     const mact_tensor* find(const char* name) const;
     const mact_kv* find_kv(const char* key) const;

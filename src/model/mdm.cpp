@@ -355,7 +355,7 @@ multiact_status mdm_denoise(const mdm_model& m, pool* p, arena* scratch, const m
             // out_proj(W_v b_text + b_v + W_v te), the same row for every frame.
             const float* uv = &m.uncond_v[(size_t)(l * D)];
             for (int64_t i = 0; i < D; i++) urow[i] = uv[i] + vte[i];
-            linear(p, L.ca_out, L.ca_out_b, urow, D, 1, urow + D, D, ks);
+            linear_packed(p, L.ca_out, L.pk_ca_out, L.ca_out_b, urow, D, 1, urow + D, D, ks);
             for (int64_t r = 0; r < BT; r++) std::memcpy(tmp + (u0 + r) * D, urow + D, (size_t)D * sizeof(float));
         }
         add_norm(p, tmp, h, R, D, L.n2_w, L.n2_b, hp.ln_eps);

@@ -51,7 +51,28 @@ multiact_status load_into(multiact_model* m, const char* path, const multiact_mo
     if ((st = schedule_cosine(m->mdm.hp.diffusion_steps, &m->sched, err)) != MULTIACT_OK) return st;
     m->weight_type = m->mdm.layers[0].lin1.typ;
     m->file_hash = container_hash(f);
+    // Packing read the step loop's matrices: give every page back. What a run
+    // reads faults in again; the packed matrices' sources never do (docs/memory.md).
+    f.release_pages(f.base(), (size_t)f.file_size());
     return MULTIACT_OK;
+}
+
+// Hands back the mapped pages of every MDM matrix that has a packed copy: the
+// step loop and the guidance forward read the copy (tweights_build reads the source once).
+void release_packed_sources(const multiact_model& m) {
+    auto drop = [&](const weight& W, const void* packed) {
+        if (packed && W.data) m.file.release_pages(W.data, (size_t)(W.rows * row_bytes(W.typ, W.cols)));
+    };
+    for (int l = 0; l < m.mdm.hp.n_layers; l++) {
+        const mdm_layer& L = m.mdm.layers[l];
+        drop(L.sa_qkv, L.pk_sa_qkv);
+        drop(L.sa_out, L.pk_sa_out);
+        drop(L.ca_q, L.pk_ca_q);
+        drop(L.ca_out, L.pk_ca_out);
+        drop(L.lin1, L.pk_lin1);
+        drop(L.lin2, L.pk_lin2);
+    }
+    drop(m.mdm.output, m.mdm.pk_output);
 }
 
 // Copies draw `draw` of every sample: injected noise or the Philox stream of its seed.
@@ -303,6 +324,7 @@ multiact_status session_create(const multiact_model* model, const multiact_sessi
         guide_tweights* tw = new (mem) guide_tweights();
         if ((st = tweights_build(model->mdm, params.max_guided_layer, &s->guide_w, tw, err)) != MULTIACT_OK) return st;
         s->tw = tw;
+        release_packed_sources(*model);
     }
     if (params.n_threads > 1) {
         s->pool = pool_create(params.n_threads, err);
@@ -341,7 +363,8 @@ multiact_status encode_text(multiact_session* session, const char* prompt, float
     if (N > max_tokens)
         return fail(err, MULTIACT_ERR_INVALID_ARG, "multiact_encode_text: prompt has %d tokens, hidden holds %d", (int)N,
                     (int)max_tokens);
-    return bert_forward(session->model->bert, session->pool, &session->scratch, ids, mask, 1, N, hidden, err);
+    return bert_forward(session->model->bert, session->pool, &session->scratch, ids, mask, 1, N, hidden, err,
+                        &session->model->file);
 }
 
 // ================================================================ generation
@@ -378,7 +401,7 @@ multiact_status generate_run(multiact_session* s, const char* const* prompts, co
     // Text: BERT once per call, then the per-prompt part of every cross-attention.
     float* H = s->scratch.alloc_n<float>((size_t)n * N * m->bert.hp.dim);
     if (!H) return fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "scratch arena too small for the text states");
-    if ((st = bert_forward(m->bert, s->pool, &s->scratch, ids, mask, n, N, H, err)) != MULTIACT_OK) return st;
+    if ((st = bert_forward(m->bert, s->pool, &s->scratch, ids, mask, n, N, H, err, &m->file)) != MULTIACT_OK) return st;
     if ((st = mdm_encode_text(m->mdm, s->pool, &s->keep, &s->scratch, H, pad, n, N, &c.text, err)) != MULTIACT_OK) return st;
     s->scratch.reset();
 

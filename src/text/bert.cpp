@@ -120,7 +120,7 @@ static void gather_rows(const weight& table, const int32_t* ids, int64_t count, 
 }
 
 multiact_status bert_forward(const bert_model& m, pool* p, arena* scratch, const int32_t* ids, const uint8_t* mask,
-                       int32_t B, int32_t n, float* out, multiact_error* err) {
+                       int32_t B, int32_t n, float* out, multiact_error* err, const mact_file* pages) {
     const bert_hparams& hp = m.hp;
     if (!scratch || !ids || !mask || !out) return fail(err, MULTIACT_ERR_INVALID_ARG, "bert_forward: null argument");
     if (!m.word_emb.data || !m.pos_emb) return fail(err, MULTIACT_ERR_INVALID_ARG, "bert_forward: model is not loaded");
@@ -195,6 +195,9 @@ multiact_status bert_forward(const bert_model& m, pool* p, arena* scratch, const
         linear(p, L.lin2, L.b2, hid, H, M, x, D, lin_scratch);
         add_inplace(x, t, M * D);                                     // ffn + sa
         layer_norm(p, x, M, D, L.out_ln_w, L.out_ln_b, hp.ln_eps, x);
+        if (pages)
+            for (const weight* w : {&L.q, &L.k, &L.v, &L.o, &L.lin1, &L.lin2})
+                pages->release_pages(w->data, (size_t)(w->rows * row_bytes(w->typ, w->cols)));
     }
     scratch->rewind(mark);
     return MULTIACT_OK;

@@ -39,7 +39,10 @@ size_t bert_scratch_bytes(const bert_hparams& hp, int32_t max_tokens, int32_t ma
 // last_hidden_state for a batch of B sequences padded to n tokens:
 // ids [B][n], mask [B][n] (1 = real token), out [B][n][dim]. Pad rows are computed
 // (as PyTorch does). Uses only `scratch` (rewound before returning).
+// With `pages` (the mapped file the weights live in), each layer's matrices are
+// handed back to the kernel after the layer ran (mact_file::release_pages): the
+// encoder's weights are then resident one layer at a time (docs/memory.md).
 multiact_status bert_forward(const bert_model& m, pool* p, arena* scratch, const int32_t* ids, const uint8_t* mask,
-                       int32_t B, int32_t n, float* out, multiact_error* err);
+                       int32_t B, int32_t n, float* out, multiact_error* err, const mact_file* pages = nullptr);
 
 }  // namespace multiact

@@ -160,7 +160,7 @@ multiact_status tl_generate(multiact_session* s, const tl_plan& plan, uint64_t s
             pad[r * N + i] = real ? 0 : 1;
         }
     }
-    if ((st = bert_forward(m->bert, s->pool, &a.scratch, ids, mask, nt, N, Ht, err)) != MULTIACT_OK) return st;
+    if ((st = bert_forward(m->bert, s->pool, &a.scratch, ids, mask, nt, N, Ht, err, &m->file)) != MULTIACT_OK) return st;
     for (int32_t b = 0; b < B; b++) {
         float* dst = H + (size_t)plan.slot[b] * N * TD;
         if (b < nt)
