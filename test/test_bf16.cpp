@@ -19,17 +19,7 @@ using namespace multiact;
 
 namespace {
 
-struct xrng {
-    uint64_t s;
-    explicit xrng(uint64_t seed) : s(seed * 0x9E3779B97F4A7C15ull + 1) {}
-    uint32_t next() {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        return (uint32_t)(s >> 11);
-    }
-    float uni() { return (float)(next() & 0xffffff) / 16777216.0f * 2.0f - 1.0f; }
-};
+using xrng = multiact_test::xorshift;
 
 // A value of one of the kinds the rule treats specially (f16-safe keeps it in f16 range).
 float special(xrng& r, bool f16_safe) {

@@ -20,17 +20,7 @@
 
 namespace {
 
-struct rng {
-    uint64_t s;
-    explicit rng(uint64_t seed) : s(seed * 0x9E3779B97F4A7C15ull + 1) {}
-    uint32_t next() {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        return (uint32_t)(s >> 11);
-    }
-    float uni() { return (float)(next() & 0xffffff) / 16777216.0f * 2.0f - 1.0f; }  // [-1, 1)
-};
+using rng = multiact_test::xorshift;
 
 std::vector<float> rand_vec(size_t n, uint64_t seed, float scale = 1.0f) {
     rng r(seed);

@@ -1,5 +1,6 @@
 // test_util.h — helpers shared by the tests: fixture paths, a small .npy
-// reader for the arrays the PyTorch reference scripts write, error metrics.
+// reader for the arrays the PyTorch reference scripts write, error metrics, a
+// seeded generator of test values.
 #pragma once
 
 #include <cmath>
@@ -41,5 +42,18 @@ inline double max_abs(const float* a, size_t n) {
     for (size_t i = 0; i < n; i++) m = std::fmax(m, std::fabs((double)a[i]));
     return m;
 }
+
+// xorshift64 (Marsaglia 2003) with a seed mixer: the kernel tests' inputs.
+struct xorshift {
+    uint64_t s;
+    explicit xorshift(uint64_t seed) : s(seed * 0x9E3779B97F4A7C15ull + 1) {}
+    uint32_t next() {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        return (uint32_t)(s >> 11);
+    }
+    float uni() { return (float)(next() & 0xffffff) / 16777216.0f * 2.0f - 1.0f; }  // [-1, 1)
+};
 
 }  // namespace multiact_test
