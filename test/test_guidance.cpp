@@ -225,6 +225,80 @@ TEST_CASE("guidance: the backward through transposed copies matches the f32 back
 
 namespace {
 
+// Two samples on one tape (guide_multiact_batch) against each alone: the
+// matrix products see both samples' rows, the attentions each its own frames
+// and text (sample 1's is padded), so every bit must agree; sample 1 alone is
+// the PyTorch-checked gradient of check_model. Run at 1 and 2 threads, for the
+// f32 backward and the q8_0 file's transposed copies.
+void check_batched(const std::string& name, bool tweights) {
+    guided_model G(name);
+    if (tweights) G.use_tweights();
+    multiact_error err{};
+    const int32_t T = 96, F = 263, N = 9;
+    multiact::arena work2;
+    REQUIRE(multiact::arena_init(&work2, multiact::guide_arena_bytes(G.m.hp, T, N, 5, 2), &err) == MULTIACT_OK);
+    std::vector<float> x = must_load_npy(fixture("guidance/g_x.npy")).f32();
+    REQUIRE(x.size() == (size_t)2 * T * F);
+    REQUIRE(multiact::guide_prepare_step(G.m, nullptr, &G.scratch, 49, &G.c, &err) == MULTIACT_OK);
+    multiact::guide_params gp[2] = {paper_params(), paper_params()};
+    gp[0].tokens[0] = 2;  // each sample its own token, sample 0 two of them
+    gp[0].n_tokens = 2;
+    gp[0].tokens[1] = 5;
+    gp[1].eta = 30.0f;
+    gp[1].iters = 18;
+    multiact::pool* p2 = multiact::pool_create(2, &err);
+    REQUIRE(p2 != nullptr);
+    for (multiact::pool* p : {(multiact::pool*)nullptr, p2}) {
+        std::vector<float> g_batch((size_t)2 * T * F), g_one((size_t)2 * T * F);
+        float l_batch[2] = {0, 0}, l_one[2] = {0, 0};
+        REQUIRE_MESSAGE(multiact::guide_multiact_grad_batch(G.m, p, &work2, G.text, 0, 2, G.c, x.data(), T, gp, l_batch,
+                                                            g_batch.data(), &err) == MULTIACT_OK,
+                        err.message);
+        for (int32_t b = 0; b < 2; b++)
+            REQUIRE(multiact::guide_multiact_grad(G.m, p, &G.work, G.text, b, G.c, x.data() + (size_t)b * T * F, T, gp[b],
+                                                  &l_one[b], g_one.data() + (size_t)b * T * F, &err) == MULTIACT_OK);
+        CHECK(l_batch[0] == l_one[0]);
+        CHECK(l_batch[1] == l_one[1]);
+        CHECK(l_batch[0] != l_batch[1]);
+        CHECK(multiact_test::max_abs_diff(g_batch.data(), g_one.data(), g_batch.size()) == 0.0);
+        CHECK(multiact_test::max_abs(g_batch.data(), g_batch.size()) > 0.0);
+        // 18 iterations of both, each with its own step size.
+        std::vector<float> xb = x, x0(x.begin(), x.begin() + T * F), x1(x.begin() + T * F, x.end());
+        std::vector<float> losses((size_t)2 * 18);
+        REQUIRE(multiact::guide_multiact_batch(G.m, p, &work2, G.text, 0, 2, G.c, xb.data(), T, gp, losses.data(), &err) ==
+                MULTIACT_OK);
+        REQUIRE(multiact::guide_multiact(G.m, p, &G.work, G.text, 0, G.c, x0.data(), T, gp[0], nullptr, &err) == MULTIACT_OK);
+        REQUIRE(multiact::guide_multiact(G.m, p, &G.work, G.text, 1, G.c, x1.data(), T, gp[1], nullptr, &err) == MULTIACT_OK);
+        CHECK(multiact_test::max_abs_diff(xb.data(), x0.data(), x0.size()) == 0.0);
+        CHECK(multiact_test::max_abs_diff(xb.data() + T * F, x1.data(), x1.size()) == 0.0);
+        CHECK(losses[0] == l_one[0]);
+        CHECK(losses[18] == l_one[1]);
+        CHECK(losses[17] < losses[0]);
+        CHECK(losses[35] < losses[18]);
+    }
+    // A tape's samples share one layer and iteration count; the arena holds two.
+    gp[1].layer = 4;
+    std::vector<float> g((size_t)2 * T * F);
+    CHECK(multiact::guide_multiact_grad_batch(G.m, nullptr, &work2, G.text, 0, 2, G.c, x.data(), T, gp, nullptr, g.data(), &err) ==
+          MULTIACT_ERR_INVALID_ARG);
+    CHECK(std::string(err.message).find("one layer") != std::string::npos);
+    gp[1].layer = 5;
+    CHECK(multiact::guide_multiact_grad_batch(G.m, nullptr, &work2, G.text, 1, 2, G.c, x.data(), T, gp, nullptr, g.data(), &err) ==
+          MULTIACT_ERR_INVALID_ARG);
+    CHECK(std::string(err.message).find("outside the batch") != std::string::npos);
+    multiact::pool_free(p2);
+    multiact::arena_free(&work2);
+}
+
+}  // namespace
+
+TEST_CASE("guidance: samples on one tape give each sample's own gradient and update, bit for bit") {
+    check_batched("full_f32", false);
+    check_batched("full_q8_0", true);
+}
+
+namespace {
+
 struct gen_ctx {
     guided_model* G;
     const float* noise;  // [B][1+steps][T][F]

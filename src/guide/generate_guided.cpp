@@ -57,26 +57,32 @@ multiact_status pre_step(void* user, const generate_state& g, int32_t t, float* 
     }
     if (multiact || aande) {
         st = guide_prepare_step(m->mdm, s->pool, &s->scratch, t, &c.c, err);
-        for (int32_t b = 0; b < g.B && st == MULTIACT_OK; b++) {
-            float* xb = x_t + (size_t)b * g.T * F;
-            if (multiact) {
-                guide_params gp;
+        // The samples on tapes of up to GUIDE_MAX_SEQS (guidance.h).
+        for (int32_t b0 = 0; multiact && b0 < g.B && st == MULTIACT_OK; b0 += GUIDE_MAX_SEQS) {
+            const int32_t nb = g.B - b0 < GUIDE_MAX_SEQS ? g.B - b0 : GUIDE_MAX_SEQS;
+            guide_params gps[GUIDE_MAX_SEQS];
+            for (int32_t b = b0; b < b0 + nb; b++) {
+                guide_params& gp = gps[b - b0];
                 gp.layer = gd.layer;
                 gp.n_tokens = gd.n_tokens;
                 for (int32_t i = 0; i < gd.n_tokens; i++) gp.tokens[i] = c.tokens[b * gd.n_tokens + i];
                 gp.eta = gd.eta;
                 gp.iters = gd.iters;
                 gp.step_rule = (int32_t)gd.step_rule;  // checked in check_params
-                st = guide_multiact(m->mdm, s->pool, &s->guide, *g.text, b, c.c, xb, g.T, gp, nullptr, err);
-            } else {
-                aande_params ap;
-                ap.n_tokens = gd.n_tokens;
-                for (int32_t i = 0; i < gd.n_tokens; i++) ap.tokens[i] = c.tokens[b * gd.n_tokens + i];
-                ap.scale_factor = gd.aande_scale;
-                ap.max_step = gd.aande_steps;
-                ap.max_refine = gd.aande_refine;
-                st = guide_aande(m->mdm, s->pool, &s->guide, *g.text, b, c.c, xb, g.T, k, steps, ap, nullptr, err);
             }
+            st = guide_multiact_batch(m->mdm, s->pool, &s->guide, *g.text, b0, nb, c.c, x_t + (size_t)b0 * g.T * F, g.T, gps,
+                                      nullptr, err);
+        }
+        // A&E* refines each sample until its own score is reached: one tape each.
+        for (int32_t b = 0; aande && b < g.B && st == MULTIACT_OK; b++) {
+            aande_params ap;
+            ap.n_tokens = gd.n_tokens;
+            for (int32_t i = 0; i < gd.n_tokens; i++) ap.tokens[i] = c.tokens[b * gd.n_tokens + i];
+            ap.scale_factor = gd.aande_scale;
+            ap.max_step = gd.aande_steps;
+            ap.max_refine = gd.aande_refine;
+            st = guide_aande(m->mdm, s->pool, &s->guide, *g.text, b, c.c, x_t + (size_t)b * g.T * F, g.T, k, steps, ap, nullptr,
+                             err);
         }
     }
     const multiact_generate_params& gp = *c.gp;

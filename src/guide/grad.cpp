@@ -47,7 +47,7 @@ struct gnode {
     const float* p0 = nullptr;      // linear bias / LN gamma / add_const table
     const float* p1 = nullptr;      // LN beta
     float eps = 0.0f;
-    int64_t ldc = 0;
+    int64_t ldc = 0, period = 0;
     attn_args at;                   // attention
     float* saved = nullptr;         // attention probabilities [H][rows][n_keys]
     gvar* probs = nullptr;          // the same, exposed as a tape value (attention only)
@@ -150,16 +150,20 @@ gvar* tape::add(gvar* a, gvar* b) {
     return y;
 }
 
-gvar* tape::add_const(gvar* x, const float* c, int64_t ldc) {
+gvar* tape::add_const(gvar* x, const float* c, int64_t ldc, int64_t period) {
     if (oom_ || !x) return nullptr;
     gvar* y = new_var(x->rows, x->cols, x->requires_grad);
     if (!y) return nullptr;
-    for (int64_t r = 0; r < x->rows; r++)
-        for (int64_t k = 0; k < x->cols; k++) y->val[r * y->ld + k] = x->val[r * x->ld + k] + c[r * ldc + k];
+    if (period <= 0) period = x->rows;
+    for (int64_t r = 0; r < x->rows; r++) {
+        const float* cr = c + (r % period) * ldc;
+        for (int64_t k = 0; k < x->cols; k++) y->val[r * y->ld + k] = x->val[r * x->ld + k] + cr[k];
+    }
     gnode* n = push(GOP_ADD_CONST, y, x);
     if (!n) return nullptr;
     n->p0 = c;
     n->ldc = ldc;
+    n->period = period;
     return y;
 }
 
@@ -192,43 +196,58 @@ gvar* tape::gelu(gvar* x) {
     return push(GOP_GELU, y, x) ? y : nullptr;
 }
 
-// Column blocks of head h.
-static inline const float* k_ptr(const attn_args& a, int h, int64_t* ld) {
-    if (a.kv) { *ld = a.kv->ld; return a.kv->val + a.k_col + (int64_t)h * a.head_dim; }
+// Floats from one sequence's keys (and values) to the next.
+static inline int64_t kv_seq(const attn_args& a) { return a.kv ? a.kv->rows / a.n_seq * a.kv->ld : a.k_seq; }
+
+// Column blocks of head h of sequence s.
+static inline const float* k_ptr(const attn_args& a, int64_t s, int h, int64_t* ld) {
+    if (a.kv) { *ld = a.kv->ld; return a.kv->val + s * kv_seq(a) + a.k_col + (int64_t)h * a.head_dim; }
     *ld = a.ld_const;
-    return a.k_const + (int64_t)h * a.head_dim;
+    return a.k_const + s * a.k_seq + (int64_t)h * a.head_dim;
 }
-static inline const float* v_ptr(const attn_args& a, int h, int64_t* ld) {
-    if (a.kv) { *ld = a.kv->ld; return a.kv->val + a.v_col + (int64_t)h * a.head_dim; }
+static inline const float* v_ptr(const attn_args& a, int64_t s, int h, int64_t* ld) {
+    if (a.kv) { *ld = a.kv->ld; return a.kv->val + s * kv_seq(a) + a.v_col + (int64_t)h * a.head_dim; }
     *ld = a.ld_const;
-    return a.v_const + (int64_t)h * a.head_dim;
+    return a.v_const + s * a.k_seq + (int64_t)h * a.head_dim;
 }
 
 // The forward of both attention nodes: every head's probabilities kept in
-// probs [H][rows][n_keys] for the backward, and the output y if asked for.
+// probs [n_seq][H][rows / n_seq][n_keys] for the backward, and the output y if asked for.
 static void attention_fwd(pool* p, const gvar* q, const attn_args& a, float* probs, gvar* y) {
     attention_args f;
+    const int64_t Tq = q->rows / a.n_seq;
+    f.n_seq = a.n_seq;
     f.heads = a.n_heads;
     f.head_dim = a.head_dim;
-    f.Tq = q->rows;
+    f.Tq = Tq;
     f.Tk = a.n_keys;
     f.q = q->val + a.q_col;
     f.ldq = q->ld;
-    f.k = k_ptr(a, 0, &f.ldk);
+    f.q_seq = Tq * q->ld;
+    f.k = k_ptr(a, 0, 0, &f.ldk);
+    f.k_seq = kv_seq(a);
     if (y) {
-        f.v = v_ptr(a, 0, &f.ldv);
+        f.v = v_ptr(a, 0, 0, &f.ldv);
+        f.v_seq = f.k_seq;
         f.o = y->val;
         f.ldo = y->ld;
+        f.o_seq = Tq * y->ld;
     }
     f.mask = a.key_mask;
+    f.mask_seq = a.key_mask ? a.mask_seq : 0;
     f.scale = a.scale;
     f.scores = probs;
     f.keep = true;
     attention(p, f);
 }
 
+// Sequences must split the rows evenly (a caller's contract; the tape reports
+// a broken one as a failed tape rather than read past a block).
+static bool seqs_ok(const gvar* q, const attn_args& a) { return a.n_seq >= 1 && q->rows % a.n_seq == 0; }
+
 gvar* tape::attention(gvar* q, const attn_args& args, gvar** probs_out) {
     if (oom_ || !q) return nullptr;
+    if (!seqs_ok(q, args)) { oom_ = true; return nullptr; }
     const bool rg = q->requires_grad || (args.kv && args.kv->requires_grad);
     const int64_t N = q->rows, S = args.n_keys, D = (int64_t)args.n_heads * args.head_dim;
     gvar* y = new_var(N, D, rg);
@@ -250,6 +269,7 @@ gvar* tape::attention(gvar* q, const attn_args& args, gvar** probs_out) {
 
 gvar* tape::attn_probs(gvar* q, const attn_args& args) {
     if (oom_ || !q) return nullptr;
+    if (!seqs_ok(q, args)) { oom_ = true; return nullptr; }
     const bool rg = q->requires_grad || (args.kv && args.kv->requires_grad);
     const int64_t N = q->rows, S = args.n_keys;
     gvar* y = new_var((int64_t)args.n_heads * N, S, rg);
@@ -310,21 +330,23 @@ static void softmax_backward_rows(const float* P, float* dP, int64_t rows, int64
     }
 }
 
-// dQ_h += s dS K_h, and if K is on the tape dK_h += s dSᵀ Q_h (dS [N, S]).
-static void attn_backward_scores(pool* p, arena* a, const gvar* q, float* dq, const attn_args& at, int h, float* dS,
-                          float* dkv, bool* oom) {
-    const int64_t N = q->rows, S = at.n_keys, d = at.head_dim;
+// For head h of sequence sq: dQ_h += s dS K_h, and if K is on the tape
+// dK_h += s dSᵀ Q_h (dS [N, S], N the sequence's rows).
+static void attn_backward_scores(pool* p, arena* a, const gvar* q, float* dq, const attn_args& at, int64_t sq, int h,
+                                 float* dS, float* dkv, bool* oom) {
+    const int64_t N = q->rows / at.n_seq, S = at.n_keys, d = at.head_dim;
+    const int64_t q_off = sq * N * q->ld + at.q_col + (int64_t)h * d;
     int64_t ldk;
-    const float* K = k_ptr(at, h, &ldk);
+    const float* K = k_ptr(at, sq, h, &ldk);
     for (int64_t i = 0; i < N * S; i++) dS[i] *= at.scale;
-    if (dq) gemm_nn_f32(p, N, d, S, dS, S, K, ldk, dq + at.q_col + (int64_t)h * d, q->ld, true);
+    if (dq) gemm_nn_f32(p, N, d, S, dS, S, K, ldk, dq + q_off, q->ld, true);
     if (dkv) {
         const size_t m = a->mark();
         float* dSt = a->alloc_n<float>((size_t)(S * N));
         if (!dSt) { *oom = true; return; }
         for (int64_t i = 0; i < N; i++)
             for (int64_t j = 0; j < S; j++) dSt[j * N + i] = dS[i * S + j];
-        gemm_nn_f32(p, S, d, N, dSt, N, q->val + at.q_col + (int64_t)h * d, q->ld, dkv + at.k_col + (int64_t)h * d,
+        gemm_nn_f32(p, S, d, N, dSt, N, q->val + q_off, q->ld, dkv + sq * kv_seq(at) + at.k_col + (int64_t)h * d,
                     at.kv->ld, true);
         a->rewind(m);
     }
@@ -414,7 +436,7 @@ void tape::backward_node(gnode& n) {
         case GOP_ATTENTION:
         case GOP_ATTN_PROBS: {
             const attn_args& at = n.at;
-            const int64_t N = x->rows, S = at.n_keys, d = at.head_dim;
+            const int64_t N = x->rows / at.n_seq, S = at.n_keys, d = at.head_dim;  // N: one sequence's rows
             float* dq = x->requires_grad ? grad_of(x) : nullptr;
             float* dkv = (at.kv && at.kv->requires_grad) ? grad_of(at.kv) : nullptr;
             if (oom_) return;
@@ -422,28 +444,31 @@ void tape::backward_node(gnode& n) {
             float* dP = a_->alloc_n<float>((size_t)(N * S));
             float* Pt = (n.op == GOP_ATTENTION && dkv) ? a_->alloc_n<float>((size_t)(S * N)) : nullptr;
             if (!dP || (n.op == GOP_ATTENTION && dkv && !Pt)) { oom_ = true; return; }
+            for (int64_t sq = 0; sq < at.n_seq; sq++)
             for (int h = 0; h < at.n_heads; h++) {
-                const float* P = n.saved + (int64_t)h * N * S;
+                const int64_t blk = sq * at.n_heads + h;  // (sequence, head) block of the probabilities
+                const float* P = n.saved + blk * N * S;
                 if (n.op == GOP_ATTENTION && !gy) {
                     std::memset(dP, 0, sizeof(float) * (size_t)(N * S));
                 } else if (n.op == GOP_ATTENTION) {
                     int64_t ldv;
-                    const float* V = v_ptr(at, h, &ldv);
-                    const float* dO = gy + (int64_t)h * d;
+                    const float* V = v_ptr(at, sq, h, &ldv);
+                    const float* dO = gy + sq * N * n.out->ld + (int64_t)h * d;
                     gemm_nt_f32(p_, N, S, d, 1.0f, dO, n.out->ld, V, ldv, dP, S);
                     if (dkv) {  // dV_h += P_hᵀ dO_h
                         for (int64_t i = 0; i < N; i++)
                             for (int64_t j = 0; j < S; j++) Pt[j * N + i] = P[i * S + j];
-                        gemm_nn_f32(p_, S, d, N, Pt, N, dO, n.out->ld, dkv + at.v_col + (int64_t)h * d, at.kv->ld, true);
+                        gemm_nn_f32(p_, S, d, N, Pt, N, dO, n.out->ld, dkv + sq * kv_seq(at) + at.v_col + (int64_t)h * d,
+                                    at.kv->ld, true);
                     }
                 } else {
                     for (int64_t i = 0; i < N; i++)
-                        std::memcpy(dP + i * S, gy + ((int64_t)h * N + i) * n.out->ld, sizeof(float) * (size_t)S);
+                        std::memcpy(dP + i * S, gy + (blk * N + i) * n.out->ld, sizeof(float) * (size_t)S);
                 }
                 if (n.probs && n.probs->grad)
-                    for (int64_t i = 0; i < N * S; i++) dP[i] += n.probs->grad[(int64_t)h * N * S + i];
+                    for (int64_t i = 0; i < N * S; i++) dP[i] += n.probs->grad[blk * N * S + i];
                 softmax_backward_rows(P, dP, N, S);
-                attn_backward_scores(p_, a_, x, dq, at, h, dP, dkv, &oom_);
+                attn_backward_scores(p_, a_, x, dq, at, sq, h, dP, dkv, &oom_);
                 if (oom_) return;
             }
             a_->rewind(m);

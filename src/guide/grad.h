@@ -39,7 +39,10 @@ enum gop : uint32_t {
 };
 
 // Attention operands: Q (and optionally K/V) as column blocks of tape values,
-// or K/V as constants (the cross-attention memory).
+// or K/V as constants (the cross-attention memory). n_seq sequences of equal
+// length share a node: the tape value's rows are n_seq blocks of rows / n_seq,
+// each attending only to its own keys (its own rows of kv, or the constant
+// memory k_seq floats on, with its own key mask mask_seq bytes on).
 struct attn_args {
     int32_t n_heads = 0, head_dim = 0;
     float   scale = 1.0f;
@@ -50,7 +53,10 @@ struct attn_args {
     const float* k_const = nullptr;     // else constant K/V [n_keys, ld_const]
     const float* v_const = nullptr;
     int64_t ld_const = 0;
-    int64_t n_keys = 0;
+    int64_t n_keys = 0;                 // keys per sequence
+    int32_t n_seq = 1;
+    int64_t k_seq = 0;                  // constant K/V: floats from one sequence's memory to the next
+    int64_t mask_seq = 0;               // key_mask: bytes from one sequence's mask to the next
 };
 
 class tape {
@@ -65,13 +71,14 @@ public:
     // `packed`: W's pre-packed copy (kernels.h linear_packed, the same bits), or null.
     gvar* linear(gvar* x, const weight& W, const float* bias, const weight* Wt = nullptr, const void* packed = nullptr);
     gvar* add(gvar* a, gvar* b);
-    gvar* add_const(gvar* x, const float* c, int64_t ldc);
+    // Row r adds c row (r mod period) (period 0: rows; ldc 0: one row for all).
+    gvar* add_const(gvar* x, const float* c, int64_t ldc, int64_t period = 0);
     gvar* layer_norm(gvar* x, const float* gamma, const float* beta, float eps);
     gvar* gelu(gvar* x);
-    // probs_out (optional) exposes the probabilities [n_heads * rows, n_keys]
-    // as a tape value: a gradient put on it flows back through this node.
+    // probs_out (optional) exposes the probabilities [n_seq][n_heads][rows / n_seq]
+    // rows of n_keys as a tape value: a gradient put on it flows back through this node.
     gvar* attention(gvar* q, const attn_args& args, gvar** probs_out = nullptr);
-    // Probabilities [n_heads * rows, n_keys] (head-major), as a tape value.
+    // Probabilities in that layout ([n_seq][n_heads][rows / n_seq][n_keys]), as a tape value.
     gvar* attn_probs(gvar* q, const attn_args& args);
 
     // Seeds out->grad with dout (same layout as out, ld = out->cols) and runs

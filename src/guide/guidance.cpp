@@ -11,18 +11,21 @@ namespace multiact {
 
 namespace {
 
-// The conditional pass of sample b through layers 0…last (docs/backbone.md §3.7).
+// The conditional pass of samples b … b+ns-1 through layers 0…last
+// (docs/backbone.md §3.7), their frames stacked as the rows of x (ns blocks
+// of x->rows / ns): the matrix products see every sample's rows at once, the
+// attentions keep each sample to its own frames and text.
 // Layers before `last` run whole, exposing their cross-attention maps in
 // probs[l]; layer `last` stops at its cross-attention softmax (probs[last]).
-multiact_status build_forward(tape& T, const mdm_model& m, const mdm_text& text, int32_t b, const guide_step_consts& c,
-                        gvar* x, int32_t last, gvar** probs, multiact_error* err) {
+multiact_status build_forward(tape& T, const mdm_model& m, const mdm_text& text, int32_t b, int32_t ns,
+                              const guide_step_consts& c, gvar* x, int32_t last, gvar** probs, multiact_error* err) {
     const mdm_hparams& hp = m.hp;
-    const int64_t D = hp.latent_dim, N = text.N, hd = D / hp.n_heads;
+    const int64_t D = hp.latent_dim, N = text.N, hd = D / hp.n_heads, frames = x->rows / ns;
     const float scale = 1.0f / std::sqrt((float)hd);
     const uint8_t* kmask = text.key_mask ? text.key_mask + (int64_t)b * N : nullptr;
     const guide_tweights* tw = c.tw && c.tw->n_layers > last ? c.tw : nullptr;
 
-    gvar* h = T.add_const(T.linear(x, m.input, m.input_b, tw ? &tw->input : nullptr), m.pe, D);
+    gvar* h = T.add_const(T.linear(x, m.input, m.input_b, tw ? &tw->input : nullptr), m.pe, D, frames);
     for (int32_t l = 0; l <= last; l++) {
         const mdm_layer& L = m.layers[l];
         attn_args sa;
@@ -33,7 +36,8 @@ multiact_status build_forward(tape& T, const mdm_model& m, const mdm_text& text,
         sa.q_col = 0;
         sa.k_col = D;
         sa.v_col = 2 * D;
-        sa.n_keys = x->rows;
+        sa.n_keys = frames;
+        sa.n_seq = ns;
         gvar* a = T.linear(T.attention(sa.kv, sa), L.sa_out, L.sa_out_b, tw ? &tw->sa_out[l] : nullptr, L.pk_sa_out);
         h = T.layer_norm(T.add(h, a), L.n1_w, L.n1_b, hp.ln_eps);
 
@@ -48,6 +52,9 @@ multiact_status build_forward(tape& T, const mdm_model& m, const mdm_text& text,
         ca.ld_const = 2 * D;
         ca.n_keys = N;
         ca.key_mask = kmask;
+        ca.n_seq = ns;
+        ca.k_seq = N * 2 * D;
+        ca.mask_seq = N;
         gvar* q = T.linear(h, L.ca_q, L.ca_q_b, tw ? &tw->ca_q[l] : nullptr, L.pk_ca_q);
         if (l == last) {
             probs[l] = T.attn_probs(q, ca);
@@ -68,6 +75,7 @@ multiact_status build_forward(tape& T, const mdm_model& m, const mdm_text& text,
 multiact_status check_common(const mdm_model& m, const mdm_text& text, int32_t b, int32_t T, int32_t n_tokens,
                        const int32_t* tokens, multiact_error* err) {
     if (b < 0 || b >= text.B) return fail(err, MULTIACT_ERR_INVALID_ARG, "guidance sample %d outside the batch of %d", (int)b, (int)text.B);
+    if (!tokens) return fail(err, MULTIACT_ERR_INVALID_ARG, "guidance: no token list");
     if (T < 1 || T > m.hp.pe_rows) return fail(err, MULTIACT_ERR_INVALID_ARG, "guidance frames %d out of range", (int)T);
     if (n_tokens < 1 || n_tokens > GUIDE_MAX_TOKENS)
         return fail(err, MULTIACT_ERR_INVALID_ARG, "guided token count %d outside 1..%d", (int)n_tokens, GUIDE_MAX_TOKENS);
@@ -109,29 +117,31 @@ size_t guide_consts_bytes(const mdm_hparams& hp) {
     return (size_t)s.bytes;
 }
 
-size_t guide_arena_bytes(const mdm_hparams& hp, int32_t max_frames, int32_t max_tokens, int32_t last_layer) {
+size_t guide_arena_bytes(const mdm_hparams& hp, int32_t max_frames, int32_t max_tokens, int32_t last_layer, int32_t max_seqs) {
+    // Everything but the node records scales with the samples on the tape.
+    const uint64_t B = (uint64_t)(max_seqs > 1 ? max_seqs : 1);
     const uint64_t T = (uint64_t)max_frames, D = (uint64_t)hp.latent_dim, F = (uint64_t)hp.n_features;
     const uint64_t H = (uint64_t)hp.n_heads, N = (uint64_t)max_tokens, FF = (uint64_t)hp.ff_size;
     const uint64_t layers = (uint64_t)last_layer + 1;
     // Values per layer: qkv 3D, attention D + H·T probs, out_proj D, add D, LN D,
     // ca_q D, cross-attention D + H·N probs, shift D, out_proj D, add D, LN D,
     // lin1 FF, gelu FF, lin2 D, add D, LN D.
-    const uint64_t per_layer = T * (16 * D + 2 * FF + H * T + H * N);
-    const uint64_t values = T * (F + 2 * D) + layers * per_layer;
+    const uint64_t per_layer = B * T * (16 * D + 2 * FF + H * T + H * N);
+    const uint64_t values = B * T * (F + 2 * D) + layers * per_layer;
     arena_size s;
     s.add(tape_bytes(64 * layers + 64, (size_t)values));
-    s.add_n<float>(T * F);                          // the gradient copy
-    s.add_n<float>(H * T * N * (layers + 1));       // loss gradients and averaged maps
-    s.add_n<float>(T * ((D > FF ? D : FF) + 3 * D)); // attention scratch (dP, transposes)
-    s.add_n<float>(H * T * (T > N ? T : N) * 2);
+    s.add_n<float>(B * T * F);                          // the gradient copy
+    s.add_n<float>(B * H * T * N * (layers + 1));       // loss gradients and averaged maps
+    s.add_n<float>(B * T * ((D > FF ? D : FF) + 3 * D)); // attention scratch (dP, transposes)
+    s.add_n<float>(B * H * T * (T > N ? T : N) * 2);
     const uint64_t wide = FF > 3 * D ? FF : 3 * D;  // widest input of a backward product
     s.add_n<float>(LINBW_TILE * (FF > D ? FF : D));  // dequantized weight tile (no transposed copy)
-    s.add_n<float>(T * (FF > D ? FF : D));           // the transposed product before it is added
+    s.add_n<float>(B * T * (FF > D ? FF : D));           // the transposed product before it is added
     weight w;
     w.typ = TYPE_Q8_0;
     w.rows = 1;
     w.cols = (int64_t)align_up(wide, QK8_0);
-    s.add(linear_scratch_bytes(w, (int64_t)T) + 64);
+    s.add(linear_scratch_bytes(w, (int64_t)(B * T)) + 64);
     return (size_t)s.bytes;
 }
 
@@ -160,72 +170,128 @@ multiact_status guide_prepare_step(const mdm_model& m, pool* p, arena* scratch, 
     return MULTIACT_OK;
 }
 
-multiact_status guide_multiact_grad(const mdm_model& m, pool* p, arena* work, const mdm_text& text, int32_t b,
-                              const guide_step_consts& c, const float* x, int32_t T, const guide_params& gp,
-                              float* loss, float* grad, multiact_error* err) {
-    multiact_status st = check_common(m, text, b, T, gp.n_tokens, gp.tokens, err);
-    if (st != MULTIACT_OK) return st;
-    if (gp.layer < 0 || gp.layer >= m.hp.n_layers)
-        return fail(err, MULTIACT_ERR_INVALID_ARG, "guidance layer %d outside 0..%d", (int)gp.layer, (int)m.hp.n_layers - 1);
+namespace {
+
+// Checks shared by the batched entry points: sample range, layer, every
+// sample's tokens, and one layer for the whole tape.
+multiact_status check_batch(const mdm_model& m, const mdm_text& text, int32_t b0, int32_t n, int32_t T, const guide_params* gp,
+                            multiact_error* err) {
+    if (n < 1 || !gp) return fail(err, MULTIACT_ERR_INVALID_ARG, "guidance: %d samples", (int)n);
+    if (b0 < 0 || b0 + n > text.B)
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "guidance samples %d..%d outside the batch of %d", (int)b0, (int)(b0 + n - 1),
+                    (int)text.B);
+    for (int32_t i = 0; i < n; i++) {
+        multiact_status st = check_common(m, text, b0 + i, T, gp[i].n_tokens, gp[i].tokens, err);
+        if (st != MULTIACT_OK) return st;
+        if (gp[i].layer != gp[0].layer)
+            return fail(err, MULTIACT_ERR_INVALID_ARG, "guidance on one tape needs one layer (sample %d: %d, sample %d: %d)",
+                        (int)b0, (int)gp[0].layer, (int)(b0 + i), (int)gp[i].layer);
+    }
+    if (gp[0].layer < 0 || gp[0].layer >= m.hp.n_layers)
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "guidance layer %d outside 0..%d", (int)gp[0].layer, (int)m.hp.n_layers - 1);
+    return MULTIACT_OK;
+}
+
+// Losses and ∇_x of samples b0 … b0+n-1 (checked), on one tape.
+multiact_status batch_grad(const mdm_model& m, pool* p, arena* work, const mdm_text& text, int32_t b0, int32_t n,
+                           const guide_step_consts& c, const float* x, int32_t T, const guide_params* gp, float* loss,
+                           float* grad, multiact_error* err) {
+    const int32_t F = m.hp.n_features, H = m.hp.n_heads, S = text.N, layer = gp[0].layer;
     const size_t mark = work->mark();
     tape Tp;
     Tp.reset(work, p);
-    gvar* xv = Tp.input(const_cast<float*>(x), T, m.hp.n_features, m.hp.n_features, true);
+    gvar* xv = Tp.input(const_cast<float*>(x), (int64_t)n * T, F, F, true);
     gvar* probs[MDM_MAX_LAYERS] = {};
-    st = xv ? build_forward(Tp, m, text, b, c, xv, gp.layer, probs, err)
-            : fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "guidance arena too small");
+    multiact_status st = xv ? build_forward(Tp, m, text, b0, n, c, xv, layer, probs, err)
+                            : fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "guidance arena too small");
     if (st == MULTIACT_OK) {
-        const int32_t H = m.hp.n_heads, S = text.N;
-        float* g = work->alloc_n<float>((size_t)H * T * S);
+        const int64_t blk = (int64_t)H * T * S;  // one sample's maps, [H][T][S]
+        float* g = work->alloc_n<float>((size_t)(n * blk));
         if (!g) {
             st = fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "guidance arena too small for the loss gradient");
         } else {
-            const float L = multiact_loss(probs[gp.layer]->val, H, T, S, gp, g);
-            if (loss) *loss = L;
-            Tp.backward(probs[gp.layer], g);
+            // The samples' losses are independent: the sum's gradient is each one's own.
+            for (int32_t i = 0; i < n; i++) {
+                const float L = multiact_loss(probs[layer]->val + i * blk, H, T, S, gp[i], g + i * blk);
+                if (loss) loss[i] = L;
+            }
+            Tp.backward(probs[layer], g);
             if (!Tp.ok() || !xv->grad)
                 st = fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "guidance arena too small for the backward pass");
             else
-                std::memcpy(grad, xv->grad, sizeof(float) * (size_t)T * m.hp.n_features);
+                std::memcpy(grad, xv->grad, sizeof(float) * (size_t)n * T * F);
         }
     }
     work->rewind(mark);
     return st;
 }
 
+}  // namespace
+
+multiact_status guide_multiact_grad(const mdm_model& m, pool* p, arena* work, const mdm_text& text, int32_t b,
+                              const guide_step_consts& c, const float* x, int32_t T, const guide_params& gp,
+                              float* loss, float* grad, multiact_error* err) {
+    return guide_multiact_grad_batch(m, p, work, text, b, 1, c, x, T, &gp, loss, grad, err);
+}
+
+multiact_status guide_multiact_grad_batch(const mdm_model& m, pool* p, arena* work, const mdm_text& text, int32_t b0, int32_t n,
+                                          const guide_step_consts& c, const float* x, int32_t T, const guide_params* gp,
+                                          float* loss, float* grad, multiact_error* err) {
+    multiact_status st = check_batch(m, text, b0, n, T, gp, err);
+    if (st != MULTIACT_OK) return st;
+    return batch_grad(m, p, work, text, b0, n, c, x, T, gp, loss, grad, err);
+}
+
 multiact_status guide_multiact(const mdm_model& m, pool* p, arena* work, const mdm_text& text, int32_t b,
                          const guide_step_consts& c, float* x, int32_t T, const guide_params& gp, float* losses,
                          multiact_error* err) {
-    if (gp.iters < 0 || !(gp.eta >= 0.0f) || !std::isfinite(gp.eta))
-        return fail(err, MULTIACT_ERR_INVALID_ARG, "guidance iterations %d / step size %g invalid", (int)gp.iters, (double)gp.eta);
-    if (gp.step_rule != GUIDE_STEP_RAW && gp.step_rule != GUIDE_STEP_NORMALIZED)
-        return fail(err, MULTIACT_ERR_INVALID_ARG, "guidance step_rule %d unknown (0 = raw, 1 = normalized)", (int)gp.step_rule);
-    const int64_t n = (int64_t)T * m.hp.n_features;
+    return guide_multiact_batch(m, p, work, text, b, 1, c, x, T, &gp, losses, err);
+}
+
+multiact_status guide_multiact_batch(const mdm_model& m, pool* p, arena* work, const mdm_text& text, int32_t b0, int32_t n,
+                                     const guide_step_consts& c, float* x, int32_t T, const guide_params* gp, float* losses,
+                                     multiact_error* err) {
+    multiact_status st = check_batch(m, text, b0, n, T, gp, err);
+    if (st != MULTIACT_OK) return st;
+    for (int32_t i = 0; i < n; i++) {
+        if (gp[i].iters < 0 || !(gp[i].eta >= 0.0f) || !std::isfinite(gp[i].eta))
+            return fail(err, MULTIACT_ERR_INVALID_ARG, "guidance iterations %d / step size %g invalid", (int)gp[i].iters,
+                        (double)gp[i].eta);
+        if (gp[i].step_rule != GUIDE_STEP_RAW && gp[i].step_rule != GUIDE_STEP_NORMALIZED)
+            return fail(err, MULTIACT_ERR_INVALID_ARG, "guidance step_rule %d unknown (0 = raw, 1 = normalized)", (int)gp[i].step_rule);
+        if (gp[i].iters != gp[0].iters)
+            return fail(err, MULTIACT_ERR_INVALID_ARG, "guidance on one tape needs one iteration count (%d and %d)",
+                        (int)gp[0].iters, (int)gp[i].iters);
+    }
+    const int64_t per = (int64_t)T * m.hp.n_features;  // one sample's x
     const size_t mark = work->mark();
-    float* grad = work->alloc_n<float>((size_t)n);
-    if (!grad) return fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "guidance arena too small for the gradient");
-    multiact_status st = MULTIACT_OK;
-    for (int32_t it = 0; it < gp.iters && st == MULTIACT_OK; it++) {
-        float L = 0.0f;
-        st = guide_multiact_grad(m, p, work, text, b, c, x, T, gp, &L, grad, err);
+    float* grad = work->alloc_n<float>((size_t)(n * per));
+    float* L = work->alloc_n<float>((size_t)n);
+    if (!grad || !L) return fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "guidance arena too small for the gradient");
+    for (int32_t it = 0; it < gp[0].iters && st == MULTIACT_OK; it++) {
+        st = batch_grad(m, p, work, text, b0, n, c, x, T, gp, L, grad, err);
         if (st != MULTIACT_OK) break;
-        if (losses) losses[it] = L;
-        if (gp.step_rule == GUIDE_STEP_RAW) {
-            for (int64_t i = 0; i < n; i++) x[i] -= gp.eta * grad[i];
-            continue;
+        for (int32_t i = 0; i < n; i++) {
+            if (losses) losses[(int64_t)i * gp[0].iters + it] = L[i];
+            float* xi = x + i * per;
+            const float* gi = grad + i * per;
+            if (gp[i].step_rule == GUIDE_STEP_RAW) {
+                for (int64_t k = 0; k < per; k++) xi[k] -= gp[i].eta * gi[k];
+                continue;
+            }
+            // Normalised: both norms at the current iterate, summed in index order in
+            // double on this thread (the same bits for any thread count). A zero or
+            // non-finite ‖∇L‖ (or ‖x‖) gives no direction: this iteration makes no update.
+            double xx = 0.0, gg = 0.0;
+            for (int64_t k = 0; k < per; k++) {
+                xx += (double)xi[k] * (double)xi[k];
+                gg += (double)gi[k] * (double)gi[k];
+            }
+            const double scale = (double)gp[i].eta * std::sqrt(xx) / std::sqrt(gg);
+            if (!(gg > 0.0) || !std::isfinite(gg) || !std::isfinite(scale)) continue;
+            const float sc = (float)scale;
+            for (int64_t k = 0; k < per; k++) xi[k] -= sc * gi[k];
         }
-        // Normalised: both norms at the current iterate, summed in index order in
-        // double on this thread (the same bits for any thread count). A zero or
-        // non-finite ‖∇L‖ (or ‖x‖) gives no direction: this iteration makes no update.
-        double xx = 0.0, gg = 0.0;
-        for (int64_t i = 0; i < n; i++) {
-            xx += (double)x[i] * (double)x[i];
-            gg += (double)grad[i] * (double)grad[i];
-        }
-        const double scale = (double)gp.eta * std::sqrt(xx) / std::sqrt(gg);
-        if (!(gg > 0.0) || !std::isfinite(gg) || !std::isfinite(scale)) continue;
-        const float s = (float)scale;
-        for (int64_t i = 0; i < n; i++) x[i] -= s * grad[i];
     }
     work->rewind(mark);
     return st;
@@ -315,7 +381,7 @@ multiact_status guide_aande(const mdm_model& m, pool* p, arena* work, const mdm_
         Tp.reset(work, p);
         gvar* xv = Tp.input(x, T, m.hp.n_features, m.hp.n_features, true);
         gvar* probs[MDM_MAX_LAYERS] = {};
-        multiact_status s2 = xv ? build_forward(Tp, m, text, b, c, xv, L - 1, probs, err)
+        multiact_status s2 = xv ? build_forward(Tp, m, text, b, 1, c, xv, L - 1, probs, err)
                           : fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "guidance arena too small");
         if (s2 == MULTIACT_OK) {
             std::memset(avg, 0, sizeof(float) * (size_t)TS);

@@ -22,6 +22,10 @@
 namespace multiact {
 
 constexpr int GUIDE_MAX_TOKENS = 8;
+// Samples one guidance tape carries at most (guide_multiact_batch): four, the
+// test-time scaling candidates of the paper; a session reserves a tape for
+// min(max_batch, GUIDE_MAX_SEQS) samples, larger batches run in chunks.
+constexpr int GUIDE_MAX_SEQS = 4;
 
 // The update of one guidance iteration (values of multiact_step_rule).
 constexpr int32_t GUIDE_STEP_RAW = 0;         // x ← x − η ∇L (the paper)
@@ -50,7 +54,9 @@ struct aande_params {
 
 // Arena bytes one guidance iteration needs for frames T, tokens N and layers
 // 0…last (the tape's values and gradients, the loss buffers, kernel scratch).
-size_t guide_arena_bytes(const mdm_hparams& hp, int32_t max_frames, int32_t max_tokens, int32_t last_layer);
+// max_seqs: samples one tape carries (guide_multiact_batch).
+size_t guide_arena_bytes(const mdm_hparams& hp, int32_t max_frames, int32_t max_tokens, int32_t last_layer,
+                         int32_t max_seqs = 1);
 
 // Per-step constants of the conditional pass at timestep t: the timestep
 // embedding te and, per layer, W_v te (the memory's value shift; mdm.h).
@@ -72,10 +78,24 @@ multiact_status guide_multiact(const mdm_model& m, pool* p, arena* work, const m
                          const guide_step_consts& c, float* x, int32_t T, const guide_params& gp, float* losses,
                          multiact_error* err);
 
+// The same for samples b0 … b0+n-1 on one tape: their frames are stacked as
+// the rows of every matrix product (weights read once per iteration, n times
+// the rows), each attends to its own frames and text. gp[i] belongs to sample
+// b0+i: one layer and iteration count for all, tokens, η and rule its own.
+// x [n][T][F] in place; losses (optional) [n][iters]. Each sample's result is
+// the one guide_multiact gives it alone (test_guidance.cpp).
+multiact_status guide_multiact_batch(const mdm_model& m, pool* p, arena* work, const mdm_text& text, int32_t b0, int32_t n,
+                                     const guide_step_consts& c, float* x, int32_t T, const guide_params* gp, float* losses,
+                                     multiact_error* err);
+
 // The MultiAct loss and ∇_x of it at x, without updating (for parity tests).
 multiact_status guide_multiact_grad(const mdm_model& m, pool* p, arena* work, const mdm_text& text, int32_t b,
                               const guide_step_consts& c, const float* x, int32_t T, const guide_params& gp,
                               float* loss, float* grad, multiact_error* err);
+// Losses [n] and gradients [n][T][F] of samples b0 … b0+n-1 on one tape.
+multiact_status guide_multiact_grad_batch(const mdm_model& m, pool* p, arena* work, const mdm_text& text, int32_t b0, int32_t n,
+                                          const guide_step_consts& c, const float* x, int32_t T, const guide_params* gp,
+                                          float* loss, float* grad, multiact_error* err);
 
 // One A&E* update at loop step k: iterates (refinement steps 0/10/20 until the
 // worst token reaches 0.05/0.5/0.8, at most max_refine times; else once).
