@@ -36,7 +36,7 @@ struct guided_model {
         REQUIRE(multiact::arena_init(&keep, multiact::mdm_text_bytes(m.hp, B, N) + multiact::guide_consts_bytes(m.hp), &err) == MULTIACT_OK);
         REQUIRE(multiact::arena_init(&scratch, multiact::mdm_scratch_bytes(m.hp, B, T, N, 1) + multiact::mdm_text_scratch_bytes(m.hp, B, N),
                                &err) == MULTIACT_OK);
-        REQUIRE(multiact::arena_init(&work, multiact::guide_arena_bytes(m.hp, T, N, m.hp.n_layers - 1), &err) == MULTIACT_OK);
+        REQUIRE(multiact::arena_init(&work, multiact::guide_arena_bytes(m.hp, T, N, m.hp.n_layers - 1, 1, 2), &err) == MULTIACT_OK);
         H = must_load_npy(fixture("guidance/g_H_" + std::to_string(m.hp.text_dim) + ".npy")).f32();
         auto p = must_load_npy(fixture("guidance/g_pad.npy"));
         pad.assign(p.bytes.begin(), p.bytes.end());
@@ -236,7 +236,7 @@ void check_batched(const std::string& name, bool tweights) {
     multiact_error err{};
     const int32_t T = 96, F = 263, N = 9;
     multiact::arena work2;
-    REQUIRE(multiact::arena_init(&work2, multiact::guide_arena_bytes(G.m.hp, T, N, 5, 2), &err) == MULTIACT_OK);
+    REQUIRE(multiact::arena_init(&work2, multiact::guide_arena_bytes(G.m.hp, T, N, 5, 2, 2), &err) == MULTIACT_OK);
     std::vector<float> x = must_load_npy(fixture("guidance/g_x.npy")).f32();
     REQUIRE(x.size() == (size_t)2 * T * F);
     REQUIRE(multiact::guide_prepare_step(G.m, nullptr, &G.scratch, 49, &G.c, &err) == MULTIACT_OK);

@@ -331,24 +331,20 @@ static void softmax_backward_rows(const float* P, float* dP, int64_t rows, int64
 }
 
 // For head h of sequence sq: dQ_h += s dS K_h, and if K is on the tape
-// dK_h += s dSᵀ Q_h (dS [N, S], N the sequence's rows).
-static void attn_backward_scores(pool* p, arena* a, const gvar* q, float* dq, const attn_args& at, int64_t sq, int h,
-                                 float* dS, float* dkv, bool* oom) {
+// dK_h += s dSᵀ Q_h (dS [N, S], N the sequence's rows; dSt [S, N] scratch).
+static void attn_backward_scores(const gvar* q, float* dq, const attn_args& at, int64_t sq, int h, float* dS, float* dkv,
+                                 float* dSt) {
     const int64_t N = q->rows / at.n_seq, S = at.n_keys, d = at.head_dim;
     const int64_t q_off = sq * N * q->ld + at.q_col + (int64_t)h * d;
     int64_t ldk;
     const float* K = k_ptr(at, sq, h, &ldk);
     for (int64_t i = 0; i < N * S; i++) dS[i] *= at.scale;
-    if (dq) gemm_nn_f32(p, N, d, S, dS, S, K, ldk, dq + q_off, q->ld, true);
+    if (dq) gemm_nn_f32(nullptr, N, d, S, dS, S, K, ldk, dq + q_off, q->ld, true);
     if (dkv) {
-        const size_t m = a->mark();
-        float* dSt = a->alloc_n<float>((size_t)(S * N));
-        if (!dSt) { *oom = true; return; }
         for (int64_t i = 0; i < N; i++)
             for (int64_t j = 0; j < S; j++) dSt[j * N + i] = dS[i * S + j];
-        gemm_nn_f32(p, S, d, N, dSt, N, q->val + q_off, q->ld, dkv + sq * kv_seq(at) + at.k_col + (int64_t)h * d,
+        gemm_nn_f32(nullptr, S, d, N, dSt, N, q->val + q_off, q->ld, dkv + sq * kv_seq(at) + at.k_col + (int64_t)h * d,
                     at.kv->ld, true);
-        a->rewind(m);
     }
 }
 
@@ -440,37 +436,53 @@ void tape::backward_node(gnode& n) {
             float* dq = x->requires_grad ? grad_of(x) : nullptr;
             float* dkv = (at.kv && at.kv->requires_grad) ? grad_of(at.kv) : nullptr;
             if (oom_) return;
+            // One job per (sequence, head), run whole on one thread: each writes
+            // only its own rows and columns of dq and dkv, so the bits are the
+            // same for any thread count. Per worker: dP [N, S] and the
+            // transposes Pt, dSt [S, N].
+            const bool want_pt = n.op == GOP_ATTENTION && dkv;
+            const int64_t jobs = (int64_t)at.n_seq * at.n_heads;
+            const int nth = pool_threads(p_);
+            const int nw = (int64_t)nth < jobs ? nth : (int)jobs;
+            const int64_t per = N * S + (want_pt ? S * N : 0) + (dkv ? S * N : 0);
             const size_t m = a_->mark();
-            float* dP = a_->alloc_n<float>((size_t)(N * S));
-            float* Pt = (n.op == GOP_ATTENTION && dkv) ? a_->alloc_n<float>((size_t)(S * N)) : nullptr;
-            if (!dP || (n.op == GOP_ATTENTION && dkv && !Pt)) { oom_ = true; return; }
-            for (int64_t sq = 0; sq < at.n_seq; sq++)
-            for (int h = 0; h < at.n_heads; h++) {
-                const int64_t blk = sq * at.n_heads + h;  // (sequence, head) block of the probabilities
-                const float* P = n.saved + blk * N * S;
-                if (n.op == GOP_ATTENTION && !gy) {
-                    std::memset(dP, 0, sizeof(float) * (size_t)(N * S));
-                } else if (n.op == GOP_ATTENTION) {
-                    int64_t ldv;
-                    const float* V = v_ptr(at, sq, h, &ldv);
-                    const float* dO = gy + sq * N * n.out->ld + (int64_t)h * d;
-                    gemm_nt_f32(p_, N, S, d, 1.0f, dO, n.out->ld, V, ldv, dP, S);
-                    if (dkv) {  // dV_h += P_hᵀ dO_h
+            float* slots = a_->alloc_n<float>((size_t)(nw * per));
+            if (!slots) { oom_ = true; return; }
+            auto job = [&](int ith, int) {
+                if (ith >= nw) return;
+                float* dP = slots + ith * per;
+                float* Pt = want_pt ? dP + N * S : nullptr;
+                float* dSt = dkv ? dP + N * S + (want_pt ? S * N : 0) : nullptr;
+                int64_t jb, je;
+                split_range(jobs, ith, nw, &jb, &je);
+                for (int64_t blk = jb; blk < je; blk++) {  // (sequence, head) block of the probabilities
+                    const int64_t sq = blk / at.n_heads;
+                    const int h = (int)(blk % at.n_heads);
+                    const float* P = n.saved + blk * N * S;
+                    if (n.op == GOP_ATTENTION && !gy) {
+                        std::memset(dP, 0, sizeof(float) * (size_t)(N * S));
+                    } else if (n.op == GOP_ATTENTION) {
+                        int64_t ldv;
+                        const float* V = v_ptr(at, sq, h, &ldv);
+                        const float* dO = gy + sq * N * n.out->ld + (int64_t)h * d;
+                        gemm_nt_f32(nullptr, N, S, d, 1.0f, dO, n.out->ld, V, ldv, dP, S);
+                        if (dkv) {  // dV_h += P_hᵀ dO_h
+                            for (int64_t i = 0; i < N; i++)
+                                for (int64_t j = 0; j < S; j++) Pt[j * N + i] = P[i * S + j];
+                            gemm_nn_f32(nullptr, S, d, N, Pt, N, dO, n.out->ld,
+                                        dkv + sq * kv_seq(at) + at.v_col + (int64_t)h * d, at.kv->ld, true);
+                        }
+                    } else {
                         for (int64_t i = 0; i < N; i++)
-                            for (int64_t j = 0; j < S; j++) Pt[j * N + i] = P[i * S + j];
-                        gemm_nn_f32(p_, S, d, N, Pt, N, dO, n.out->ld, dkv + sq * kv_seq(at) + at.v_col + (int64_t)h * d,
-                                    at.kv->ld, true);
+                            std::memcpy(dP + i * S, gy + (blk * N + i) * n.out->ld, sizeof(float) * (size_t)S);
                     }
-                } else {
-                    for (int64_t i = 0; i < N; i++)
-                        std::memcpy(dP + i * S, gy + (blk * N + i) * n.out->ld, sizeof(float) * (size_t)S);
+                    if (n.probs && n.probs->grad)
+                        for (int64_t i = 0; i < N * S; i++) dP[i] += n.probs->grad[blk * N * S + i];
+                    softmax_backward_rows(P, dP, N, S);
+                    attn_backward_scores(x, dq, at, sq, h, dP, dkv, dSt);
                 }
-                if (n.probs && n.probs->grad)
-                    for (int64_t i = 0; i < N * S; i++) dP[i] += n.probs->grad[blk * N * S + i];
-                softmax_backward_rows(P, dP, N, S);
-                attn_backward_scores(p_, a_, x, dq, at, sq, h, dP, dkv, &oom_);
-                if (oom_) return;
-            }
+            };
+            pool_for(p_, job);
             a_->rewind(m);
             break;
         }

@@ -54,9 +54,10 @@ struct aande_params {
 
 // Arena bytes one guidance iteration needs for frames T, tokens N and layers
 // 0…last (the tape's values and gradients, the loss buffers, kernel scratch).
-// max_seqs: samples one tape carries (guide_multiact_batch).
+// max_seqs: samples one tape carries (guide_multiact_batch); n_threads: the
+// pool's threads (each takes attention backward jobs with its own buffers).
 size_t guide_arena_bytes(const mdm_hparams& hp, int32_t max_frames, int32_t max_tokens, int32_t last_layer,
-                         int32_t max_seqs = 1);
+                         int32_t max_seqs = 1, int32_t n_threads = 1);
 
 // Per-step constants of the conditional pass at timestep t: the timestep
 // embedding te and, per layer, W_v te (the memory's value shift; mdm.h).

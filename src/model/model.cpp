@@ -277,7 +277,7 @@ size_t session_guide_bytes(const multiact_model& m, const multiact_session_param
     g.add_n<float>(T * NT);                                                // one sample's map, unpadded
     g.add_n<float>(B * T * MULTIACT_N_FEATURES);                                 // capture pass x0
     const int32_t seqs = p.max_batch < GUIDE_MAX_SEQS ? p.max_batch : GUIDE_MAX_SEQS;  // samples per tape
-    g.add(guide_arena_bytes(m.mdm.hp, p.max_frames, p.max_tokens, p.max_guided_layer, seqs));
+    g.add(guide_arena_bytes(m.mdm.hp, p.max_frames, p.max_tokens, p.max_guided_layer, seqs, p.n_threads));
     return g.overflow ? SIZE_MAX : (size_t)g.bytes + 64;
 }
 
