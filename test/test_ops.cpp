@@ -303,6 +303,24 @@ TEST_CASE("ops: every SIMD twin equals the scalar oracle bit for bit on odd size
             worst_si = std::fmax(worst_si, max_rel1(sb.data(), sa.data(), n));
             CHECK(same_bits(ga.data(), gb.data(), (size_t)n));
             CHECK(same_bits(sa.data(), sb.data(), (size_t)n));
+            // gelu backward dx += dy gelu'(x): the element past n stays untouched
+            {
+                auto dy = randv(g, n + 1, -2, 2), d0 = randv(g, n + 1, -1, 1);
+                std::vector<float> da = d0, db = d0;
+                sc->gelu_backward(v.data(), dy.data(), da.data(), n);
+                isa->gelu_backward(v.data(), dy.data(), db.data(), n);
+                CHECK(db[n] == d0[n]);
+                CHECK(same_bits(da.data(), db.data(), (size_t)n));
+                // against the derivative in double: Phi(x) + x phi(x)
+                double worst = 0;
+                for (int64_t k = 0; k < n; k++) {
+                    const double xv = v[k];
+                    const double gd = 0.5 * std::erfc(-xv / std::sqrt(2.0)) + xv * std::exp(-0.5 * xv * xv) / std::sqrt(2.0 * M_PI);
+                    const double ref = (double)d0[k] + (double)dy[k] * gd;
+                    worst = std::fmax(worst, std::fabs((double)db[k] - ref) / (1.0 + std::fabs(ref)));
+                }
+                CHECK(worst <= 1e-6);
+            }
             // dot_f32 (16 lanes) on the same lengths
             const float da = sc->dot_f32(n, v.data(), xs.data()), db = isa->dot_f32(n, v.data(), xs.data());
             CHECK(std::memcmp(&da, &db, 4) == 0);

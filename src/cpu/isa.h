@@ -44,7 +44,8 @@
 //   layer norm: mean = sum16(x) / n; var = sum16 of fma(d, d, .), d = x - mean,
 //            / n; y = fma((x - mean) * (1 / sqrt(var + eps)), gamma or 1, beta or 0)
 //   dot_f32: sum16 of fma(x, y, .)
-//   gelu, silu: mathf::gelu, mathf::silu (core/mathf.h), per element
+//   gelu, silu: mathf::gelu, mathf::silu (core/mathf.h), per element;
+//   gelu_backward: dx + dy * mathf::gelu_grad(x), a rounded product, then a rounded sum
 //   conv_tile: each output lane a = fma(w, x, a) in the order k, then i
 //   quantize_row_q8_0: d = max|x| / 127, q = round half away from zero of x * (1 / d)
 #pragma once
@@ -102,6 +103,8 @@ struct backend {
     void (*layer_norm_row)(const float* x, int64_t n, const float* gamma, const float* beta, float eps, float* y);
     void (*gelu)(float* x, int64_t n);
     void (*silu)(float* x, int64_t n);
+    // dx += dy * gelu'(x) per element, gelu' = mathf::gelu_grad (the tape's backward)
+    void (*gelu_backward)(const float* x, const float* dy, float* dx, int64_t n);
     // acc[t][j] = sum_{k < nk} sum_{i < cc} Wp[(k * cc + i) * CONV_OB + j] * xr[t * nk + k][i]
     // for t < nt (1..CONV_TB), j < CONV_OB; each lane sums in the order k, then i.
     void (*conv_tile)(const float* Wp, int64_t nk, int64_t cc, const float* const* xr, int nt, float* acc);

@@ -110,6 +110,7 @@ const backend be_neon = {
     vec::layer_norm_row<V>,
     vec::gelu_row<V>,
     vec::silu_row<V>,
+    vec::gelu_backward_row<V>,
     vec::conv_tile<V>,
     nullptr,
     nullptr,

@@ -169,6 +169,10 @@ void silu_row_scalar(float* x, int64_t n) {
     for (int64_t i = 0; i < n; i++) x[i] = mathf::silu_f(x[i]);
 }
 
+void gelu_backward_row_scalar(const float* x, const float* dy, float* dx, int64_t n) {
+    for (int64_t i = 0; i < n; i++) dx[i] += dy[i] * mathf::gelu_grad_f(x[i]);
+}
+
 void conv_tile_scalar(const float* Wp, int64_t nk, int64_t cc, const float* const* xr, int nt, float* acc) {
     for (int t = 0; t < nt; t++) {
         float a[CONV_OB] = {};
@@ -234,7 +238,7 @@ void linear_bf16_scalar(const uint32_t* wp, int64_t pairs, const float* bias, co
 const backend be_scalar = {
     "scalar",           linear_fp_scalar,      q8_x_bytes_scalar, q8_prepare_scalar, linear_q8_scalar,
     gemm_nt_rect_scalar, gemm_nn_rect_scalar,  dot_f32_scalar,    dot_q8_0_scalar,   quantize_row_q8_0_ref,
-    softmax_row_scalar, layer_norm_row_scalar, gelu_row_scalar,   silu_row_scalar,   conv_tile_scalar,
+    softmax_row_scalar, layer_norm_row_scalar, gelu_row_scalar,   silu_row_scalar,   gelu_backward_row_scalar, conv_tile_scalar,
     nullptr, nullptr, nullptr, bf16_prepare_scalar, linear_bf16_scalar,
 };
 

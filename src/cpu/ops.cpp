@@ -51,6 +51,12 @@ void softmax_rows(pool* p, float* x, int64_t rows, int64_t n, float scale, const
 void gelu(float* x, int64_t n) {
     if (n > 0) isa::active().gelu(x, n);
 }
+void gelu_backward(const float* x, const float* dy, float* dx, int64_t n) {
+    if (n > 0) isa::active().gelu_backward(x, dy, dx, n);
+}
+void gelu_backward_scalar(const float* x, const float* dy, float* dx, int64_t n) {
+    if (n > 0) isa::be_scalar.gelu_backward(x, dy, dx, n);
+}
 void gelu_scalar(float* x, int64_t n) {
     if (n > 0) isa::be_scalar.gelu(x, n);
 }

@@ -25,6 +25,9 @@ void softmax_rows_scalar(float* x, int64_t rows, int64_t n, float scale, const u
 // Elementwise, in place on n values.
 void gelu(float* x, int64_t n);         // exact: 0.5 x (1 + erf(x / sqrt 2))
 void gelu_scalar(float* x, int64_t n);
+// dx += dy * gelu'(x), the exact derivative Phi(x) + x phi(x) (mathf::gelu_grad)
+void gelu_backward(const float* x, const float* dy, float* dx, int64_t n);
+void gelu_backward_scalar(const float* x, const float* dy, float* dx, int64_t n);
 void silu(float* x, int64_t n);         // x * sigmoid(x)
 void leaky_relu(float* x, int64_t n, float slope);
 void add_inplace(float* y, const float* x, int64_t n);      // y += x

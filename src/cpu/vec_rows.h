@@ -51,6 +51,16 @@ template <class V, typename V::f (*F)(typename V::f)> inline void map(float* x, 
 template <class V> void gelu_row(float* x, int64_t n) { map<V, mathf::gelu<V>>(x, n); }
 template <class V> void silu_row(float* x, int64_t n) { map<V, mathf::silu<V>>(x, n); }
 
+template <class V> void gelu_backward_row(const float* x, const float* dy, float* dx, int64_t n) {
+    int64_t i = 0;
+    for (; i + V::W <= n; i += V::W)
+        V::store(dx + i, V::add(V::load(dx + i), V::mul(V::load(dy + i), mathf::gelu_grad<V>(V::load(x + i)))));
+    if (i < n) {
+        const int w = (int)(n - i);
+        V::store_n(dx + i, V::add(V::load_n(dx + i, w), V::mul(V::load_n(dy + i, w), mathf::gelu_grad<V>(V::load_n(x + i, w)))), w);
+    }
+}
+
 // v_k = masked ? -inf : x_k scale; m = max over 16 lanes; all -inf: zeros;
 // e_k = exp(v_k - m); s = sum over 16 lanes; x_k = e_k (1 / s).
 template <class V> void softmax_row(float* x, int64_t n, float scale, const uint8_t* mask) {

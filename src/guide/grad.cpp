@@ -143,8 +143,14 @@ gvar* tape::add(gvar* a, gvar* b) {
     if (oom_ || !a || !b) return nullptr;
     gvar* y = new_var(a->rows, a->cols, a->requires_grad || b->requires_grad);
     if (!y) return nullptr;
-    for (int64_t r = 0; r < a->rows; r++)
-        for (int64_t c = 0; c < a->cols; c++) y->val[r * y->ld + c] = a->val[r * a->ld + c] + b->val[r * b->ld + c];
+    for_rows(p_, a->rows, [&](int64_t r0, int64_t r1) {
+        for (int64_t r = r0; r < r1; r++) {
+            float* yr = y->val + r * y->ld;
+            const float* ar = a->val + r * a->ld;
+            const float* br = b->val + r * b->ld;
+            for (int64_t c = 0; c < a->cols; c++) yr[c] = ar[c] + br[c];
+        }
+    });
     gnode* n = push(GOP_ADD, y, a, b);
     if (!n) return nullptr;
     return y;
@@ -155,10 +161,14 @@ gvar* tape::add_const(gvar* x, const float* c, int64_t ldc, int64_t period) {
     gvar* y = new_var(x->rows, x->cols, x->requires_grad);
     if (!y) return nullptr;
     if (period <= 0) period = x->rows;
-    for (int64_t r = 0; r < x->rows; r++) {
-        const float* cr = c + (r % period) * ldc;
-        for (int64_t k = 0; k < x->cols; k++) y->val[r * y->ld + k] = x->val[r * x->ld + k] + cr[k];
-    }
+    for_rows(p_, x->rows, [&](int64_t r0, int64_t r1) {
+        for (int64_t r = r0; r < r1; r++) {
+            float* yr = y->val + r * y->ld;
+            const float* xr = x->val + r * x->ld;
+            const float* cr = c + (r % period) * ldc;
+            for (int64_t k = 0; k < x->cols; k++) yr[k] = xr[k] + cr[k];
+        }
+    });
     gnode* n = push(GOP_ADD_CONST, y, x);
     if (!n) return nullptr;
     n->p0 = c;
@@ -189,10 +199,12 @@ gvar* tape::gelu(gvar* x) {
     if (oom_ || !x) return nullptr;
     gvar* y = new_var(x->rows, x->cols, x->requires_grad);
     if (!y) return nullptr;
-    for (int64_t r = 0; r < x->rows; r++) {
-        std::memcpy(y->val + r * y->ld, x->val + r * x->ld, sizeof(float) * (size_t)x->cols);
-        multiact::gelu(y->val + r * y->ld, x->cols);
-    }
+    for_rows(p_, x->rows, [&](int64_t r0, int64_t r1) {
+        for (int64_t r = r0; r < r1; r++) {
+            std::memcpy(y->val + r * y->ld, x->val + r * x->ld, sizeof(float) * (size_t)x->cols);
+            multiact::gelu(y->val + r * y->ld, x->cols);
+        }
+    });
     return push(GOP_GELU, y, x) ? y : nullptr;
 }
 
@@ -424,8 +436,7 @@ void tape::backward_node(gnode& n) {
             if (!dx) return;
             for_rows(p_, x->rows, [&](int64_t r0, int64_t r1) {
                 for (int64_t r = r0; r < r1; r++)
-                    for (int64_t c = 0; c < x->cols; c++)
-                        dx[r * x->ld + c] += gy[r * n.out->ld + c] * mathf::gelu_grad_f(x->val[r * x->ld + c]);
+                    multiact::gelu_backward(x->val + r * x->ld, gy + r * n.out->ld, dx + r * x->ld, x->cols);
             });
             break;
         }
