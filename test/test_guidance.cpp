@@ -244,8 +244,8 @@ void check_batched(const std::string& name, bool tweights) {
     gp[0].tokens[0] = 2;  // each sample its own token, sample 0 two of them
     gp[0].n_tokens = 2;
     gp[0].tokens[1] = 5;
+    gp[0].iters = gp[1].iters = 4;  // the property is per iteration; four keep the test short
     gp[1].eta = 30.0f;
-    gp[1].iters = 18;
     multiact::pool* p2 = multiact::pool_create(2, &err);
     REQUIRE(p2 != nullptr);
     for (multiact::pool* p : {(multiact::pool*)nullptr, p2}) {
@@ -262,9 +262,9 @@ void check_batched(const std::string& name, bool tweights) {
         CHECK(l_batch[0] != l_batch[1]);
         CHECK(multiact_test::max_abs_diff(g_batch.data(), g_one.data(), g_batch.size()) == 0.0);
         CHECK(multiact_test::max_abs(g_batch.data(), g_batch.size()) > 0.0);
-        // 18 iterations of both, each with its own step size.
+        // Four iterations of both, each with its own step size.
         std::vector<float> xb = x, x0(x.begin(), x.begin() + T * F), x1(x.begin() + T * F, x.end());
-        std::vector<float> losses((size_t)2 * 18);
+        std::vector<float> losses((size_t)2 * 4);
         REQUIRE(multiact::guide_multiact_batch(G.m, p, &work2, G.text, 0, 2, G.c, xb.data(), T, gp, losses.data(), &err) ==
                 MULTIACT_OK);
         REQUIRE(multiact::guide_multiact(G.m, p, &G.work, G.text, 0, G.c, x0.data(), T, gp[0], nullptr, &err) == MULTIACT_OK);
@@ -272,9 +272,9 @@ void check_batched(const std::string& name, bool tweights) {
         CHECK(multiact_test::max_abs_diff(xb.data(), x0.data(), x0.size()) == 0.0);
         CHECK(multiact_test::max_abs_diff(xb.data() + T * F, x1.data(), x1.size()) == 0.0);
         CHECK(losses[0] == l_one[0]);
-        CHECK(losses[18] == l_one[1]);
-        CHECK(losses[17] < losses[0]);
-        CHECK(losses[35] < losses[18]);
+        CHECK(losses[4] == l_one[1]);
+        CHECK(losses[3] < losses[0]);
+        CHECK(losses[7] < losses[4]);
     }
     // A tape's samples share one layer and iteration count; the arena holds two.
     gp[1].layer = 4;
