@@ -292,7 +292,11 @@ void check_batched(const std::string& name, bool tweights) {
 
 }  // namespace
 
-TEST_CASE("guidance: samples on one tape give each sample's own gradient and update, bit for bit") {
+TEST_CASE("guidance: samples on one tape give each sample's own gradient and update, bit for bit (small twin)") {
+    check_batched("small_f32", false);
+}
+
+TEST_CASE("guidance: samples on one tape, bit for bit (full twin, f32 and the q8_0 file's copies)") {
     check_batched("full_f32", false);
     check_batched("full_q8_0", true);
 }
