@@ -68,7 +68,7 @@
 #include <stdint.h>
 
 #define MULTIACT_VERSION_MAJOR 0
-#define MULTIACT_VERSION_MINOR 2
+#define MULTIACT_VERSION_MINOR 3
 #define MULTIACT_VERSION_PATCH 0
 
 #define MULTIACT_N_FEATURES 263   // HumanML3D feature width
@@ -176,6 +176,11 @@ typedef struct multiact_session_params {
     // Deepest decoder layer guidance may run through: -1 reserves no guidance
     // buffers; default 5 (MultiAct's layers); the model's last layer for A&E*.
     int32_t max_guided_layer;
+    // Samples one guidance tape carries, 1..4 (0, the default: min(max_batch, 4)).
+    // The samples of a guided call (test-time scaling's candidates among them)
+    // share the tape's matrix products, with the same bits as one at a time;
+    // each costs its own tape's memory (about 53 MiB at 120 frames, layers 0..5).
+    int32_t max_guided_batch;
 } multiact_session_params;
 
 multiact_session_params multiact_session_default_params(void);

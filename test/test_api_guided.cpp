@@ -20,7 +20,7 @@ namespace {
 struct guided_env {
     multiact_model* m = nullptr;
     multiact_session* s = nullptr;
-    guided_env(int threads, int batch, int max_layer) {
+    guided_env(int threads, int batch, int max_layer, int guided_batch = 0) {
         multiact_error err{};
         m = multiact_model_load(multiact_test::fixture("mdm/small_f32.mact").c_str(), nullptr, &err);
         REQUIRE_MESSAGE(m != nullptr, err.message);
@@ -29,6 +29,7 @@ struct guided_env {
         sp.max_batch = batch;
         sp.max_frames = 64;
         sp.max_guided_layer = max_layer;
+        sp.max_guided_batch = guided_batch;
         s = multiact_session_create(m, &sp, &err);
         REQUIRE_MESSAGE(s != nullptr, err.message);
     }
@@ -117,6 +118,29 @@ TEST_CASE("guided api: bit-identical for 1 and 2 threads (MultiAct and A&E*)") {
     b = run(e2, g);
     REQUIRE_MESSAGE(a.st == MULTIACT_OK, a.msg);
     CHECK(a.feats == b.feats);
+}
+
+TEST_CASE("guided api: one tape for the batch or a tape per sample give the same bits; memory follows max_guided_batch") {
+    guided_env shared(2, 2, 5), apart(2, 2, 5, 1);
+    run_out a = run(shared, fixed_params()), b = run(apart, fixed_params());
+    REQUIRE_MESSAGE(a.st == MULTIACT_OK, a.msg);
+    REQUIRE_MESSAGE(b.st == MULTIACT_OK, b.msg);
+    CHECK(a.feats == b.feats);
+    multiact_memory_report ra, rb;
+    REQUIRE(multiact_session_memory(shared.s, &ra) == MULTIACT_OK);
+    REQUIRE(multiact_session_memory(apart.s, &rb) == MULTIACT_OK);
+    MESSAGE("guide arena for 2 samples per tape ", ra.guide_bytes / 1048576.0, " MiB (peak ", ra.guide_peak / 1048576.0,
+            "), for 1 ", rb.guide_bytes / 1048576.0, " MiB (peak ", rb.guide_peak / 1048576.0, ")");
+    CHECK(ra.guide_bytes > rb.guide_bytes);
+    CHECK(ra.guide_peak > rb.guide_peak);
+    CHECK(ra.guide_peak <= ra.guide_bytes);
+    multiact_session_params sp = multiact_session_default_params();
+    multiact_error err{};
+    for (int32_t bad : {-1, 5}) {
+        sp.max_guided_batch = bad;
+        CHECK(multiact_session_create(shared.m, &sp, &err) == nullptr);
+        CHECK(std::string(err.message).find("max_guided_batch " + std::to_string(bad)) != std::string::npos);
+    }
 }
 
 TEST_CASE("guided api: guiding a word equals guiding the index of its first WordPiece") {

@@ -57,9 +57,10 @@ multiact_status pre_step(void* user, const generate_state& g, int32_t t, float* 
     }
     if (multiact || aande) {
         st = guide_prepare_step(m->mdm, s->pool, &s->scratch, t, &c.c, err);
-        // The samples on tapes of up to GUIDE_MAX_SEQS (guidance.h).
-        for (int32_t b0 = 0; multiact && b0 < g.B && st == MULTIACT_OK; b0 += GUIDE_MAX_SEQS) {
-            const int32_t nb = g.B - b0 < GUIDE_MAX_SEQS ? g.B - b0 : GUIDE_MAX_SEQS;
+        // The samples on tapes of up to the session's max_guided_batch (guidance.h).
+        const int32_t per_tape = session_guide_seqs(s->params);
+        for (int32_t b0 = 0; multiact && b0 < g.B && st == MULTIACT_OK; b0 += per_tape) {
+            const int32_t nb = g.B - b0 < per_tape ? g.B - b0 : per_tape;
             guide_params gps[GUIDE_MAX_SEQS];
             for (int32_t b = b0; b < b0 + nb; b++) {
                 guide_params& gp = gps[b - b0];

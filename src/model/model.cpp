@@ -267,6 +267,11 @@ multiact_status session_sizes(const multiact_model& m, const multiact_session_pa
     return MULTIACT_OK;
 }
 
+int32_t session_guide_seqs(const multiact_session_params& p) {
+    const int32_t cap = p.max_guided_batch > 0 ? p.max_guided_batch : GUIDE_MAX_SEQS;
+    return p.max_batch < cap ? p.max_batch : cap;
+}
+
 size_t session_guide_bytes(const multiact_model& m, const multiact_session_params& p) {
     if (p.max_guided_layer < 0) return 0;
     const uint64_t B = (uint64_t)p.max_batch, T = (uint64_t)p.max_frames, NT = (uint64_t)p.max_tokens;
@@ -276,7 +281,7 @@ size_t session_guide_bytes(const multiact_model& m, const multiact_session_param
     g.add_n<float>(B * T * NT);                                            // exported attention maps
     g.add_n<float>(T * NT);                                                // one sample's map, unpadded
     g.add_n<float>(B * T * MULTIACT_N_FEATURES);                                 // capture pass x0
-    const int32_t seqs = p.max_batch < GUIDE_MAX_SEQS ? p.max_batch : GUIDE_MAX_SEQS;  // samples per tape
+    const int32_t seqs = session_guide_seqs(p);
     g.add(guide_arena_bytes(m.mdm.hp, p.max_frames, p.max_tokens, p.max_guided_layer, seqs, p.n_threads));
     return g.overflow ? SIZE_MAX : (size_t)g.bytes + 64;
 }
@@ -310,6 +315,9 @@ multiact_status session_create(const multiact_model* model, const multiact_sessi
     if (params.max_guided_layer < -1 || params.max_guided_layer >= model->mdm.hp.n_layers)
         return fail(err, MULTIACT_ERR_INVALID_ARG, "max_guided_layer %d outside -1..%d", (int)params.max_guided_layer,
                     (int)model->mdm.hp.n_layers - 1);
+    if (params.max_guided_batch < 0 || params.max_guided_batch > GUIDE_MAX_SEQS)
+        return fail(err, MULTIACT_ERR_INVALID_ARG, "max_guided_batch %d outside 0..%d (0 = min(max_batch, %d))",
+                    (int)params.max_guided_batch, GUIDE_MAX_SEQS, GUIDE_MAX_SEQS);
     size_t keep = 0, scratch = 0;
     multiact_status st = session_sizes(*model, params, &keep, &scratch, err);
     if (st != MULTIACT_OK) return st;
