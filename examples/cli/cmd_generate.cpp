@@ -23,7 +23,7 @@ namespace {
 
 struct gen_options {
     std::string model, prompt, out = "multiact_out";
-    long long   frames = -1, samples = 1, threads = 0;
+    long long   frames = -1, samples = 1, threads = 0, guided_batch = 0;
     double      seconds = -1, guidance = 2.5;
     uint64_t    seed = 10;
     bool        render = true;
@@ -171,6 +171,9 @@ int cmd_generate(int argc, char** argv, int first) {
          [&](const char* v, std::string* w) { return to_compute("--compute", v, &o.compute, w); }},
         {"--threads", "N", "worker threads, 1..256 (default: all cores)",
          [&](const char* v, std::string* w) { return to_int("--threads", v, 1, 256, &o.threads, w); }},
+        {"--guided-batch", "N", "samples (or tts candidates) guided on one tape, 1..4: the same motions, 1 takes the "
+                                "least memory (default: up to 4)",
+         [&](const char* v, std::string* w) { return to_int("--guided-batch", v, 1, 4, &o.guided_batch, w); }},
         {"--out", "DIR", "output folder, created if missing (default multiact_out)",
          [&](const char* v, std::string* w) {
              if (!*v) { *w = "--out: the folder name is empty"; return false; }
@@ -353,6 +356,7 @@ int cmd_generate(int argc, char** argv, int first) {
         g.bvh = o.bvh;
         for (int32_t i = 0; i < n; i++) g.seeds.push_back(o.seed + (uint64_t)i);
         mo.step_rule = o.step_rule;
+        mo.guided_batch = (int32_t)o.guided_batch;
         const int rc = run_multiact(model, mo, o.prompt, g.seeds, T, (float)o.guidance, threads, &g.features, &g.joints);
         multiact_model_free(model);
         if (rc != 0) return rc == 130 ? complain(130, "generate: cancelled; nothing was written") : rc;
@@ -369,6 +373,7 @@ int cmd_generate(int argc, char** argv, int first) {
     sp.n_threads = threads;
     sp.max_frames = T;
     sp.max_batch = n;
+    sp.max_guided_batch = (int32_t)o.guided_batch;
     sp.max_tokens = std::max(sp.max_tokens, n_tok);
     // Guidance buffers for the layers the mode differentiates through (A&E*: all of them);
     // the attention export alone needs only the arena's map buffers.

@@ -59,6 +59,7 @@ int run_multiact(multiact_model* model, const multiact_options& o, const std::st
     sp.n_threads = threads;
     sp.max_frames = n_frames;
     sp.max_batch = (int32_t)o.candidates;
+    sp.max_guided_batch = o.guided_batch;
     sp.max_tokens = std::max(sp.max_tokens, n_tok);
     sp.max_guided_layer = 0;
     for (int32_t i = 0; i < pi.n_layers; i++) sp.max_guided_layer = std::max(sp.max_guided_layer, pi.layers[i]);
