@@ -47,9 +47,9 @@ struct gnode {
     const float* p0 = nullptr;      // linear bias / LN gamma / add_const table
     const float* p1 = nullptr;      // LN beta
     float eps = 0.0f;
-    int64_t ldc = 0, period = 0;
+    int64_t ldc = 0;
     attn_args at;                   // attention
-    float* saved = nullptr;         // attention probabilities [H][rows][n_keys]
+    float* saved = nullptr;         // attention probabilities [n_seq][H][rows / n_seq][n_keys]
     gvar* probs = nullptr;          // the same, exposed as a tape value (attention only)
 };
 
@@ -173,7 +173,6 @@ gvar* tape::add_const(gvar* x, const float* c, int64_t ldc, int64_t period) {
     if (!n) return nullptr;
     n->p0 = c;
     n->ldc = ldc;
-    n->period = period;
     return y;
 }
 
@@ -449,21 +448,19 @@ void tape::backward_node(gnode& n) {
             if (oom_) return;
             // One job per (sequence, head), run whole on one thread: each writes
             // only its own rows and columns of dq and dkv, so the bits are the
-            // same for any thread count. Per worker: dP [N, S] and the
-            // transposes Pt, dSt [S, N].
-            const bool want_pt = n.op == GOP_ATTENTION && dkv;
+            // same for any thread count. Per worker: dP [N, S] and one [S, N]
+            // buffer for the transposes, Pᵀ (for dV) and then dSᵀ (for dK).
             const int64_t jobs = (int64_t)at.n_seq * at.n_heads;
             const int nth = pool_threads(p_);
             const int nw = (int64_t)nth < jobs ? nth : (int)jobs;
-            const int64_t per = N * S + (want_pt ? S * N : 0) + (dkv ? S * N : 0);
+            const int64_t per = N * S + (dkv ? S * N : 0);
             const size_t m = a_->mark();
             float* slots = a_->alloc_n<float>((size_t)(nw * per));
             if (!slots) { oom_ = true; return; }
             auto job = [&](int ith, int) {
                 if (ith >= nw) return;
                 float* dP = slots + ith * per;
-                float* Pt = want_pt ? dP + N * S : nullptr;
-                float* dSt = dkv ? dP + N * S + (want_pt ? S * N : 0) : nullptr;
+                float* Pt = dkv ? dP + N * S : nullptr;  // Pᵀ, then dSᵀ
                 int64_t jb, je;
                 split_range(jobs, ith, nw, &jb, &je);
                 for (int64_t blk = jb; blk < je; blk++) {  // (sequence, head) block of the probabilities
@@ -490,7 +487,7 @@ void tape::backward_node(gnode& n) {
                     if (n.probs && n.probs->grad)
                         for (int64_t i = 0; i < N * S; i++) dP[i] += n.probs->grad[blk * N * S + i];
                     softmax_backward_rows(P, dP, N, S);
-                    attn_backward_scores(x, dq, at, sq, h, dP, dkv, dSt);
+                    attn_backward_scores(x, dq, at, sq, h, dP, dkv, Pt);
                 }
             };
             pool_for(p_, job);

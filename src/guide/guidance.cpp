@@ -135,9 +135,9 @@ size_t guide_arena_bytes(const mdm_hparams& hp, int32_t max_frames, int32_t max_
     s.add_n<float>(B * H * T * N * (layers + 1));       // loss gradients and averaged maps
     s.add_n<float>(B * T * ((D > FF ? D : FF) + 3 * D)); // attention scratch (dP, transposes)
     s.add_n<float>(B * H * T * (T > N ? T : N) * 2);
-    // Attention backward, per worker: dP and two transposes of one (sample, head).
+    // Attention backward, per worker: dP and one transpose of one (sample, head).
     const uint64_t jobs = B * H, workers = (uint64_t)(n_threads > 1 ? n_threads : 1);
-    s.add_n<float>((workers < jobs ? workers : jobs) * 3 * T * (T > N ? T : N));
+    s.add_n<float>((workers < jobs ? workers : jobs) * 2 * T * (T > N ? T : N));
     const uint64_t wide = FF > 3 * D ? FF : 3 * D;  // widest input of a backward product
     s.add_n<float>(LINBW_TILE * (FF > D ? FF : D));  // dequantized weight tile (no transposed copy)
     s.add_n<float>(B * T * (FF > D ? FF : D));           // the transposed product before it is added
