@@ -173,12 +173,15 @@ test: test-py test-cpp test-c
 ASAN_SKIP := *full*,guidance: q8_0 storage*,api: end to end with q8_0*,api: same seed gives bit-identical*,\
   api: the 50-step loop allocates nothing*,guided api: bit-identical for 1 and 2*,guided api: the guided loop allocates*,\
   mdm: thread count does not change*,linear: real layer shapes*,sampler: 50-step CFG sample with f16*,\
-  bf16: the memory report counts*
+  bf16: the memory report counts*,api: q8_0 generation and guidance give the same bits mapped*,\
+  timeline: one interval is multiact_generate bit for bit*,timeline: the 50-step loop allocates nothing*,\
+  step rule api: normalized is bit-identical at 1 and 2 threads*
 comma := ,
 ASAN_ARGS ?= -tce="$(subst $(comma) ,$(comma),$(ASAN_SKIP))"
+# The flags of the sanitizer build (build-asan/), shared by asan, soak-asan and the fuzz build's kernels.
+ASAN_VARS := BUILD=build-asan OPT="-O1 -g" SAN="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all"
 asan: fixtures
-	$(MAKE) BUILD=build-asan FIXDIR=$(FIXDIR) OPT="-O1 -g" SAN="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all" \
-	    TEST_ARGS='$(ASAN_ARGS) $(TEST_ARGS)' test-cpp
+	$(MAKE) $(ASAN_VARS) FIXDIR=$(FIXDIR) TEST_ARGS='$(ASAN_ARGS) $(TEST_ARGS)' test-cpp
 
 bench: $(BENCH_BIN) $(CLI) fixtures
 	$(PY) bench/run.py --build $(BUILD)

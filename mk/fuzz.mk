@@ -15,7 +15,13 @@ FUZZ_NICE    ?= nice -n 10
 FUZZ_SAN     := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 FUZZ_FLAGS   := -std=c++17 -O1 -g $(ARCH) -ffp-contract=off $(WARN) -pthread $(FUZZ_SAN)
 
-FUZZ_LIB_OBJ   := $(LIB_SRC:%.cpp=$(FUZZ_BUILD)/obj/%.o)
+# The SIMD kernel files (src/cpu/isa_*.cpp) are linked from the ASan build
+# (build-asan/: FUZZ_FLAGS without the coverage). Coverage there would steer
+# nothing, as their branches follow shapes, not bytes; and clang takes minutes
+# over them with AddressSanitizer on (it checks every lane of a masked load).
+FUZZ_KERNEL_SRC := $(filter src/cpu/isa_%.cpp,$(LIB_SRC))
+FUZZ_KERNEL_OBJ := $(FUZZ_KERNEL_SRC:%.cpp=build-asan/obj/%.o)
+FUZZ_LIB_OBJ   := $(patsubst %.cpp,$(FUZZ_BUILD)/obj/%.o,$(filter-out $(FUZZ_KERNEL_SRC),$(LIB_SRC))) $(FUZZ_KERNEL_OBJ)
 FUZZ_NOCRC_OBJ := $(filter-out $(FUZZ_BUILD)/obj/src/io/mact.o,$(FUZZ_LIB_OBJ)) $(FUZZ_BUILD)/obj/src/io/mact_nocrc.o
 FUZZ_CLI_OBJ   := $(CLI_PART:%.cpp=$(FUZZ_BUILD)/obj/%.o)
 # Targets that read a container also get a twin that skips the checksum.
@@ -23,8 +29,15 @@ FUZZ_CONTAINER := model evaluator paramgate
 FUZZ_BINS      := $(foreach t,$(FUZZ_TARGETS),$(FUZZ_BUILD)/fuzz_$(t) \
                     $(if $(filter $(t),$(FUZZ_CONTAINER)),$(FUZZ_BUILD)/fuzz_$(t)_nocrc))
 
-.PHONY: fuzz fuzz-build clean-fuzz
+.PHONY: fuzz fuzz-build clean-fuzz fuzz-kernels
 fuzz-build: $(FUZZ_BINS) $(FUZZ_BUILD)/make_seeds
+
+# The ASan build decides whether the kernel objects are current (it knows their headers).
+fuzz-kernels:
+	$(MAKE) $(ASAN_VARS) CXX=$(FUZZ_CXX) CC=clang $(FUZZ_KERNEL_OBJ)
+ifneq ($(BUILD),build-asan)
+$(FUZZ_KERNEL_OBJ): fuzz-kernels ;
+endif
 
 fuzz: fuzz-build
 	test/fuzz/run.sh $(FUZZ_BUILD) $(FUZZ_SECONDS) "$(FUZZ_NICE)" $(FUZZ_TARGETS)
@@ -55,7 +68,7 @@ clean-fuzz:
 	rm -rf $(FUZZ_BUILD)
 clean: clean-fuzz
 
--include $(FUZZ_LIB_OBJ:.o=.d) $(FUZZ_CLI_OBJ:.o=.d) $(wildcard $(FUZZ_BUILD)/obj/test/fuzz/*.d) $(FUZZ_BUILD)/obj/src/io/mact_nocrc.d
+-include $(filter $(FUZZ_BUILD)/%,$(FUZZ_LIB_OBJ:.o=.d)) $(FUZZ_CLI_OBJ:.o=.d) $(wildcard $(FUZZ_BUILD)/obj/test/fuzz/*.d) $(FUZZ_BUILD)/obj/src/io/mact_nocrc.d
 # Objects reached only through the pattern rules above stay (no rebuild on every make).
-.SECONDARY: $(FUZZ_LIB_OBJ) $(FUZZ_CLI_OBJ) $(FUZZ_BUILD)/obj/src/io/mact_nocrc.o \
+.SECONDARY: $(filter $(FUZZ_BUILD)/%,$(FUZZ_LIB_OBJ)) $(FUZZ_CLI_OBJ) $(FUZZ_BUILD)/obj/src/io/mact_nocrc.o \
             $(FUZZ_TARGETS:%=$(FUZZ_BUILD)/obj/test/fuzz/fuzz_%.o) $(FUZZ_BUILD)/obj/test/fuzz/make_seeds.o

@@ -12,6 +12,5 @@ soak: $(BUILD)/test_tools/soak
 
 # The same flags as `make asan`, so build-asan's objects serve both.
 soak-asan:
-	$(MAKE) BUILD=build-asan OPT="-O1 -g" \
-	    SAN="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all" build-asan/test_tools/soak
+	$(MAKE) $(ASAN_VARS) build-asan/test_tools/soak
 	ASAN_OPTIONS=detect_leaks=1 build-asan/test_tools/soak $(SOAK_ASAN_ARGS)
