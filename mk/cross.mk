@@ -37,7 +37,8 @@ space := $(empty) $(empty)
 AARCH64_TESTS ?= kernels:?the?kernel?name* linear:?hand-derived* linear:?K?=?0* linear_scalar* \
     linear:?every?kernel?table* linear_packed* gemm_nt* dot_f32* quantize* ops:* mathf* determinism:?noise* \
     schedule* rng* motion:* grad:?layer?norm?and?gelu mdm:?one?forward?matches?PyTorch?TransformerDecoder??small* \
-    bert:?small?twin* api:?end?to?end?equals?PyTorch?(DistilBERT* guidance:?MultiAct?gradient*small?twin*
+    bert:?small?twin* api:?end?to?end?equals?PyTorch?(DistilBERT* guidance:?MultiAct?gradient*small?twin* \
+    bf16:?every?backend?s?kernel* bf16:?linear_bf16?equals*
 AARCH64_TC = $(subst $(space),$(comma),$(strip $(AARCH64_TESTS)))
 
 # The demo motion of cross-identical (README's prompt; MultiAct guidance too).

@@ -180,11 +180,12 @@ TEST_CASE("bf16: every backend's kernel equals the rule on raw pair words (ties,
             case 0: e = 120 + (int)(r.next() % 15); break;   // near 1
             case 1: e = (int)(r.next() % 255); break;        // anything finite, denormals too
             case 2: e = (int)(r.next() % 40); break;         // tiny: products and sums underflow
-            default: e = 64 + (int)(r.next() % 4); break;    // products near 2^-126 against kind 2
+            case 3: e = 64 + (int)(r.next() % 4); break;     // products near 2^-126 against kind 2
+            default: e = 72 + (int)(r.next() % 8); break;    // products from 2^-124 up: IEEE FMAs suffice (isa_bf16_neon.cpp)
         }
         return (uint16_t)(s | (uint16_t)(e << 7) | mant);
     };
-    for (int kind = 0; kind < 4; kind++) {
+    for (int kind = 0; kind < 5; kind++) {
         INFO("kind ", kind);
         std::vector<uint32_t> xb((size_t)(M * 16)), wp((size_t)(pairs * 16));
         for (int64_t m = 0; m < M; m++)

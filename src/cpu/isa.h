@@ -192,6 +192,11 @@ void linear_bf16_dpbf16(const uint32_t* wp, int64_t pairs, const float* bias, co
 void linear_bf16_fma512(const uint32_t* wp, int64_t pairs, const float* bias, const uint32_t* xb, int64_t xs,
                         int64_t M, float* y, int64_t ldy, int64_t n0, int64_t n1);
 #endif
+#if MULTIACT_BUILD_NEON
+// isa_bf16_neon.cpp: the bf16 dot with IEEE FMAs where they give the rule's bits, the scalar rule elsewhere.
+void linear_bf16_neon(const uint32_t* wp, int64_t pairs, const float* bias, const uint32_t* xb, int64_t xs,
+                      int64_t M, float* y, int64_t ldy, int64_t n0, int64_t n1);
+#endif
 
 }  // namespace isa
 }  // namespace multiact

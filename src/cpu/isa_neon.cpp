@@ -5,6 +5,7 @@
 // panels of 128 k; row kernels: vec_rows.h.
 // Q8_0: per block an exact int32 dot (SDOT when available, else widening
 // multiply-accumulate), then one scalar FMA per block.
+// bf16 dot: isa_bf16_neon.cpp.
 #include "cpu/isa.h"
 
 #if MULTIACT_BUILD_NEON
@@ -116,7 +117,7 @@ const backend be_neon = {
     nullptr,
     nullptr,
     bf16_prepare_scalar,
-    linear_bf16_scalar,
+    linear_bf16_neon,
 };
 
 }  // namespace isa
