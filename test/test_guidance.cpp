@@ -192,7 +192,7 @@ double own_type_grad_error(const char* name, multiact::type copy) {
     CHECK(la == lb);  // the forward is the same computation
     const double e = rel_err(gb, ga);
     MESSAGE(std::string(name), " (copies ", std::string(multiact::type_name(copy == multiact::TYPE_COUNT ? multiact::tweights_type(A.m.layers[0].lin1.typ) : copy)),
-            "): own-type backward vs f32 backward, gradient relative error ", e);
+            std::string(B.tw.dot ? ", bf16 dot" : ""), "): own-type backward vs f32 backward, gradient relative error ", e);
     return e;
 }
 
@@ -212,10 +212,16 @@ TEST_CASE("guidance: the backward through transposed copies matches the f32 back
     // |error| <= 2^-9 relative (RMS 2^-9/√3 ≈ 0.11 %); independent roundings
     // over the K terms of a product keep that relative size, and ~36 products
     // in series add in quadrature (√36 ≈ 6): ≈ 0.7 % RMS of an entry, bounded
-    // here by 1e-2 of the largest entry.
+    // here by 1e-2 of the largest entry. The default copies are the bf16 dot's
+    // panels, which round the gradient rows to bf16 as well (2^-9 relative
+    // each, the same size again: at most √2 more); a plain bf16 matrix
+    // (TYPE_BF16) keeps the gradients f32. Both stay under 1e-2.
     const double e_bf16 = own_type_grad_error("full_q8_0", multiact::TYPE_COUNT);
     CHECK(e_bf16 <= 1e-2);
     CHECK(e_bf16 > 0.0);
+    const double e_plain = own_type_grad_error("full_q8_0", multiact::TYPE_BF16);
+    CHECK(e_plain <= 1e-2);
+    CHECK(e_plain != e_bf16);  // the default is the dot form
     // The int8 alternative (why the copies are not q8_0): rounding the gradient
     // rows to Q8_0 in the product loses the small entries of blocks dominated by
     // one large entry; measured 16 % of the largest entry.

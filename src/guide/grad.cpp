@@ -44,6 +44,7 @@ struct gnode {
     gvar* in1 = nullptr;
     weight W;                       // linear
     weight Wt;                      // its transposed copy (data null: none)
+    bool Wt_dot = false;            // Wt.data is bf16 dot panels
     const float* p0 = nullptr;      // linear bias / LN gamma / add_const table
     const float* p1 = nullptr;      // LN beta
     float eps = 0.0f;
@@ -66,6 +67,7 @@ void tape::reset(arena* a, pool* p) {
     p_ = p;
     n_ = 0;
     oom_ = false;
+    wt_dot_ = false;
     cap_ = 0;
     nodes_ = nullptr;
 }
@@ -134,7 +136,10 @@ gvar* tape::linear(gvar* x, const weight& W, const float* bias, const weight* Wt
     gnode* n = push(GOP_LINEAR, y, x);
     if (!n) return nullptr;
     n->W = W;
-    if (Wt && Wt->data) n->Wt = *Wt;
+    if (Wt && Wt->data) {
+        n->Wt = *Wt;
+        n->Wt_dot = wt_dot_;
+    }
     n->p0 = bias;
     return y;
 }
@@ -309,9 +314,10 @@ void linear_backward_input(pool* p, const weight& W, const float* dy, int64_t ld
 }
 
 void linear_backward_input_t(pool* p, const weight& Wt, const float* dy, int64_t lddy, int64_t M, float* dx,
-                             int64_t lddx, bool accumulate, float* tmp, void* scratch) {
+                             int64_t lddx, bool accumulate, float* tmp, void* scratch, bool dot) {
     const int64_t K = Wt.rows;
-    multiact::linear(p, Wt, nullptr, dy, lddy, M, accumulate ? tmp : dx, accumulate ? K : lddx, scratch);
+    if (dot) linear_bf16(p, Wt, Wt.data, nullptr, dy, lddy, M, accumulate ? tmp : dx, accumulate ? K : lddx, scratch);
+    else multiact::linear(p, Wt, nullptr, dy, lddy, M, accumulate ? tmp : dx, accumulate ? K : lddx, scratch);
     if (accumulate) add_rows(dx, lddx, tmp, K, M, K);
 }
 
@@ -370,10 +376,10 @@ void tape::backward_node(gnode& n) {
             const size_t m = a_->mark();
             if (n.Wt.data) {
                 float* tmp = a_->alloc_n<float>((size_t)(x->rows * n.Wt.rows));
-                const size_t sb = linear_scratch_bytes(n.Wt, x->rows);
+                const size_t sb = n.Wt_dot ? linear_bf16_scratch_bytes(x->rows, n.Wt.cols) : linear_scratch_bytes(n.Wt, x->rows);
                 void* qs = sb ? a_->alloc(sb) : nullptr;
                 if (!tmp || (sb && !qs)) { oom_ = true; return; }
-                linear_backward_input_t(p_, n.Wt, gy, n.out->ld, x->rows, dx, x->ld, true, tmp, qs);
+                linear_backward_input_t(p_, n.Wt, gy, n.out->ld, x->rows, dx, x->ld, true, tmp, qs, n.Wt_dot);
                 a_->rewind(m);
                 break;
             }

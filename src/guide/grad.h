@@ -70,6 +70,9 @@ public:
     // then runs as a linear layer in Wt's storage type instead of through f32.
     // `packed`: W's pre-packed copy (kernels.h linear_packed, the same bits), or null.
     gvar* linear(gvar* x, const weight& W, const float* bias, const weight* Wt = nullptr, const void* packed = nullptr);
+    // The Wt given to linear() from here on are bf16 dot panels (guide_tweights::dot):
+    // their backward is linear_bf16, the gradient rows rounded to bf16.
+    void set_transposed_dot(bool on) { wt_dot_ = on; }
     gvar* add(gvar* a, gvar* b);
     // Row r adds c row (r mod period) (period 0: rows; ldc 0: one row for all).
     gvar* add_const(gvar* x, const float* c, int64_t ldc, int64_t period = 0);
@@ -98,6 +101,7 @@ private:
     gnode** nodes_ = nullptr;
     size_t n_ = 0, cap_ = 0;
     bool   oom_ = false;
+    bool   wt_dot_ = false;
 };
 
 // Bytes a tape needs for one pass: `values` floats of activations (forward)
@@ -112,8 +116,9 @@ constexpr int64_t LINBW_TILE = 64;
 void linear_backward_input(pool* p, const weight& W, const float* dy, int64_t lddy, int64_t M, float* dx,
                            int64_t lddx, bool accumulate, float* scratch);
 // The same through Wt = Wᵀ in its own storage type: dx (+)= linear(Wt, dy).
-// tmp holds M * Wt.rows floats, scratch linear_scratch_bytes(Wt, M) bytes.
+// tmp holds M * Wt.rows floats, scratch linear_scratch_bytes(Wt, M) bytes
+// (dot: Wt.data is linear_bf16's panels, scratch linear_bf16_scratch_bytes(M, Wt.cols)).
 void linear_backward_input_t(pool* p, const weight& Wt, const float* dy, int64_t lddy, int64_t M, float* dx,
-                             int64_t lddx, bool accumulate, float* tmp, void* scratch);
+                             int64_t lddx, bool accumulate, float* tmp, void* scratch, bool dot = false);
 
 }  // namespace multiact

@@ -24,6 +24,7 @@ multiact_status build_forward(tape& T, const mdm_model& m, const mdm_text& text,
     const float scale = 1.0f / std::sqrt((float)hd);
     const uint8_t* kmask = text.key_mask ? text.key_mask + (int64_t)b * N : nullptr;
     const guide_tweights* tw = c.tw && c.tw->n_layers > last ? c.tw : nullptr;
+    T.set_transposed_dot(tw && tw->dot);
 
     gvar* h = T.add_const(T.linear(x, m.input, m.input_b, tw ? &tw->input : nullptr), m.pe, D, frames);
     for (int32_t l = 0; l <= last; l++) {
@@ -146,6 +147,7 @@ size_t guide_arena_bytes(const mdm_hparams& hp, int32_t max_frames, int32_t max_
     w.rows = 1;
     w.cols = (int64_t)align_up(wide, QK8_0);
     s.add(linear_scratch_bytes(w, (int64_t)(B * T)) + 64);
+    s.add(linear_bf16_scratch_bytes((int64_t)(B * T), (int64_t)wide) + 64);  // the bf16 dot's gradient rows
     return (size_t)s.bytes;
 }
 

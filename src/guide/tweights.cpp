@@ -3,6 +3,9 @@
 
 #include <cstring>
 
+#include "cpu/bf16_rule.h"
+#include "cpu/kernels.h"
+
 namespace multiact {
 
 namespace {
@@ -11,9 +14,50 @@ bool needs_copy(const weight& W) { return W.typ != TYPE_F32 && W.data; }
 
 type copy_type(const weight& W, type copy) { return copy == TYPE_COUNT ? tweights_type(W.typ) : copy; }
 
+// q8_0 weights by default: Wᵀ as the bf16 dot's panels (kernels.h linear_bf16_pack).
+bool dot_form(const weight& W, type copy) { return copy == TYPE_COUNT && W.typ == TYPE_Q8_0; }
+
+weight transposed_bf16(const weight& W) {
+    weight t;
+    t.typ = TYPE_BF16;
+    t.rows = W.cols;
+    t.cols = W.rows;
+    return t;
+}
+
 uint64_t copy_bytes(const weight& W, type copy) {
     if (!needs_copy(W)) return 0;
+    if (dot_form(W, copy)) return linear_bf16_pack_bytes(transposed_bf16(W));
     return (uint64_t)W.cols * (uint64_t)row_bytes(copy_type(W, copy), W.rows);
+}
+
+// Wᵀ of a q8_0 W straight into the panels: word (g · pairs + p) · 16 + i holds
+// bf(W[2p][16g + i]) low and bf(W[2p + 1][16g + i]) high (kernels.h).
+bool transpose_dot(const weight& W, arena* a, weight* out) {
+    if (W.rows % QK8_0 != 0) return false;
+    const weight t = transposed_bf16(W);
+    const int64_t R = W.rows, C = W.cols, rb_in = row_bytes(W.typ, C), pairs = R / 2;
+    const size_t bytes = linear_bf16_pack_bytes(t);
+    uint32_t* dst = static_cast<uint32_t*>(a->alloc(bytes, 64));
+    if (!dst) return false;
+    std::memset(dst, 0, bytes);
+    const size_t mark = a->mark();
+    float* tile = a->alloc_n<float>((size_t)(QK8_0 * C));
+    if (!tile) return false;
+    const uint8_t* src = static_cast<const uint8_t*>(W.data);
+    for (int64_t r0 = 0; r0 < R; r0 += QK8_0) {
+        for (int64_t r = 0; r < QK8_0; r++) dequantize_row(W.typ, src + (r0 + r) * rb_in, tile + r * C, C);
+        for (int64_t r = 0; r < QK8_0; r++) {
+            const int64_t k = r0 + r, p = k / 2;
+            const unsigned shift = (unsigned)(k % 2) * 16;
+            for (int64_t c = 0; c < C; c++)
+                dst[((c / 16) * pairs + p) * 16 + c % 16] |= (uint32_t)bf16_round(tile[r * C + c]) << shift;
+        }
+    }
+    a->rewind(mark);
+    *out = t;
+    out->data = dst;
+    return true;
 }
 
 // Wᵀ [W.cols, W.rows] of W [W.rows, W.cols], stored as ct.
@@ -110,7 +154,13 @@ multiact_status tweights_build(const mdm_model& m, int32_t last, arena* a, guide
                       : which == 3 ? &out->ca_out[l]
                       : which == 4 ? &out->lin1[l]
                                    : &out->lin2[l];
-        if (ok) ok = transpose(W, copy_type(W, copy), a, dst);
+        if (!ok) return;
+        if (dot_form(W, copy) && needs_copy(W)) {
+            ok = transpose_dot(W, a, dst);
+            out->dot = true;
+        } else {
+            ok = transpose(W, copy_type(W, copy), a, dst);
+        }
     });
     if (!ok) return fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "transposed guidance weights: arena too small or a q8_0 matrix with rows not a multiple of %d", QK8_0);
     out->n_layers = last + 1;
