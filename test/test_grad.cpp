@@ -3,6 +3,7 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <cstring>
 #include <functional>
 #include <random>
 #include <vector>
@@ -188,4 +189,62 @@ TEST_CASE("grad: a decoder-layer chain reports arena exhaustion instead of faili
     for (int i = 0; i < 4 && v; i++) v = T.gelu(v);
     CHECK_FALSE(T.ok());
     multiact::arena_free(&small);
+}
+
+// A post-norm residual chain, h' = LN(h + W2 gelu(W1 h)), built with or without drop():
+// dropping spent values and recycling spent gradients changes no bit of dL/dx
+// and lowers the arena's high-water mark.
+TEST_CASE("grad: dropped values and recycled gradients give the same gradient in less memory") {
+    fixture F;
+    const int64_t N = 9, D = 24, FF = 40;
+    std::vector<float> W1 = F.randv((size_t)(FF * D), 0.3f), W2 = F.randv((size_t)(D * FF), 0.3f);
+    std::vector<float> gam = F.randv((size_t)D, 0.1f), bet = F.randv((size_t)D, 0.1f);
+    for (auto& v : gam) v += 1.0f;
+    multiact::weight w1{multiact::TYPE_F32, FF, D, W1.data()}, w2{multiact::TYPE_F32, D, FF, W2.data()};
+    auto build = [&](bool drops) {
+        return [&, drops](multiact::tape& T, multiact::gvar* x) {
+            multiact::gvar* h = T.linear(x, w2, nullptr);  // [N, D] from x [N, FF]
+            for (int l = 0; l < 3; l++) {
+                multiact::gvar* u = T.linear(h, w1, nullptr);
+                multiact::gvar* g = T.gelu(u);
+                multiact::gvar* a = T.linear(g, w2, nullptr);
+                if (drops) T.drop(g);
+                multiact::gvar* r = T.add(h, a);
+                if (drops) { T.drop(a); T.drop(h); T.drop(u); }  // u: GELU reads it, so it stays
+                if (drops) CHECK(u->val != nullptr);
+                h = T.layer_norm(r, gam.data(), bet.data(), 1e-5f);
+            }
+            return h;
+        };
+    };
+    std::vector<float> x = F.randv((size_t)(N * FF)), w = F.randv((size_t)(N * D));
+    std::vector<float> grads[2];
+    size_t peaks[2] = {};
+    for (int drops = 0; drops < 2; drops++) {
+        multiact::tape T;
+        F.a.reset();
+        F.a.peak = 0;
+        T.reset(&F.a, nullptr);
+        multiact::gvar* xv = T.input(x.data(), N, FF, FF, true);
+        multiact::gvar* y = build(drops != 0)(T, xv);
+        T.backward(y, w.data());
+        REQUIRE(T.ok());
+        grads[drops].assign(xv->grad, xv->grad + N * FF);
+        peaks[drops] = F.a.peak;
+    }
+    CHECK(std::memcmp(grads[0].data(), grads[1].data(), grads[0].size() * sizeof(float)) == 0);
+    CHECK(peaks[1] < peaks[0]);
+    MESSAGE("arena high-water: " << peaks[0] << " bytes kept, " << peaks[1] << " with drops");
+    CHECK(check_grad(F, x, N, FF, build(true)) < 3e-3);
+
+    // An op on a dropped value fails the tape rather than read freed memory.
+    multiact::tape T;
+    F.a.reset();
+    T.reset(&F.a, nullptr);
+    multiact::gvar* xv = T.input(x.data(), N, FF, FF, true);
+    multiact::gvar* h = T.linear(xv, w2, nullptr);
+    T.drop(h);
+    CHECK(h->val == nullptr);
+    CHECK(T.linear(h, w1, nullptr) == nullptr);
+    CHECK_FALSE(T.ok());
 }

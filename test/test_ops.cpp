@@ -321,6 +321,43 @@ TEST_CASE("ops: every SIMD twin equals the scalar oracle bit for bit on odd size
                 }
                 CHECK(worst <= 1e-6);
             }
+            // layer norm backward dx += dL/dx: bit for bit across backends, and against the
+            // derivative in double, dx = r (g - mean(g) - h mean(g h)), g = dy gamma, h = (x - mean) r
+            for (int affine = 0; affine < 2; affine++) {
+                auto dy = randv(g, n + 1, -2, 2), d0 = randv(g, n + 1, -1, 1);
+                const float* gm = affine ? gam.data() : nullptr;
+                std::vector<float> da = d0, db = d0;
+                sc->layer_norm_backward_row(xs.data(), dy.data(), n, gm, 1e-5f, da.data());
+                isa->layer_norm_backward_row(xs.data(), dy.data(), n, gm, 1e-5f, db.data());
+                CHECK(db[n] == d0[n]);
+                CHECK(same_bits(da.data(), db.data(), (size_t)n));
+                double mean = 0, var = 0, m1 = 0, m2 = 0;
+                for (int64_t k = 0; k < n; k++) mean += xs[k];
+                mean /= (double)n;
+                for (int64_t k = 0; k < n; k++) var += (xs[k] - mean) * (xs[k] - mean);
+                const double r = 1.0 / std::sqrt(var / (double)n + 1e-5);
+                for (int64_t k = 0; k < n; k++) {
+                    const double gk = (double)dy[k] * (gm ? (double)gm[k] : 1.0);
+                    m1 += gk;
+                    m2 += gk * (xs[k] - mean) * r;
+                }
+                m1 /= (double)n;
+                m2 /= (double)n;
+                double worst = 0;
+                for (int64_t k = 0; k < n; k++) {
+                    const double gk = (double)dy[k] * (gm ? (double)gm[k] : 1.0);
+                    const double ref = (double)d0[k] + r * (gk - m1 - (xs[k] - mean) * r * m2);
+                    worst = std::fmax(worst, std::fabs((double)db[k] - ref) / (1.0 + std::fabs(ref)));
+                }
+                CHECK(worst <= 2e-5);
+                // y += x leaves the element past n alone
+                std::vector<float> ya = d0, yb = d0;
+                sc->add_row(ya.data(), dy.data(), n);
+                isa->add_row(yb.data(), dy.data(), n);
+                CHECK(yb[n] == d0[n]);
+                CHECK(same_bits(ya.data(), yb.data(), (size_t)n));
+                for (int64_t k = 0; k < n; k++) CHECK(yb[k] == d0[k] + dy[k]);
+            }
             // dot_f32 (16 lanes) on the same lengths
             const float da = sc->dot_f32(n, v.data(), xs.data()), db = isa->dot_f32(n, v.data(), xs.data());
             CHECK(std::memcmp(&da, &db, 4) == 0);

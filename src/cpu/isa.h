@@ -46,6 +46,9 @@
 //   dot_f32: sum16 of fma(x, y, .)
 //   gelu, silu: mathf::gelu, mathf::silu (core/mathf.h), per element;
 //   gelu_backward: dx + dy * mathf::gelu_grad(x), a rounded product, then a rounded sum
+//   layer norm backward: mean and r = 1 / sqrt(var + eps) as the layer norm; g = dy * gamma
+//            (or dy); h = (x - mean) * r; m1 = sum16(g) / n; m2 = sum16 of fma(g, h, .) / n;
+//            dx = dx + r * ((g - m1) - h * m2)
 //   conv_tile: each output lane a = fma(w, x, a) in the order k, then i
 //   quantize_row_q8_0: d = max|x| / 127, q = round half away from zero of x * (1 / d)
 #pragma once
@@ -105,6 +108,11 @@ struct backend {
     void (*silu)(float* x, int64_t n);
     // dx += dy * gelu'(x) per element, gelu' = mathf::gelu_grad (the tape's backward)
     void (*gelu_backward)(const float* x, const float* dy, float* dx, int64_t n);
+    // y += x per element
+    void (*add_row)(float* y, const float* x, int64_t n);
+    // dx += the layer norm's input gradient for output gradient dy (gamma may be null)
+    void (*layer_norm_backward_row)(const float* x, const float* dy, int64_t n, const float* gamma, float eps,
+                                    float* dx);
     // acc[t][j] = sum_{k < nk} sum_{i < cc} Wp[(k * cc + i) * CONV_OB + j] * xr[t * nk + k][i]
     // for t < nt (1..CONV_TB), j < CONV_OB; each lane sums in the order k, then i.
     void (*conv_tile)(const float* Wp, int64_t nk, int64_t cc, const float* const* xr, int nt, float* acc);

@@ -182,6 +182,8 @@ const backend be_avx2 = {
     vec::gelu_row<V>,
     vec::silu_row<V>,
     vec::gelu_backward_row<V>,
+    vec::add_row<V>,
+    vec::layer_norm_backward_row<V>,
     vec::conv_tile<V>,
     nullptr,
     nullptr,

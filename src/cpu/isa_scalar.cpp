@@ -173,6 +173,34 @@ void gelu_backward_row_scalar(const float* x, const float* dy, float* dx, int64_
     for (int64_t i = 0; i < n; i++) dx[i] += dy[i] * mathf::gelu_grad_f(x[i]);
 }
 
+void add_row_scalar(float* y, const float* x, int64_t n) {
+    for (int64_t i = 0; i < n; i++) y[i] += x[i];
+}
+
+void layer_norm_backward_row_scalar(const float* x, const float* dy, int64_t n, const float* gamma, float eps,
+                                    float* dx) {
+    float s[NL] = {};
+    for (int64_t i = 0; i < n; i++) s[i % NL] += x[i];
+    const float mean = fold_sum(s) / (float)n;
+    float q[NL] = {};
+    for (int64_t i = 0; i < n; i++) {
+        const float d = x[i] - mean;
+        q[i % NL] = std::fma(d, d, q[i % NL]);
+    }
+    const float rstd = 1.0f / std::sqrt(fold_sum(q) / (float)n + eps);
+    float a[NL] = {}, b[NL] = {};
+    for (int64_t i = 0; i < n; i++) {
+        const float gg = gamma ? dy[i] * gamma[i] : dy[i];
+        a[i % NL] += gg;
+        b[i % NL] = std::fma(gg, (x[i] - mean) * rstd, b[i % NL]);
+    }
+    const float m1 = fold_sum(a) / (float)n, m2 = fold_sum(b) / (float)n;
+    for (int64_t i = 0; i < n; i++) {
+        const float gg = gamma ? dy[i] * gamma[i] : dy[i];
+        dx[i] += rstd * ((gg - m1) - (x[i] - mean) * rstd * m2);
+    }
+}
+
 void conv_tile_scalar(const float* Wp, int64_t nk, int64_t cc, const float* const* xr, int nt, float* acc) {
     for (int t = 0; t < nt; t++) {
         float a[CONV_OB] = {};
@@ -238,7 +266,8 @@ void linear_bf16_scalar(const uint32_t* wp, int64_t pairs, const float* bias, co
 const backend be_scalar = {
     "scalar",           linear_fp_scalar,      q8_x_bytes_scalar, q8_prepare_scalar, linear_q8_scalar,
     gemm_nt_rect_scalar, gemm_nn_rect_scalar,  dot_f32_scalar,    dot_q8_0_scalar,   quantize_row_q8_0_ref,
-    softmax_row_scalar, layer_norm_row_scalar, gelu_row_scalar,   silu_row_scalar,   gelu_backward_row_scalar, conv_tile_scalar,
+    softmax_row_scalar, layer_norm_row_scalar, gelu_row_scalar,   silu_row_scalar,   gelu_backward_row_scalar,
+    add_row_scalar, layer_norm_backward_row_scalar, conv_tile_scalar,
     nullptr, nullptr, nullptr, bf16_prepare_scalar, linear_bf16_scalar,
 };
 

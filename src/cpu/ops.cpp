@@ -67,7 +67,14 @@ void leaky_relu(float* x, int64_t n, float slope) {
     for (int64_t i = 0; i < n; i++) x[i] = x[i] >= 0.0f ? x[i] : x[i] * slope;
 }
 void add_inplace(float* y, const float* x, int64_t n) {
-    for (int64_t i = 0; i < n; i++) y[i] += x[i];
+    if (n > 0) isa::active().add_row(y, x, n);
+}
+void layer_norm_backward(const float* x, const float* dy, int64_t n, const float* gamma, float eps, float* dx) {
+    if (n > 0) isa::active().layer_norm_backward_row(x, dy, n, gamma, eps, dx);
+}
+void layer_norm_backward_scalar(const float* x, const float* dy, int64_t n, const float* gamma, float eps,
+                                float* dx) {
+    if (n > 0) isa::be_scalar.layer_norm_backward_row(x, dy, n, gamma, eps, dx);
 }
 void mul_inplace(float* y, const float* x, int64_t n) {
     for (int64_t i = 0; i < n; i++) y[i] *= x[i];

@@ -28,6 +28,11 @@ void gelu_scalar(float* x, int64_t n);
 // dx += dy * gelu'(x), the exact derivative Phi(x) + x phi(x) (mathf::gelu_grad)
 void gelu_backward(const float* x, const float* dy, float* dx, int64_t n);
 void gelu_backward_scalar(const float* x, const float* dy, float* dx, int64_t n);
+// dx += the gradient of layer_norm's input for its output gradient dy, one row of n
+// (gamma may be null; the layer norm's mean and variance are recomputed from x)
+void layer_norm_backward(const float* x, const float* dy, int64_t n, const float* gamma, float eps, float* dx);
+void layer_norm_backward_scalar(const float* x, const float* dy, int64_t n, const float* gamma, float eps,
+                                float* dx);
 void silu(float* x, int64_t n);         // x * sigmoid(x)
 void leaky_relu(float* x, int64_t n, float slope);
 void add_inplace(float* y, const float* x, int64_t n);      // y += x

@@ -148,6 +148,62 @@ template <class V> void layer_norm_row(const float* x, int64_t n, const float* g
     }
 }
 
+template <class V> void add_row(float* y, const float* x, int64_t n) {
+    int64_t i = 0;
+    for (; i + V::W <= n; i += V::W) V::store(y + i, V::add(V::load(y + i), V::load(x + i)));
+    if (i < n) V::store_n(y + i, V::add(V::load_n(y + i, (int)(n - i)), V::load_n(x + i, (int)(n - i))), (int)(n - i));
+}
+
+// The layer norm's backward (isa.h): mean and r as layer_norm_row, g = dy gamma,
+// h = (x - mean) r, m1 = sum16(g) / n, m2 = sum16 fma(g, h, .) / n,
+// dx += r ((g - m1) - h m2).
+template <class V> void layer_norm_backward_row(const float* x, const float* dy, int64_t n, const float* gamma,
+                                                float eps, float* dx) {
+    using L = lanes16<V>;
+    using f = typename V::f;
+    constexpr int NV = L::NV;
+    f s[NV], q[NV];
+    for (int v = 0; v < NV; v++) s[v] = q[v] = V::zero();
+    for (int64_t i0 = 0; i0 < n; i0 += isa::ROW_LANES)
+        for (int v = 0; v < NV; v++) {
+            const int64_t i = i0 + v * V::W;
+            const int w = L::count(i, n);
+            if (w == 0) break;
+            s[v] = V::add(s[v], L::get(x + i, w));
+        }
+    const f vmean = V::set1(L::sum(s) / (float)n);
+    for (int64_t i0 = 0; i0 < n; i0 += isa::ROW_LANES)
+        for (int v = 0; v < NV; v++) {
+            const int64_t i = i0 + v * V::W;
+            const int w = L::count(i, n);
+            if (w == 0) break;
+            f d = V::sub(L::get(x + i, w), vmean);
+            if (w < V::W) d = V::sel(V::first_n(w), d, V::zero());
+            q[v] = V::fma(d, d, q[v]);
+        }
+    const f r = V::set1(1.0f / std::sqrt(L::sum(q) / (float)n + eps));
+    f a[NV], b[NV];
+    for (int v = 0; v < NV; v++) a[v] = b[v] = V::zero();
+    for (int64_t i0 = 0; i0 < n; i0 += isa::ROW_LANES)
+        for (int v = 0; v < NV; v++) {
+            const int64_t i = i0 + v * V::W;
+            const int w = L::count(i, n);
+            if (w == 0) break;
+            const f g = gamma ? V::mul(L::get(dy + i, w), L::get(gamma + i, w)) : L::get(dy + i, w);
+            f h = V::mul(V::sub(L::get(x + i, w), vmean), r);
+            if (w < V::W) h = V::sel(V::first_n(w), h, V::zero());
+            a[v] = V::add(a[v], g);
+            b[v] = V::fma(g, h, b[v]);
+        }
+    const f m1 = V::set1(L::sum(a) / (float)n), m2 = V::set1(L::sum(b) / (float)n);
+    for (int64_t i = 0; i < n; i += V::W) {
+        const int w = L::count(i, n);
+        const f g = gamma ? V::mul(L::get(dy + i, w), L::get(gamma + i, w)) : L::get(dy + i, w);
+        const f h = V::mul(V::sub(L::get(x + i, w), vmean), r);
+        L::put(dx + i, V::add(L::get(dx + i, w), V::mul(r, V::sub(V::sub(g, m1), V::mul(h, m2)))), w);
+    }
+}
+
 // sum over 16 lanes of fma(x_k, y_k, .).
 template <class V> float dot_f32(int64_t n, const float* x, const float* y) {
     using L = lanes16<V>;

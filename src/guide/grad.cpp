@@ -70,12 +70,46 @@ void tape::reset(arena* a, pool* p) {
     wt_dot_ = false;
     cap_ = 0;
     nodes_ = nullptr;
+    n_free_ = 0;
 }
 
 gvar* tape::new_var(int64_t rows, int64_t cols, bool requires_grad) {
-    float* val = a_->alloc_n<float>((size_t)(rows * cols));
-    if (!val) { oom_ = true; return nullptr; }
-    return input(val, rows, cols, cols, requires_grad);
+    float* val = take((size_t)(rows * cols));
+    if (!val) return nullptr;
+    gvar* v = input(val, rows, cols, cols, requires_grad);
+    if (v) v->own_val = true;
+    return v;
+}
+
+float* tape::take(size_t len) {
+    int best = -1;
+    for (int i = 0; i < n_free_; i++)
+        if (free_len_[i] >= len && (best < 0 || free_len_[i] < free_len_[best])) best = i;
+    if (best < 0) {
+        float* b = a_->alloc_n<float>(len);
+        if (!b) oom_ = true;
+        return b;
+    }
+    float* b = free_buf_[best];
+    n_free_--;
+    free_buf_[best] = free_buf_[n_free_];
+    free_len_[best] = free_len_[n_free_];
+    return b;
+}
+
+void tape::give(float* buf, size_t len) {
+    if (n_free_ < kFreeSlots) {
+        free_buf_[n_free_] = buf;
+        free_len_[n_free_] = len;
+        n_free_++;
+    }
+}
+
+void tape::drop(gvar* v) {
+    if (!v || !v->val || !v->own_val || v->val_needed) return;
+    give(v->val, (size_t)(v->rows * v->ld));
+    v->val = nullptr;
+    v->own_val = false;
 }
 
 // Nodes are arena records reached through a pointer array that grows in
@@ -101,11 +135,22 @@ gnode* tape::push(gop op, gvar* out, gvar* in0, gvar* in1) {
 
 float* tape::grad_of(gvar* v) {
     if (!v->grad) {
-        v->grad = a_->alloc_n<float>((size_t)(v->rows * v->ld));
-        if (!v->grad) { oom_ = true; return nullptr; }
-        std::memset(v->grad, 0, sizeof(float) * (size_t)(v->rows * v->ld));
+        const size_t len = (size_t)(v->rows * v->ld);
+        v->grad = take(len);
+        if (!v->grad) return nullptr;
+        v->own_grad = true;
+        std::memset(v->grad, 0, sizeof(float) * len);
     }
     return v->grad;
+}
+
+// Every consumer of a node's output runs its backward before the node itself
+// (reverse tape order), so after the node the output's gradient is dead.
+void tape::release_grad(gvar* v) {
+    if (!v || !v->grad || !v->own_grad) return;
+    give(v->grad, (size_t)(v->rows * v->ld));
+    v->grad = nullptr;
+    v->own_grad = false;
 }
 
 gvar* tape::input(float* val, int64_t rows, int64_t cols, int64_t ld, bool requires_grad) {
@@ -121,7 +166,7 @@ gvar* tape::input(float* val, int64_t rows, int64_t cols, int64_t ld, bool requi
 }
 
 gvar* tape::linear(gvar* x, const weight& W, const float* bias, const weight* Wt, const void* packed) {
-    if (oom_ || !x) return nullptr;
+    if (oom_ || !live(x)) return nullptr;
     gvar* y = new_var(x->rows, W.rows, x->requires_grad);
     if (!y) return nullptr;
     const size_t m = a_->mark();
@@ -145,7 +190,7 @@ gvar* tape::linear(gvar* x, const weight& W, const float* bias, const weight* Wt
 }
 
 gvar* tape::add(gvar* a, gvar* b) {
-    if (oom_ || !a || !b) return nullptr;
+    if (oom_ || !live(a) || !live(b)) return nullptr;
     gvar* y = new_var(a->rows, a->cols, a->requires_grad || b->requires_grad);
     if (!y) return nullptr;
     for_rows(p_, a->rows, [&](int64_t r0, int64_t r1) {
@@ -162,7 +207,7 @@ gvar* tape::add(gvar* a, gvar* b) {
 }
 
 gvar* tape::add_const(gvar* x, const float* c, int64_t ldc, int64_t period) {
-    if (oom_ || !x) return nullptr;
+    if (oom_ || !live(x)) return nullptr;
     gvar* y = new_var(x->rows, x->cols, x->requires_grad);
     if (!y) return nullptr;
     if (period <= 0) period = x->rows;
@@ -182,7 +227,8 @@ gvar* tape::add_const(gvar* x, const float* c, int64_t ldc, int64_t period) {
 }
 
 gvar* tape::layer_norm(gvar* x, const float* gamma, const float* beta, float eps) {
-    if (oom_ || !x) return nullptr;
+    if (oom_ || !live(x)) return nullptr;
+    x->val_needed = true;
     gvar* y = new_var(x->rows, x->cols, x->requires_grad);
     if (!y) return nullptr;
     if (x->ld == x->cols) {
@@ -200,7 +246,8 @@ gvar* tape::layer_norm(gvar* x, const float* gamma, const float* beta, float eps
 }
 
 gvar* tape::gelu(gvar* x) {
-    if (oom_ || !x) return nullptr;
+    if (oom_ || !live(x)) return nullptr;
+    x->val_needed = true;
     gvar* y = new_var(x->rows, x->cols, x->requires_grad);
     if (!y) return nullptr;
     for_rows(p_, x->rows, [&](int64_t r0, int64_t r1) {
@@ -262,8 +309,10 @@ static void attention_fwd(pool* p, const gvar* q, const attn_args& a, float* pro
 static bool seqs_ok(const gvar* q, const attn_args& a) { return a.n_seq >= 1 && q->rows % a.n_seq == 0; }
 
 gvar* tape::attention(gvar* q, const attn_args& args, gvar** probs_out) {
-    if (oom_ || !q) return nullptr;
+    if (oom_ || !live(q) || (args.kv && !live(args.kv))) return nullptr;
     if (!seqs_ok(q, args)) { oom_ = true; return nullptr; }
+    q->val_needed = true;
+    if (args.kv) args.kv->val_needed = true;
     const bool rg = q->requires_grad || (args.kv && args.kv->requires_grad);
     const int64_t N = q->rows, S = args.n_keys, D = (int64_t)args.n_heads * args.head_dim;
     gvar* y = new_var(N, D, rg);
@@ -284,8 +333,10 @@ gvar* tape::attention(gvar* q, const attn_args& args, gvar** probs_out) {
 }
 
 gvar* tape::attn_probs(gvar* q, const attn_args& args) {
-    if (oom_ || !q) return nullptr;
+    if (oom_ || !live(q) || (args.kv && !live(args.kv))) return nullptr;
     if (!seqs_ok(q, args)) { oom_ = true; return nullptr; }
+    q->val_needed = true;
+    if (args.kv) args.kv->val_needed = true;
     const bool rg = q->requires_grad || (args.kv && args.kv->requires_grad);
     const int64_t N = q->rows, S = args.n_keys;
     gvar* y = new_var((int64_t)args.n_heads * N, S, rg);
@@ -333,6 +384,8 @@ void tape::backward(gvar* out, const float* dout) {
         if (!has_grad || !n.out->requires_grad) continue;  // nothing flows through
         backward_node(n);
         if (oom_) return;
+        release_grad(n.out);
+        release_grad(n.probs);
     }
 }
 
@@ -406,32 +459,10 @@ void tape::backward_node(gnode& n) {
             if (!x->requires_grad) break;
             float* dx = grad_of(x);
             if (!dx) return;
-            const int64_t C = x->cols;
             for_rows(p_, x->rows, [&](int64_t r0, int64_t r1) {
-            for (int64_t r = r0; r < r1; r++) {
-                const float* xr = x->val + r * x->ld;
-                const float* g = gy + r * n.out->ld;
-                float mean = 0.0f;
-                for (int64_t c = 0; c < C; c++) mean += xr[c];
-                mean /= (float)C;
-                float var = 0.0f;
-                for (int64_t c = 0; c < C; c++) var += (xr[c] - mean) * (xr[c] - mean);
-                var /= (float)C;
-                const float rstd = 1.0f / std::sqrt(var + n.eps);
-                float m1 = 0.0f, m2 = 0.0f;
-                for (int64_t c = 0; c < C; c++) {
-                    const float gg = g[c] * n.p0[c];
-                    m1 += gg;
-                    m2 += gg * (xr[c] - mean) * rstd;
-                }
-                m1 /= (float)C;
-                m2 /= (float)C;
-                float* d = dx + r * x->ld;
-                for (int64_t c = 0; c < C; c++) {
-                    const float xh = (xr[c] - mean) * rstd;
-                    d[c] += rstd * (g[c] * n.p0[c] - m1 - xh * m2);
-                }
-            }
+                for (int64_t r = r0; r < r1; r++)
+                    multiact::layer_norm_backward(x->val + r * x->ld, gy + r * n.out->ld, x->cols, n.p0, n.eps,
+                                                  dx + r * x->ld);
             });
             break;
         }

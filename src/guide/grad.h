@@ -25,6 +25,9 @@ struct gvar {
     float*  grad = nullptr;
     int64_t rows = 0, cols = 0, ld = 0;
     bool    requires_grad = false;
+    bool    own_grad = false;    // grad came from the tape (not the caller): recycled once spent
+    bool    own_val = false;     // val came from the tape
+    bool    val_needed = false;  // a node's backward reads val (layer norm, GELU, attention inputs)
 };
 
 enum gop : uint32_t {
@@ -83,9 +86,15 @@ public:
     gvar* attention(gvar* q, const attn_args& args, gvar** probs_out = nullptr);
     // Probabilities in that layout ([n_seq][n_heads][rows / n_seq][n_keys]), as a tape value.
     gvar* attn_probs(gvar* q, const attn_args& args);
+    // The forward is done with v: unless a backward needs its value, the
+    // buffer is reused by later values and gradients (v->val becomes null,
+    // and an op given v from then on fails the tape). Its gradient still flows.
+    void drop(gvar* v);
 
     // Seeds out->grad with dout (same layout as out, ld = out->cols) and runs
     // the tape backwards. Gradients accumulate (+=) into each input's grad.
+    // A node output's gradient is recycled once its node has run, so after
+    // backward only input() values (and gradients the caller set) keep theirs.
     void backward(gvar* out, const float* dout);
 
     size_t n_nodes() const { return n_; }
@@ -94,7 +103,19 @@ private:
     gvar* new_var(int64_t rows, int64_t cols, bool requires_grad);
     gnode* push(gop op, gvar* out, gvar* in0, gvar* in1 = nullptr);
     float* grad_of(gvar* v);  // allocates (zeroed) on first use
+    void release_grad(gvar* v);  // v's gradient is spent: its buffer goes back for reuse
+    float* take(size_t len);     // a spent buffer of >= len floats, else the arena's
+    void give(float* buf, size_t len);
+    bool live(const gvar* v) { if (v && !v->val) oom_ = true; return v && v->val; }
     void backward_node(gnode& n);
+
+    // Spent buffers, dropped values and released gradients (best fit by size;
+    // new values and gradients take from here before the arena). Results never
+    // depend on the reuse.
+    static constexpr int kFreeSlots = 32;
+    float* free_buf_[kFreeSlots] = {};
+    size_t free_len_[kFreeSlots] = {};
+    int    n_free_ = 0;
 
     arena* a_ = nullptr;
     pool*  p_ = nullptr;

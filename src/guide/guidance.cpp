@@ -26,7 +26,18 @@ multiact_status build_forward(tape& T, const mdm_model& m, const mdm_text& text,
     const guide_tweights* tw = c.tw && c.tw->n_layers > last ? c.tw : nullptr;
     T.set_transposed_dot(tw && tw->dot);
 
-    gvar* h = T.add_const(T.linear(x, m.input, m.input_b, tw ? &tw->input : nullptr), m.pe, D, frames);
+    // T.drop(v) after v's last forward use: values the backward does not read
+    // (the residual stream, projections, GELU outputs) give their memory to later ones.
+    gvar* x0 = T.linear(x, m.input, m.input_b, tw ? &tw->input : nullptr);
+    gvar* h = T.add_const(x0, m.pe, D, frames);
+    T.drop(x0);
+    // h' = LN(h + a), the post-norm residual; h and a are spent.
+    auto residual = [&](gvar* a, const float* w, const float* bn) {
+        gvar* r = T.add(h, a);
+        T.drop(a);
+        T.drop(h);
+        h = T.layer_norm(r, w, bn, hp.ln_eps);
+    };
     for (int32_t l = 0; l <= last; l++) {
         const mdm_layer& L = m.layers[l];
         attn_args sa;
@@ -39,8 +50,10 @@ multiact_status build_forward(tape& T, const mdm_model& m, const mdm_text& text,
         sa.v_col = 2 * D;
         sa.n_keys = frames;
         sa.n_seq = ns;
-        gvar* a = T.linear(T.attention(sa.kv, sa), L.sa_out, L.sa_out_b, tw ? &tw->sa_out[l] : nullptr, L.pk_sa_out);
-        h = T.layer_norm(T.add(h, a), L.n1_w, L.n1_b, hp.ln_eps);
+        gvar* o = T.attention(sa.kv, sa);
+        gvar* a = T.linear(o, L.sa_out, L.sa_out_b, tw ? &tw->sa_out[l] : nullptr, L.pk_sa_out);
+        T.drop(o);
+        residual(a, L.n1_w, L.n1_b);
 
         // Memory K = K_txt + W_k te: the shift is equal for every key and
         // cancels in the softmax; V = V_txt + W_v te (mdm.h).
@@ -61,13 +74,16 @@ multiact_status build_forward(tape& T, const mdm_model& m, const mdm_text& text,
             probs[l] = T.attn_probs(q, ca);
             break;
         }
-        a = T.attention(q, ca, &probs[l]);
-        a = T.linear(T.add_const(a, c.wv_te + (int64_t)l * D, 0), L.ca_out, L.ca_out_b, tw ? &tw->ca_out[l] : nullptr,
-                     L.pk_ca_out);
-        h = T.layer_norm(T.add(h, a), L.n2_w, L.n2_b, hp.ln_eps);
-        gvar* f = T.linear(T.gelu(T.linear(h, L.lin1, L.lin1_b, tw ? &tw->lin1[l] : nullptr, L.pk_lin1)), L.lin2, L.lin2_b,
-                           tw ? &tw->lin2[l] : nullptr, L.pk_lin2);
-        h = T.layer_norm(T.add(h, f), L.n3_w, L.n3_b, hp.ln_eps);
+        o = T.attention(q, ca, &probs[l]);
+        gvar* sh = T.add_const(o, c.wv_te + (int64_t)l * D, 0);
+        T.drop(o);
+        a = T.linear(sh, L.ca_out, L.ca_out_b, tw ? &tw->ca_out[l] : nullptr, L.pk_ca_out);
+        T.drop(sh);
+        residual(a, L.n2_w, L.n2_b);
+        gvar* g = T.gelu(T.linear(h, L.lin1, L.lin1_b, tw ? &tw->lin1[l] : nullptr, L.pk_lin1));
+        a = T.linear(g, L.lin2, L.lin2_b, tw ? &tw->lin2[l] : nullptr, L.pk_lin2);
+        T.drop(g);
+        residual(a, L.n3_w, L.n3_b);
     }
     if (!T.ok()) return fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "guidance arena too small for layers 0..%d", (int)last);
     return MULTIACT_OK;
