@@ -7,7 +7,8 @@
 // every candidate finished ("multiact-tts", the paper) or decided early on x̂0
 // ("multiact-tts-early", k = 0), at 2 threads, on the twin and on the demo
 // model (rows with "model": "demo"). Modes alternate within each repetition
-// (best of MULTIACT_BENCH_REPS, default 2); MULTIACT_BENCH_ONLY picks models. JSON lines for bench/run.py, which
+// (best of MULTIACT_BENCH_REPS, default 2); MULTIACT_BENCH_ONLY picks models,
+// MULTIACT_BENCH_GUIDED_BATCH sets the session's max_guided_batch (default 0). JSON lines for bench/run.py, which
 // prints each mode / backbone per implementation. peak_rss_mb: the largest VmHWM over the mode's calls, each
 // measured from a reset just before it (reset_peak_rss), so what earlier calls left resident counts.
 #include <algorithm>
@@ -85,6 +86,7 @@ int run_model(const std::string& path, const char* typ, const char* model_key, m
         sp.n_threads = threads;
         sp.max_frames = 120;
         sp.max_batch = 4;
+        if (const char* gb = std::getenv("MULTIACT_BENCH_GUIDED_BATCH")) sp.max_guided_batch = std::atoi(gb);
         multiact_session* s = multiact_session_create(m, &sp, &err);
         if (!s) return fail_with(err);
         multiact_generate_params gp = multiact_generate_default_params();

@@ -29,12 +29,15 @@ struct fwd_result {
 };
 
 // Runs the fixture forward of `model` (t = 37) with both branches in one pass.
-bool run_forward(const std::string& model, int n_threads, fwd_result* r, int attn_layer = -1) {
+// no_table: compute the step's constants in the pass, as for a timestep past the load-time table.
+bool run_forward(const std::string& model, int n_threads, fwd_result* r, int attn_layer = -1, bool no_table = false) {
     multiact::mact_file f;
     multiact_error err{};
     REQUIRE_MESSAGE(f.open(fixture("mdm/" + model + ".mact").c_str(), true, true, &err) == MULTIACT_OK, err.message);
     multiact::mdm_model m;
     REQUIRE_MESSAGE(multiact::mdm_load(f, "mdm.", &m, &err) == MULTIACT_OK, err.message);
+    CHECK(m.step_rows == m.hp.diffusion_steps);
+    if (no_table) m.step_rows = 0;
     const multiact::mdm_hparams& hp = m.hp;
     multiact_test::npy x = must_load_npy(fixture("mdm/fwd_x.npy"));
     multiact_test::npy H = must_load_npy(fixture("mdm/fwd_H_" + std::to_string(hp.text_dim) + ".npy"));
@@ -144,6 +147,17 @@ TEST_CASE("mdm: thread count does not change a single bit") {
     REQUIRE(run_forward("full_q8_0", 1, &c));
     REQUIRE(run_forward("full_q8_0", 2, &d));
     CHECK(std::memcmp(c.cfg.data(), d.cfg.data(), c.cfg.size() * sizeof(float)) == 0);
+}
+
+TEST_CASE("mdm: the per-step constants made at load equal the ones a pass computes, bit for bit") {
+    for (const char* model : {"full_f32", "full_q8_0", "full_f16"}) {
+        CAPTURE(model);
+        fwd_result a, b;
+        REQUIRE(run_forward(model, 2, &a));
+        REQUIRE(run_forward(model, 2, &b, -1, true));
+        CHECK(std::memcmp(a.cond.data(), b.cond.data(), a.cond.size() * sizeof(float)) == 0);
+        CHECK(std::memcmp(a.uncond.data(), b.uncond.data(), a.uncond.size() * sizeof(float)) == 0);
+    }
 }
 
 TEST_CASE("mdm: recorded cross-attention maps are distributions over the unpadded tokens") {

@@ -3,6 +3,7 @@
 #include "guide/guidance.h"
 
 #include <cmath>
+#include <cstring>
 
 #include "core/mathf.h"
 #include "cpu/kernels.h"
@@ -170,6 +171,11 @@ size_t guide_arena_bytes(const mdm_hparams& hp, int32_t max_frames, int32_t max_
 multiact_status guide_prepare_step(const mdm_model& m, pool* p, arena* scratch, int32_t t, guide_step_consts* c,
                              multiact_error* err) {
     const int64_t D = m.hp.latent_dim;
+    if (m.vte_row(t, 0)) {  // made at load (mdm.h)
+        for (int32_t l = 0; l < m.hp.n_layers; l++)
+            std::memcpy(c->wv_te + (int64_t)l * D, m.vte_row(t, l), sizeof(float) * (size_t)D);
+        return MULTIACT_OK;
+    }
     const size_t mark = scratch->mark();
     float* te = scratch->alloc_n<float>((size_t)D);
     void* ks = nullptr;

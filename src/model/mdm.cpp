@@ -2,6 +2,7 @@
 #include "model/mdm.h"
 
 #include <cmath>
+#include <cstring>
 #include <string>
 
 #include "cpu/kernels.h"
@@ -216,6 +217,29 @@ multiact_status mdm_load(const mact_file& f, const char* prefix, mdm_model* m, m
     for (int l = 0; l < hp.n_layers; l++)
         linear_scalar(m->layers[l].ca_v, m->layers[l].ca_v_b, m->embed_text_b, D, 1, &m->uncond_v[(size_t)(l * D)], D,
                       scratch.data());
+
+    // The per-step constants of every diffusion step, each product with all steps as its
+    // rows: a row's arithmetic does not depend on the others (kernels.h), so each equals
+    // what the step computes for itself (mdm_timestep_embedding, mdm_denoise).
+    const int64_t S = hp.diffusion_steps, nl = hp.n_layers;
+    std::vector<float> te((size_t)(S * D)), h((size_t)(S * D)), u((size_t)(S * D));
+    std::vector<uint8_t> ks(linear_scratch_bound(hp, S) + 64);
+    linear(nullptr, m->te0, m->te0_b, m->pe, D, S, h.data(), D, ks.data());
+    silu(h.data(), S * D);
+    linear(nullptr, m->te2, m->te2_b, h.data(), D, S, te.data(), D, ks.data());
+    m->step_vte.assign((size_t)(S * nl * D), 0.0f);
+    m->step_urow.assign((size_t)(S * nl * D), 0.0f);
+    for (int l = 0; l < nl; l++) {
+        const mdm_layer& L = m->layers[l];
+        float* vte = &m->step_vte[(size_t)(l * D)];
+        linear(nullptr, L.ca_v, nullptr, te.data(), D, S, vte, nl * D, ks.data());
+        const float* uv = &m->uncond_v[(size_t)(l * D)];
+        for (int64_t t = 0; t < S; t++)
+            for (int64_t i = 0; i < D; i++) u[(size_t)(t * D + i)] = uv[i] + vte[t * nl * D + i];
+        step_linear(*m, nullptr, L.ca_out, L.pk_ca_out, L.ca_out_b, u.data(), D, S, &m->step_urow[(size_t)(l * D)], nl * D,
+                    ks.data());
+    }
+    m->step_rows = (int32_t)S;
     return MULTIACT_OK;
 }
 
@@ -341,8 +365,11 @@ multiact_status mdm_denoise(const mdm_model& m, pool* p, arena* scratch, const m
                     (int)B, (int)T);
     }
 
-    multiact_status st = mdm_timestep_embedding(m, p, scratch, s.t, te, err);
-    if (st != MULTIACT_OK) { scratch->rewind(mark); return st; }
+    const bool table = m.vte_row(s.t, 0) != nullptr;  // the step's constants were made at load
+    if (!table) {
+        multiact_status st = mdm_timestep_embedding(m, p, scratch, s.t, te, err);
+        if (st != MULTIACT_OK) { scratch->rewind(mark); return st; }
+    }
 
     // Input projection + positional encoding, once; both branches start equal.
     linear(p, m.input, m.input_b, s.x_t, F, BT, h, D, ks);
@@ -367,7 +394,8 @@ multiact_status mdm_denoise(const mdm_model& m, pool* p, arena* scratch, const m
         if (l == 0 && nb == 2) std::memcpy(h + BT * D, h, (size_t)(BT * D) * sizeof(float));
 
         // Cross-attention. Per step only W_v te is needed (see mdm.h).
-        linear(p, L.ca_v, nullptr, te, D, 1, vte, D, ks);
+        const float* wv = table ? m.vte_row(s.t, l) : vte;
+        if (!table) linear(p, L.ca_v, nullptr, te, D, 1, vte, D, ks);
         if (has_c) {
             step_linear(m, p, L.ca_q, L.pk_ca_q, L.ca_q_b, h + c0 * D, D, BT, qkv, D, ks);
             attention_args ca;
@@ -380,15 +408,18 @@ multiact_status mdm_denoise(const mdm_model& m, pool* p, arena* scratch, const m
             ca.scores = scores; ca.n_slots = nth; ca.slot_floats = T * keys; ca.scale = scale;
             ca.avg = s.attn && l == s.attn_layer ? s.attn : nullptr;
             attention(p, ca);
-            add_row_broadcast(att, BT, D, vte);  // P (V_txt + W_v te) = P V_txt + W_v te
+            add_row_broadcast(att, BT, D, wv);  // P (V_txt + W_v te) = P V_txt + W_v te
             step_linear(m, p, L.ca_out, L.pk_ca_out, L.ca_out_b, att, D, BT, tmp + c0 * D, D, ks);
         }
         if (has_u) {
             // out_proj(W_v b_text + b_v + W_v te), the same row for every frame.
-            const float* uv = &m.uncond_v[(size_t)(l * D)];
-            for (int64_t i = 0; i < D; i++) urow[i] = uv[i] + vte[i];
-            step_linear(m, p, L.ca_out, L.pk_ca_out, L.ca_out_b, urow, D, 1, urow + D, D, ks);
-            for (int64_t r = 0; r < BT; r++) std::memcpy(tmp + (u0 + r) * D, urow + D, (size_t)D * sizeof(float));
+            const float* row = table ? m.urow_row(s.t, l) : urow + D;
+            if (!table) {
+                const float* uv = &m.uncond_v[(size_t)(l * D)];
+                for (int64_t i = 0; i < D; i++) urow[i] = uv[i] + vte[i];
+                step_linear(m, p, L.ca_out, L.pk_ca_out, L.ca_out_b, urow, D, 1, urow + D, D, ks);
+            }
+            for (int64_t r = 0; r < BT; r++) std::memcpy(tmp + (u0 + r) * D, row, (size_t)D * sizeof(float));
         }
         add_norm(p, tmp, h, R, D, L.n2_w, L.n2_b, hp.ln_eps);
 

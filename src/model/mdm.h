@@ -65,6 +65,18 @@ struct mdm_model {
     mdm_layer layers[MDM_MAX_LAYERS];
     // Model constants of the unconditional cross-attention: W_v b_text + b_v per layer, [n_layers][D].
     std::vector<float> uncond_v;
+    // Per-step constants for t < step_rows (= diffusion_steps), made once at load with the
+    // step's own kernels, so they are bit-identical to computing them in the step:
+    // W_v te(t) per layer, and the unconditional branch's cross-attention row
+    // out_proj(W_v b_text + b_v + W_v te(t)). [step_rows][n_layers][D] each.
+    std::vector<float> step_vte, step_urow;
+    int32_t step_rows = 0;
+    const float* vte_row(int32_t t, int32_t l) const {
+        return t >= 0 && t < step_rows ? &step_vte[((size_t)t * hp.n_layers + l) * hp.latent_dim] : nullptr;
+    }
+    const float* urow_row(int32_t t, int32_t l) const {
+        return t >= 0 && t < step_rows ? &step_urow[((size_t)t * hp.n_layers + l) * hp.latent_dim] : nullptr;
+    }
     const void* pk_output = nullptr;
     // Storage of the pre-packed weights (a copy of the matrices; counted as model memory).
     std::vector<uint8_t> packed;
