@@ -176,10 +176,10 @@ typedef struct multiact_session_params {
     // Deepest decoder layer guidance may run through: -1 reserves no guidance
     // buffers; default 5 (MultiAct's layers); the model's last layer for A&E*.
     int32_t max_guided_layer;
-    // Samples one guidance tape carries, 1..4 (0, the default: min(max_batch, 4)).
+    // Samples one guidance tape carries, 1..4 (0, the default: min(max_batch, 2)).
     // The samples of a guided call (test-time scaling's candidates among them)
     // share the tape's matrix products, with the same bits as one at a time;
-    // each costs its own tape's memory (about 53 MiB at 120 frames, layers 0..5).
+    // each costs its own tape's memory (about 18 MiB at 120 frames, layers 0..5).
     int32_t max_guided_batch;
 } multiact_session_params;
 

@@ -172,7 +172,7 @@ int cmd_generate(int argc, char** argv, int first) {
         {"--threads", "N", "worker threads, 1..256 (default: all cores)",
          [&](const char* v, std::string* w) { return to_int("--threads", v, 1, 256, &o.threads, w); }},
         {"--guided-batch", "N", "samples (or tts candidates) guided on one tape, 1..4: the same motions, 1 takes the "
-                                "least memory (default: up to 4)",
+                                "least memory (default: up to 2)",
          [&](const char* v, std::string* w) { return to_int("--guided-batch", v, 1, 4, &o.guided_batch, w); }},
         {"--out", "DIR", "output folder, created if missing (default multiact_out)",
          [&](const char* v, std::string* w) {

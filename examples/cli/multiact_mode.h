@@ -20,7 +20,7 @@ struct multiact_options {
     long long   candidates = 4;   // 1..MULTIACT_MAX_CANDIDATES
     long long   early = -1;       // --early-decision K (tts): -1 = off, the paper's full run of every candidate
     int         step_rule = -1;   // --step-rule of cmd_generate: -1 = the blob's, 0 raw, 1 normalized
-    int32_t     guided_batch = 0; // --guided-batch of cmd_generate: samples per guidance tape, 0 = up to 4
+    int32_t     guided_batch = 0; // --guided-batch of cmd_generate: samples per guidance tape, 0 = up to 2
 };
 
 // --paramgate, --evaluator, --token-mode, --keep-backbone, --candidates, --early-decision.

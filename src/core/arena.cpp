@@ -72,4 +72,25 @@ void arena_free(arena* a) {
     *a = arena{};
 }
 
+arena_borrow::arena_borrow(arena* dst, arena* from) : dst_(dst), from_(from) {
+    if (!dst || !from || !from->base || !dst->base) return;
+    const size_t off = (size_t)align_up(from->used, 64);
+    if (off > from->cap || from->cap - off < dst->cap) return;
+    saved_ = *dst;
+    off_ = off;
+    arena v;
+    v.base = from->base + off;
+    v.cap = dst->cap;
+    *dst = v;
+    on_ = true;
+}
+
+arena_borrow::~arena_borrow() {
+    if (!on_) return;
+    const size_t pk = dst_->peak;
+    *dst_ = saved_;
+    if (pk > dst_->peak) dst_->peak = pk;
+    if (off_ + pk > from_->peak) from_->peak = off_ + pk;
+}
+
 }  // namespace multiact

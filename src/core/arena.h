@@ -27,6 +27,28 @@ struct arena {
     void   reset() { used = 0; }
 };
 
+// For its lifetime, *dst works in the unused tail of *from (from the next 64-byte
+// boundary of from->used, dst->cap bytes) when that tail is large enough; else dst
+// is left as it is. Two arenas whose contents are never alive at the same time then
+// touch one set of pages. The caller guarantees that: while dst holds anything, from
+// allocates nothing, and from's allocations are rewound before dst is used again.
+// On destruction dst is restored, with its peak raised to what the borrowed tail saw.
+class arena_borrow {
+public:
+    arena_borrow(arena* dst, arena* from);
+    ~arena_borrow();
+    arena_borrow(const arena_borrow&) = delete;
+    arena_borrow& operator=(const arena_borrow&) = delete;
+    bool active() const { return on_; }
+
+private:
+    arena* dst_ = nullptr;
+    arena* from_ = nullptr;
+    arena saved_;
+    size_t off_ = 0;
+    bool on_ = false;
+};
+
 // Worst-case bytes of a list of blocks, each rounded up to 64 (for sizing).
 struct arena_size {
     uint64_t bytes = 0;

@@ -222,6 +222,10 @@ multiact_status guided_impl(multiact_session* session, const char* const* prompt
     generate_hook hook;
     hook.pre_step = pre_step;
     hook.user = &c;
+    // The step's scratch borrows the guidance arena's free tail: a tape lives only inside
+    // one guide_multiact_batch / guide_aande call, and scratch is reset before every step
+    // and every hook, so the two never hold data at once and share their pages (docs/memory.md).
+    arena_borrow share(&session->scratch, &ga);
     return generate_run(session, prompts, seeds, n, params, &hook, features, joints, err);
 }
 

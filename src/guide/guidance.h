@@ -24,8 +24,11 @@ namespace multiact {
 constexpr int GUIDE_MAX_TOKENS = 8;
 // Samples one guidance tape carries at most (guide_multiact_batch): four, the
 // test-time scaling candidates of the paper; a session reserves a tape for
-// min(max_batch, GUIDE_MAX_SEQS) samples, larger batches run in chunks.
+// min(max_batch, max_guided_batch or GUIDE_DEFAULT_SEQS) samples, larger batches run in chunks.
 constexpr int GUIDE_MAX_SEQS = 4;
+// Samples per tape when the session leaves max_guided_batch at 0: two keeps test-time
+// scaling's four candidates of the full-size q8_0 model under 150 MiB (docs/memory.md).
+constexpr int GUIDE_DEFAULT_SEQS = 2;
 
 // The update of one guidance iteration (values of multiact_step_rule).
 constexpr int32_t GUIDE_STEP_RAW = 0;         // x ← x − η ∇L (the paper)

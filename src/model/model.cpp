@@ -268,7 +268,7 @@ multiact_status session_sizes(const multiact_model& m, const multiact_session_pa
 }
 
 int32_t session_guide_seqs(const multiact_session_params& p) {
-    const int32_t cap = p.max_guided_batch > 0 ? p.max_guided_batch : GUIDE_MAX_SEQS;
+    const int32_t cap = p.max_guided_batch > 0 ? p.max_guided_batch : GUIDE_DEFAULT_SEQS;
     return p.max_batch < cap ? p.max_batch : cap;
 }
 
@@ -317,7 +317,7 @@ multiact_status session_create(const multiact_model* model, const multiact_sessi
                     (int)model->mdm.hp.n_layers - 1);
     if (params.max_guided_batch < 0 || params.max_guided_batch > GUIDE_MAX_SEQS)
         return fail(err, MULTIACT_ERR_INVALID_ARG, "max_guided_batch %d outside 0..%d (0 = min(max_batch, %d))",
-                    (int)params.max_guided_batch, GUIDE_MAX_SEQS, GUIDE_MAX_SEQS);
+                    (int)params.max_guided_batch, GUIDE_MAX_SEQS, GUIDE_DEFAULT_SEQS);
     size_t keep = 0, scratch = 0;
     multiact_status st = session_sizes(*model, params, &keep, &scratch, err);
     if (st != MULTIACT_OK) return st;

@@ -70,7 +70,7 @@ multiact_status encode_text(multiact_session* session, const char* prompt, float
 // Bytes of the two arenas for these params (what multiact_session_create reserves).
 multiact_status session_sizes(const multiact_model& m, const multiact_session_params& p, size_t* keep, size_t* scratch, multiact_error* err);
 // Bytes of the guidance arena (0 when p.max_guided_layer < 0; SIZE_MAX on overflow).
-// Samples one guidance tape carries in a session of p: min(max_batch, max_guided_batch or 4).
+// Samples one guidance tape carries in a session of p: min(max_batch, max_guided_batch or GUIDE_DEFAULT_SEQS).
 int32_t session_guide_seqs(const multiact_session_params& p);
 size_t session_guide_bytes(const multiact_model& m, const multiact_session_params& p);
 
