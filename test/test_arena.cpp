@@ -114,3 +114,35 @@ TEST_CASE("f16/bf16 conversions round to nearest even") {
         REQUIRE(multiact::f32_to_f16(multiact::f16_to_f32((uint16_t)h)) == h);
     }
 }
+
+TEST_CASE("arena_borrow: the borrower works in the lender's free tail and is restored with its peak") {
+    multiact_error err{};
+    multiact::arena lender, dst;
+    REQUIRE(multiact::arena_init(&lender, 1 << 16, &err) == MULTIACT_OK);
+    REQUIRE(multiact::arena_init(&dst, 1 << 12, &err) == MULTIACT_OK);
+    uint8_t* own = dst.base;
+    REQUIRE(lender.alloc(100) != nullptr);  // kept by the lender: the tail starts at 128
+    {
+        multiact::arena_borrow b(&dst, &lender);
+        REQUIRE(b.active());
+        CHECK(dst.base == lender.base + 128);
+        CHECK(dst.cap == (size_t)1 << 12);
+        CHECK(dst.used == 0);
+        CHECK(dst.alloc(1000) == lender.base + 128);
+        CHECK(dst.alloc(4096) == nullptr);  // the borrowed arena keeps dst's own size
+    }
+    CHECK(dst.base == own);
+    CHECK(dst.peak >= 1000);
+    CHECK(lender.peak >= 128 + 1000);
+    CHECK(lender.used == 100);  // the lender itself is untouched
+    {
+        multiact::arena tiny;
+        REQUIRE(multiact::arena_init(&tiny, 1024, &err) == MULTIACT_OK);
+        multiact::arena_borrow b(&dst, &tiny);  // tail smaller than dst: nothing changes
+        CHECK_FALSE(b.active());
+        CHECK(dst.base == own);
+        multiact::arena_free(&tiny);
+    }
+    multiact::arena_free(&lender);
+    multiact::arena_free(&dst);
+}
