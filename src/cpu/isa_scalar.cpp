@@ -147,7 +147,8 @@ void softmax_row_scalar(float* x, int64_t n, float scale, const uint8_t* mask) {
     for (int64_t k = 0; k < n; k++) x[k] *= inv;
 }
 
-void layer_norm_row_scalar(const float* x, int64_t n, const float* gamma, const float* beta, float eps, float* y) {
+// mean = sum16(x) / n, r = 1 / sqrt(sum16 of fma(d, d, .) / n + eps), d = x - mean.
+void layer_norm_stats_scalar(const float* x, int64_t n, float eps, float* mean_out, float* r_out) {
     float s[NL] = {};
     for (int64_t i = 0; i < n; i++) s[i % NL] += x[i];
     const float mean = fold_sum(s) / (float)n;
@@ -156,7 +157,13 @@ void layer_norm_row_scalar(const float* x, int64_t n, const float* gamma, const 
         const float d = x[i] - mean;
         q[i % NL] = std::fma(d, d, q[i % NL]);
     }
-    const float rstd = 1.0f / std::sqrt(fold_sum(q) / (float)n + eps);
+    *mean_out = mean;
+    *r_out = 1.0f / std::sqrt(fold_sum(q) / (float)n + eps);
+}
+
+void layer_norm_row_scalar(const float* x, int64_t n, const float* gamma, const float* beta, float eps, float* y) {
+    float mean, rstd;
+    layer_norm_stats_scalar(x, n, eps, &mean, &rstd);
     for (int64_t i = 0; i < n; i++)
         y[i] = std::fma((x[i] - mean) * rstd, gamma ? gamma[i] : 1.0f, beta ? beta[i] : 0.0f);
 }
@@ -179,15 +186,8 @@ void add_row_scalar(float* y, const float* x, int64_t n) {
 
 void layer_norm_backward_row_scalar(const float* x, const float* dy, int64_t n, const float* gamma, float eps,
                                     float* dx) {
-    float s[NL] = {};
-    for (int64_t i = 0; i < n; i++) s[i % NL] += x[i];
-    const float mean = fold_sum(s) / (float)n;
-    float q[NL] = {};
-    for (int64_t i = 0; i < n; i++) {
-        const float d = x[i] - mean;
-        q[i % NL] = std::fma(d, d, q[i % NL]);
-    }
-    const float rstd = 1.0f / std::sqrt(fold_sum(q) / (float)n + eps);
+    float mean, rstd;
+    layer_norm_stats_scalar(x, n, eps, &mean, &rstd);
     float a[NL] = {}, b[NL] = {};
     for (int64_t i = 0; i < n; i++) {
         const float gg = gamma ? dy[i] * gamma[i] : dy[i];

@@ -112,9 +112,8 @@ template <class V> void softmax_row(float* x, int64_t n, float scale, const uint
 }
 
 // mean = (sum over 16 lanes of x) / n; var = (sum over 16 lanes of fma(d, d, .),
-// d = x - mean) / n; y = fma((x - mean) * (1 / sqrt(var + eps)), gamma or 1, beta or 0).
-template <class V> void layer_norm_row(const float* x, int64_t n, const float* gamma, const float* beta, float eps,
-                                       float* y) {
+// d = x - mean) / n; r = 1 / sqrt(var + eps), both broadcast.
+template <class V> MULTIACT_INLINE void layer_norm_stats(const float* x, int64_t n, float eps, typename V::f* vmean, typename V::f* r) {
     using L = lanes16<V>;
     using f = typename V::f;
     constexpr int NV = L::NV;
@@ -127,18 +126,27 @@ template <class V> void layer_norm_row(const float* x, int64_t n, const float* g
             if (w == 0) break;
             s[v] = V::add(s[v], L::get(x + i, w));
         }
-    const float mean = L::sum(s) / (float)n;
-    const f vmean = V::set1(mean);
+    const f m = V::set1(L::sum(s) / (float)n);
+    *vmean = m;
     for (int64_t i0 = 0; i0 < n; i0 += isa::ROW_LANES)
         for (int v = 0; v < NV; v++) {
             const int64_t i = i0 + v * V::W;
             const int w = L::count(i, n);
             if (w == 0) break;
-            f d = V::sub(L::get(x + i, w), vmean);
+            f d = V::sub(L::get(x + i, w), m);
             if (w < V::W) d = V::sel(V::first_n(w), d, V::zero());
             q[v] = V::fma(d, d, q[v]);
         }
-    const f rstd = V::set1(1.0f / std::sqrt(L::sum(q) / (float)n + eps));
+    *r = V::set1(1.0f / std::sqrt(L::sum(q) / (float)n + eps));
+}
+
+// y = fma((x - mean) r, gamma or 1, beta or 0) with layer_norm_stats.
+template <class V> void layer_norm_row(const float* x, int64_t n, const float* gamma, const float* beta, float eps,
+                                       float* y) {
+    using L = lanes16<V>;
+    using f = typename V::f;
+    f vmean, rstd;
+    layer_norm_stats<V>(x, n, eps, &vmean, &rstd);
     const f one = V::set1(1.0f);
     for (int64_t i = 0; i < n; i += V::W) {
         const int w = L::count(i, n);
@@ -162,26 +170,8 @@ template <class V> void layer_norm_backward_row(const float* x, const float* dy,
     using L = lanes16<V>;
     using f = typename V::f;
     constexpr int NV = L::NV;
-    f s[NV], q[NV];
-    for (int v = 0; v < NV; v++) s[v] = q[v] = V::zero();
-    for (int64_t i0 = 0; i0 < n; i0 += isa::ROW_LANES)
-        for (int v = 0; v < NV; v++) {
-            const int64_t i = i0 + v * V::W;
-            const int w = L::count(i, n);
-            if (w == 0) break;
-            s[v] = V::add(s[v], L::get(x + i, w));
-        }
-    const f vmean = V::set1(L::sum(s) / (float)n);
-    for (int64_t i0 = 0; i0 < n; i0 += isa::ROW_LANES)
-        for (int v = 0; v < NV; v++) {
-            const int64_t i = i0 + v * V::W;
-            const int w = L::count(i, n);
-            if (w == 0) break;
-            f d = V::sub(L::get(x + i, w), vmean);
-            if (w < V::W) d = V::sel(V::first_n(w), d, V::zero());
-            q[v] = V::fma(d, d, q[v]);
-        }
-    const f r = V::set1(1.0f / std::sqrt(L::sum(q) / (float)n + eps));
+    f vmean, r;
+    layer_norm_stats<V>(x, n, eps, &vmean, &r);
     f a[NV], b[NV];
     for (int v = 0; v < NV; v++) a[v] = b[v] = V::zero();
     for (int64_t i0 = 0; i0 < n; i0 += isa::ROW_LANES)
