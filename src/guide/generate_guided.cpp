@@ -182,6 +182,7 @@ multiact_status guided_impl(multiact_session* session, const char* const* prompt
     const int32_t nt = guidance->mode == MULTIACT_MODE_BACKBONE              ? 0
                        : (guidance->word && !guidance->sample_tokens) ? 1
                                                                       : guidance->n_tokens;
+    if ((st = session_guidance_weights(session, err)) != MULTIACT_OK) return st;
     arena& ga = session->guide;
     ga.reset();
     c.gd = guidance;

@@ -62,7 +62,8 @@ multiact_status load_into(multiact_model* m, const char* path, const multiact_mo
 }
 
 // Hands back the mapped pages of every MDM matrix that has a packed copy: the
-// step loop and the guidance forward read the copy (tweights_build reads the source once).
+// step loop and the guidance forward read the copy (tweights_build, at a session's first
+// guided call, reads the source once).
 void release_packed_sources(const multiact_model& m) {
     auto drop = [&](const weight& W, const void* packed) {
         if (packed && W.data) m.file.release_pages(W.data, (size_t)(W.rows * row_bytes(W.typ, W.cols)));
@@ -267,6 +268,19 @@ multiact_status session_sizes(const multiact_model& m, const multiact_session_pa
     return MULTIACT_OK;
 }
 
+multiact_status session_guidance_weights(multiact_session* s, multiact_error* err) {
+    if (s->tw || !s->guide_w.base) return MULTIACT_OK;
+    s->guide_w.reset();
+    void* mem = s->guide_w.alloc(sizeof(guide_tweights));
+    if (!mem) return fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "transposed guidance weights");
+    guide_tweights* tw = new (mem) guide_tweights();
+    const multiact_status st = tweights_build(s->model->mdm, s->params.max_guided_layer, &s->guide_w, tw, err);
+    if (st != MULTIACT_OK) return st;
+    s->tw = tw;
+    release_packed_sources(*s->model);
+    return MULTIACT_OK;
+}
+
 int32_t session_guide_seqs(const multiact_session_params& p) {
     const int32_t cap = p.max_guided_batch > 0 ? p.max_guided_batch : GUIDE_DEFAULT_SEQS;
     return p.max_batch < cap ? p.max_batch : cap;
@@ -333,12 +347,6 @@ multiact_status session_create(const multiact_model* model, const multiact_sessi
         const size_t tb = tweights_bytes(model->mdm, params.max_guided_layer);
         if (tb == SIZE_MAX) return fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "transposed guidance weights overflow");
         if ((st = arena_init(&s->guide_w, tb + sizeof(guide_tweights) + 64, err)) != MULTIACT_OK) return st;
-        void* mem = s->guide_w.alloc(sizeof(guide_tweights));
-        if (!mem) return fail(err, MULTIACT_ERR_OUT_OF_MEMORY, "transposed guidance weights");
-        guide_tweights* tw = new (mem) guide_tweights();
-        if ((st = tweights_build(model->mdm, params.max_guided_layer, &s->guide_w, tw, err)) != MULTIACT_OK) return st;
-        s->tw = tw;
-        release_packed_sources(*model);
     }
     if (params.n_threads > 1) {
         s->pool = pool_create(params.n_threads, err);

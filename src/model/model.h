@@ -44,7 +44,9 @@ struct multiact_session {
     // Guidance work arena (attention-guided modes); empty unless sized at session creation.
     multiact::arena guide;
     // Transposed weight copies of the guidance backward (guide/tweights.h), in
-    // guide_w; null for f32 models or without guidance.
+    // guide_w (reserved at session creation); built at the first guided call
+    // (session_guidance_weights), so a session that never guides never touches
+    // them. null for f32 models, without guidance, or before that call.
     multiact::arena guide_w;
     const multiact::guide_tweights* tw = nullptr;
 };
@@ -70,6 +72,9 @@ multiact_status encode_text(multiact_session* session, const char* prompt, float
 // Bytes of the two arenas for these params (what multiact_session_create reserves).
 multiact_status session_sizes(const multiact_model& m, const multiact_session_params& p, size_t* keep, size_t* scratch, multiact_error* err);
 // Bytes of the guidance arena (0 when p.max_guided_layer < 0; SIZE_MAX on overflow).
+// Builds the session's transposed guidance weights if it has room for them and has
+// not built them yet (the first guided call does this, before its first step).
+multiact_status session_guidance_weights(multiact_session* s, multiact_error* err);
 // Samples one guidance tape carries in a session of p: min(max_batch, max_guided_batch or GUIDE_DEFAULT_SEQS).
 int32_t session_guide_seqs(const multiact_session_params& p);
 size_t session_guide_bytes(const multiact_model& m, const multiact_session_params& p);
