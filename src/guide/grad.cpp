@@ -67,7 +67,6 @@ void tape::reset(arena* a, pool* p) {
     p_ = p;
     n_ = 0;
     oom_ = false;
-    wt_dot_ = false;
     cap_ = 0;
     nodes_ = nullptr;
     n_free_ = 0;
@@ -165,7 +164,7 @@ gvar* tape::input(float* val, int64_t rows, int64_t cols, int64_t ld, bool requi
     return v;
 }
 
-gvar* tape::linear(gvar* x, const weight& W, const float* bias, const weight* Wt, const void* packed) {
+gvar* tape::linear(gvar* x, const weight& W, const float* bias, const weight* Wt, const void* packed, bool wt_dot) {
     if (oom_ || !live(x)) return nullptr;
     gvar* y = new_var(x->rows, W.rows, x->requires_grad);
     if (!y) return nullptr;
@@ -183,7 +182,7 @@ gvar* tape::linear(gvar* x, const weight& W, const float* bias, const weight* Wt
     n->W = W;
     if (Wt && Wt->data) {
         n->Wt = *Wt;
-        n->Wt_dot = wt_dot_;
+        n->Wt_dot = wt_dot;
     }
     n->p0 = bias;
     return y;

@@ -72,10 +72,10 @@ public:
     // Wt (optional): Wᵀ as its own weight (guide/tweights.h); the backward
     // then runs as a linear layer in Wt's storage type instead of through f32.
     // `packed`: W's pre-packed copy (kernels.h linear_packed, the same bits), or null.
-    gvar* linear(gvar* x, const weight& W, const float* bias, const weight* Wt = nullptr, const void* packed = nullptr);
-    // The Wt given to linear() from here on are bf16 dot panels (guide_tweights::dot):
-    // their backward is linear_bf16, the gradient rows rounded to bf16.
-    void set_transposed_dot(bool on) { wt_dot_ = on; }
+    // wt_dot: Wt.data is bf16 dot panels (guide_tweights::dot): the backward is
+    // linear_bf16, the gradient rows rounded to bf16.
+    gvar* linear(gvar* x, const weight& W, const float* bias, const weight* Wt = nullptr, const void* packed = nullptr,
+                 bool wt_dot = false);
     gvar* add(gvar* a, gvar* b);
     // Row r adds c row (r mod period) (period 0: rows; ldc 0: one row for all).
     gvar* add_const(gvar* x, const float* c, int64_t ldc, int64_t period = 0);
@@ -122,7 +122,6 @@ private:
     gnode** nodes_ = nullptr;
     size_t n_ = 0, cap_ = 0;
     bool   oom_ = false;
-    bool   wt_dot_ = false;
 };
 
 // Bytes a tape needs for one pass: `values` floats of activations (forward)

@@ -25,11 +25,14 @@ multiact_status build_forward(tape& T, const mdm_model& m, const mdm_text& text,
     const float scale = 1.0f / std::sqrt((float)hd);
     const uint8_t* kmask = text.key_mask ? text.key_mask + (int64_t)b * N : nullptr;
     const guide_tweights* tw = c.tw && c.tw->n_layers > last ? c.tw : nullptr;
-    T.set_transposed_dot(tw && tw->dot);
+    // y = x Wᵀ + b on the tape, its backward through the transposed copy when there is one.
+    auto lin = [&](gvar* in, const weight& W, const float* bias, const weight* Wt, const void* packed = nullptr) {
+        return T.linear(in, W, bias, Wt, packed, tw && tw->dot);
+    };
 
     // T.drop(v) after v's last forward use: values the backward does not read
     // (the residual stream, projections, GELU outputs) give their memory to later ones.
-    gvar* x0 = T.linear(x, m.input, m.input_b, tw ? &tw->input : nullptr);
+    gvar* x0 = lin(x, m.input, m.input_b, tw ? &tw->input : nullptr);
     gvar* h = T.add_const(x0, m.pe, D, frames);
     T.drop(x0);
     // h' = LN(h + a), the post-norm residual; h and a are spent.
@@ -45,14 +48,14 @@ multiact_status build_forward(tape& T, const mdm_model& m, const mdm_text& text,
         sa.n_heads = hp.n_heads;
         sa.head_dim = (int32_t)hd;
         sa.scale = scale;
-        sa.kv = T.linear(h, L.sa_qkv, L.sa_qkv_b, tw ? &tw->sa_qkv[l] : nullptr, L.pk_sa_qkv);
+        sa.kv = lin(h, L.sa_qkv, L.sa_qkv_b, tw ? &tw->sa_qkv[l] : nullptr, L.pk_sa_qkv);
         sa.q_col = 0;
         sa.k_col = D;
         sa.v_col = 2 * D;
         sa.n_keys = frames;
         sa.n_seq = ns;
         gvar* o = T.attention(sa.kv, sa);
-        gvar* a = T.linear(o, L.sa_out, L.sa_out_b, tw ? &tw->sa_out[l] : nullptr, L.pk_sa_out);
+        gvar* a = lin(o, L.sa_out, L.sa_out_b, tw ? &tw->sa_out[l] : nullptr, L.pk_sa_out);
         T.drop(o);
         residual(a, L.n1_w, L.n1_b);
 
@@ -70,7 +73,7 @@ multiact_status build_forward(tape& T, const mdm_model& m, const mdm_text& text,
         ca.n_seq = ns;
         ca.k_seq = N * 2 * D;
         ca.mask_seq = N;
-        gvar* q = T.linear(h, L.ca_q, L.ca_q_b, tw ? &tw->ca_q[l] : nullptr, L.pk_ca_q);
+        gvar* q = lin(h, L.ca_q, L.ca_q_b, tw ? &tw->ca_q[l] : nullptr, L.pk_ca_q);
         if (l == last) {
             probs[l] = T.attn_probs(q, ca);
             break;
@@ -78,11 +81,11 @@ multiact_status build_forward(tape& T, const mdm_model& m, const mdm_text& text,
         o = T.attention(q, ca, &probs[l]);
         gvar* sh = T.add_const(o, c.wv_te + (int64_t)l * D, 0);
         T.drop(o);
-        a = T.linear(sh, L.ca_out, L.ca_out_b, tw ? &tw->ca_out[l] : nullptr, L.pk_ca_out);
+        a = lin(sh, L.ca_out, L.ca_out_b, tw ? &tw->ca_out[l] : nullptr, L.pk_ca_out);
         T.drop(sh);
         residual(a, L.n2_w, L.n2_b);
-        gvar* g = T.gelu(T.linear(h, L.lin1, L.lin1_b, tw ? &tw->lin1[l] : nullptr, L.pk_lin1));
-        a = T.linear(g, L.lin2, L.lin2_b, tw ? &tw->lin2[l] : nullptr, L.pk_lin2);
+        gvar* g = T.gelu(lin(h, L.lin1, L.lin1_b, tw ? &tw->lin1[l] : nullptr, L.pk_lin1));
+        a = lin(g, L.lin2, L.lin2_b, tw ? &tw->lin2[l] : nullptr, L.pk_lin2);
         T.drop(g);
         residual(a, L.n3_w, L.n3_b);
     }

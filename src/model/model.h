@@ -71,12 +71,12 @@ multiact_status encode_text(multiact_session* session, const char* prompt, float
 
 // Bytes of the two arenas for these params (what multiact_session_create reserves).
 multiact_status session_sizes(const multiact_model& m, const multiact_session_params& p, size_t* keep, size_t* scratch, multiact_error* err);
-// Bytes of the guidance arena (0 when p.max_guided_layer < 0; SIZE_MAX on overflow).
 // Builds the session's transposed guidance weights if it has room for them and has
 // not built them yet (the first guided call does this, before its first step).
 multiact_status session_guidance_weights(multiact_session* s, multiact_error* err);
 // Samples one guidance tape carries in a session of p: min(max_batch, max_guided_batch or GUIDE_DEFAULT_SEQS).
 int32_t session_guide_seqs(const multiact_session_params& p);
+// Bytes of the guidance arena (0 when p.max_guided_layer < 0; SIZE_MAX on overflow).
 size_t session_guide_bytes(const multiact_model& m, const multiact_session_params& p);
 
 // The per-call state a pre-step hook sees.
