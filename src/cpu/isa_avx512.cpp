@@ -28,15 +28,21 @@ MULTIACT_INLINE __mmask16 tail_mask(int64_t n) {
     return n >= 16 ? (__mmask16)0xffff : n <= 0 ? (__mmask16)0 : (__mmask16)((1u << n) - 1);
 }
 
-// Q8_0 activations as unsigned bytes q + 128 with f32 scales, the layout the
-// VPDPBUSD (u8 x s8) kernels read: per row, nb scales then K bytes, rows 64-byte aligned.
+// Q8_0 activations as signed bytes with f32 scales and, per block, -128 * sum(q),
+// the layout the VPDPBUSD kernels read (weights are the u8 side, w + 128, so an
+// activation quad is the instruction's broadcast operand): per row, nb scales,
+// nb corrections, then K bytes; rows 64-byte aligned.
 struct q8u_layout {
     int64_t nb, row_stride;  // bytes per row
-    explicit q8u_layout(int64_t K) : nb(K / QK8_0), row_stride((int64_t)align_up((uint64_t)(nb * 4 + K), 64)) {}
+    explicit q8u_layout(int64_t K) : nb(K / QK8_0), row_stride((int64_t)align_up((uint64_t)(nb * 8 + K), 64)) {}
     float* d(void* base, int64_t m) const { return (float*)((uint8_t*)base + m * row_stride); }
-    uint8_t* q(void* base, int64_t m) const { return (uint8_t*)base + m * row_stride + nb * 4; }
+    int32_t* c(void* base, int64_t m) const { return (int32_t*)((uint8_t*)base + m * row_stride + nb * 4); }
+    int8_t* q(void* base, int64_t m) const { return (int8_t*)((uint8_t*)base + m * row_stride + nb * 8); }
     const float* d(const void* base, int64_t m) const { return (const float*)((const uint8_t*)base + m * row_stride); }
-    const uint8_t* q(const void* base, int64_t m) const { return (const uint8_t*)base + m * row_stride + nb * 4; }
+    const int32_t* c(const void* base, int64_t m) const {
+        return (const int32_t*)((const uint8_t*)base + m * row_stride + nb * 4);
+    }
+    const int8_t* q(const void* base, int64_t m) const { return (const int8_t*)((const uint8_t*)base + m * row_stride + nb * 8); }
 };
 
 // ---------------------------------------------------------------- Q8_0 activations
@@ -76,26 +82,27 @@ size_t q8u_x_bytes(int64_t M, int64_t K) { return (size_t)(M * q8u_layout(K).row
 
 void q8u_prepare(const float* x, int64_t ldx, int64_t K, int64_t m0, int64_t m1, int64_t, void* xq) {
     const q8u_layout L(K);
-    const __m128i bias = _mm_set1_epi8((char)0x80);
     for (int64_t m = m0; m < m1; m++) {
         float* d = L.d(xq, m);
-        uint8_t* q = L.q(xq, m);
+        int32_t* c = L.c(xq, m);
+        int8_t* q = L.q(xq, m);
         for (int64_t b = 0; b < L.nb; b++) {
             __m512i q0, q1;
             d[b] = f16_to_f32(f32_to_f16(quant_block(x + m * ldx + b * QK8_0, &q0, &q1)));
-            _mm_storeu_si128(reinterpret_cast<__m128i*>(q + b * QK8_0), _mm_xor_si128(_mm512_cvtepi32_epi8(q0), bias));
-            _mm_storeu_si128(reinterpret_cast<__m128i*>(q + b * QK8_0 + 16),
-                             _mm_xor_si128(_mm512_cvtepi32_epi8(q1), bias));
+            c[b] = -128 * _mm512_reduce_add_epi32(_mm512_add_epi32(q0, q1));
+            _mm_storeu_si128(reinterpret_cast<__m128i*>(q + b * QK8_0), _mm512_cvtepi32_epi8(q0));
+            _mm_storeu_si128(reinterpret_cast<__m128i*>(q + b * QK8_0 + 16), _mm512_cvtepi32_epi8(q1));
         }
     }
 }
 
 // ---------------------------------------------------------------- Q8_0 x Q8_0 with VPDPBUSD
-// Activations are q + 128 as u8 (q8u_layout); the int32 accumulator of each
-// block starts at -128 * sum(w) so it ends at the exact signed dot product.
-// Packed weights, per group of 16 rows and per block of 32 k (QG bytes): qs as
-// [8 k-quads][16 rows][4 bytes], then f32 scales [16], then int32 corrections
-// [16]. A whole matrix packs once (q8_pack, at load) as [row group][block];
+// Weights are w + 128 as u8, activations s8 (q8u_layout); the int32 accumulator
+// of each block starts at the activation block's -128 * sum(q), so it ends at the
+// exact signed dot product (the same integers, hence the same bits, as u8
+// activations against s8 weights). Packed weights, per group of 16 rows and per
+// block of 32 k (QG bytes): w + 128 as [8 k-quads][16 rows][4 bytes], then f32
+// scales [16]. A whole matrix packs once (q8_pack, at load) as [row group][block];
 // unpacked weights are packed per call, a chunk of QKB blocks at a time.
 #define MULTIACT_VNNI __attribute__((target("avx512vnni")))
 
@@ -103,7 +110,7 @@ void q8u_prepare(const float* x, int64_t ldx, int64_t K, int64_t m0, int64_t m1,
 constexpr int QV = 2;                        // row groups (16 weight rows each) per panel
 constexpr int QROWS = 16 * QV;
 constexpr int QMR = 6;                       // activation rows per tile
-constexpr int QG = 512 + 64 + 64;            // packed bytes per (group, block)
+constexpr int QG = 512 + 64;                 // packed bytes per (group, block)
 constexpr int QKB = 16;                      // blocks per chunk of the per-call packing
 
 // Blocks [b0, b0 + nbc) of rows [n, n + nv) (nv <= 16; missing rows are zero) into dst[b * QG].
@@ -111,21 +118,18 @@ MULTIACT_VNNI void pack_q8_group(const uint8_t* W, int64_t rs, int64_t n, int64_
                                  uint8_t* dst) {
     const __m512i idx = _mm512_mullo_epi32(_mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15),
                                            _mm512_set1_epi32((int)rs));
-    const __m512i ones = _mm512_set1_epi8(1), zero = _mm512_setzero_si512();
+    const __m512i flip = _mm512_set1_epi8((char)0x80), zero = _mm512_setzero_si512();
     const __mmask16 rm = tail_mask(nv);
     for (int64_t b = 0; b < nbc; b++) {
         uint8_t* pb = dst + b * QG;
         const uint8_t* base = W + n * rs + (b0 + b) * (int64_t)sizeof(block_q8_0);
-        __m512i s = zero;
         #pragma GCC unroll 16
         for (int g = 0; g < 8; g++) {
             const __m512i wg = _mm512_mask_i32gather_epi32(zero, rm, idx, base + 2 + 4 * g, 1);
-            _mm512_store_si512(reinterpret_cast<__m512i*>(pb + g * 64), wg);
-            s = _mm512_dpbusd_epi32(s, ones, wg);
+            _mm512_store_si512(reinterpret_cast<__m512i*>(pb + g * 64), _mm512_xor_si512(wg, flip));
         }
         const __m512i dh = _mm512_mask_i32gather_epi32(zero, rm, idx, base, 1);
         _mm512_store_ps(reinterpret_cast<float*>(pb + 512), _mm512_cvtph_ps(_mm512_cvtepi32_epi16(dh)));
-        _mm512_store_si512(reinterpret_cast<__m512i*>(pb + 576), _mm512_sub_epi32(zero, _mm512_slli_epi32(s, 7)));
     }
 }
 
@@ -138,8 +142,8 @@ MULTIACT_INLINE int32_t load_i32(const uint8_t* p) {
 // y[0:R, 0:nv] over nbc blocks of activation rows xq (q bytes) / xd (scales), rows xs bytes apart;
 // pw[v]: the packed blocks of row group v.
 template <int R>
-MULTIACT_VNNI MULTIACT_INLINE void q8_tile(int64_t nbc, const uint8_t* const* pw, const uint8_t* xq, const float* xd,
-                                           int64_t xs, float* y, int64_t ldy, int64_t nv, bool first, bool last,
+MULTIACT_VNNI MULTIACT_INLINE void q8_tile(int64_t nbc, const uint8_t* const* pw, const int8_t* xq, const float* xd,
+                                           const int32_t* xc, int64_t xs, float* y, int64_t ldy, int64_t nv, bool first, bool last,
                                            const float* bias) {
     __mmask16 cm[QV];
     #pragma GCC unroll 16
@@ -156,10 +160,10 @@ MULTIACT_VNNI MULTIACT_INLINE void q8_tile(int64_t nbc, const uint8_t* const* pw
         for (int v = 0; v < QV; v++) pb[v] = pw[v] + b * QG;
         __m512i iacc[R][QV];
         #pragma GCC unroll 16
-        for (int v = 0; v < QV; v++) {
-            const __m512i c = _mm512_load_si512(reinterpret_cast<const __m512i*>(pb[v] + 576));
+        for (int r = 0; r < R; r++) {
+            const __m512i c = _mm512_set1_epi32(*reinterpret_cast<const int32_t*>(reinterpret_cast<const uint8_t*>(xc + b) + r * xs));
             #pragma GCC unroll 16
-            for (int r = 0; r < R; r++) iacc[r][v] = c;
+            for (int v = 0; v < QV; v++) iacc[r][v] = c;
         }
         #pragma GCC unroll 16
         for (int g = 0; g < 8; g++) {
@@ -168,9 +172,9 @@ MULTIACT_VNNI MULTIACT_INLINE void q8_tile(int64_t nbc, const uint8_t* const* pw
             for (int v = 0; v < QV; v++) w[v] = _mm512_load_si512(reinterpret_cast<const __m512i*>(pb[v] + g * 64));
             #pragma GCC unroll 16
             for (int r = 0; r < R; r++) {
-                const __m512i xb = _mm512_set1_epi32(load_i32(xq + r * xs + b * QK8_0 + 4 * g));
+                const __m512i xb = _mm512_set1_epi32(load_i32(reinterpret_cast<const uint8_t*>(xq) + r * xs + b * QK8_0 + 4 * g));
                 #pragma GCC unroll 16
-                for (int v = 0; v < QV; v++) iacc[r][v] = _mm512_dpbusd_epi32(iacc[r][v], xb, w[v]);
+                for (int v = 0; v < QV; v++) iacc[r][v] = _mm512_dpbusd_epi32(iacc[r][v], w[v], xb);
             }
         }
         #pragma GCC unroll 16
@@ -195,13 +199,13 @@ MULTIACT_VNNI MULTIACT_INLINE void q8_tile(int64_t nbc, const uint8_t* const* pw
 }
 
 template <int R>
-MULTIACT_VNNI MULTIACT_INLINE void q8_tail(int64_t rows, int64_t nbc, const uint8_t* const* pw, const uint8_t* xq,
-                                           const float* xd, int64_t xs, float* y, int64_t ldy, int64_t nv, bool first,
+MULTIACT_VNNI MULTIACT_INLINE void q8_tail(int64_t rows, int64_t nbc, const uint8_t* const* pw, const int8_t* xq,
+                                           const float* xd, const int32_t* xc, int64_t xs, float* y, int64_t ldy, int64_t nv, bool first,
                                            bool last, const float* bias) {
     if (rows == R) {
-        q8_tile<R>(nbc, pw, xq, xd, xs, y, ldy, nv, first, last, bias);
+        q8_tile<R>(nbc, pw, xq, xd, xc, xs, y, ldy, nv, first, last, bias);
     } else if constexpr (R > 1) {
-        q8_tail<R - 1>(rows, nbc, pw, xq, xd, xs, y, ldy, nv, first, last, bias);
+        q8_tail<R - 1>(rows, nbc, pw, xq, xd, xc, xs, y, ldy, nv, first, last, bias);
     }
 }
 
@@ -212,11 +216,11 @@ MULTIACT_VNNI void q8_panel_rows(const q8u_layout& L, const void* xqv, int64_t m
     const float* bn = bias ? bias + n : nullptr;
     int64_t m = m0;
     for (; m + QMR <= m1; m += QMR)
-        q8_tile<QMR>(nbc, pw, L.q(xqv, m) + b0 * QK8_0, L.d(xqv, m) + b0, L.row_stride, y + m * ldy + n, ldy, nv,
-                     first, last, bn);
+        q8_tile<QMR>(nbc, pw, L.q(xqv, m) + b0 * QK8_0, L.d(xqv, m) + b0, L.c(xqv, m) + b0, L.row_stride, y + m * ldy + n,
+                     ldy, nv, first, last, bn);
     if (m < m1)
-        q8_tail<QMR - 1>(m1 - m, nbc, pw, L.q(xqv, m) + b0 * QK8_0, L.d(xqv, m) + b0, L.row_stride, y + m * ldy + n,
-                         ldy, nv, first, last, bn);
+        q8_tail<QMR - 1>(m1 - m, nbc, pw, L.q(xqv, m) + b0 * QK8_0, L.d(xqv, m) + b0, L.c(xqv, m) + b0, L.row_stride,
+                         y + m * ldy + n, ldy, nv, first, last, bn);
 }
 
 // The canonical rule on the q8u layout, one output at a time (rows too wide for the gathers).
@@ -228,10 +232,10 @@ void linear_q8u_plain(const weight& W, const float* bias, const void* xqv, int64
         for (int64_t n = n0; n < n1; n++) {
             float acc = 0.0f;
             for (int64_t b = 0; b < L.nb; b++) {
-                const uint8_t* xq = L.q(xqv, m) + b * QK8_0;
+                const int8_t* xq = L.q(xqv, m) + b * QK8_0;
                 const block_q8_0& w = wb[n * L.nb + b];
                 int32_t s = 0;
-                for (int i = 0; i < QK8_0; i++) s += ((int32_t)xq[i] - 128) * (int32_t)w.qs[i];
+                for (int i = 0; i < QK8_0; i++) s += (int32_t)xq[i] * (int32_t)w.qs[i];
                 acc = std::fma((float)s, L.d(xqv, m)[b] * f16_to_f32(w.d), acc);
             }
             y[m * ldy + n] = bias ? acc + bias[n] : acc;
