@@ -8,7 +8,9 @@
 // ("multiact-tts-early", k = 0), at 2 threads, on the twin and on the demo
 // model (rows with "model": "demo"). Modes alternate within each repetition
 // (best of MULTIACT_BENCH_REPS, default 2); MULTIACT_BENCH_ONLY picks models,
-// MULTIACT_BENCH_GUIDED_BATCH sets the session's max_guided_batch (default 0). JSON lines for bench/run.py, which
+// MULTIACT_BENCH_GUIDED_BATCH sets the session's max_guided_batch (default 0);
+// MULTIACT_BENCH_MODES=guided,multiact-tts and MULTIACT_BENCH_THREADS=2 narrow a
+// run to those modes and that thread count (for a profiler). JSON lines for bench/run.py, which
 // prints each mode / backbone per implementation. peak_rss_mb: the largest VmHWM over the mode's calls, each
 // measured from a reset just before it (reset_peak_rss), so what earlier calls left resident counts.
 #include <algorithm>
@@ -94,11 +96,14 @@ int run_model(const std::string& path, const char* typ, const char* model_key, m
         std::vector<float> feats((size_t)120 * MULTIACT_N_FEATURES);
         std::vector<mode_times> modes = {{"backbone", {}}, {"guided", {}}, {"multiact-tts", {}}, {"multiact-tts-early", {}}};
         const bool tts = ev && threads == 2;
+        const char* modes_env = std::getenv("MULTIACT_BENCH_MODES");
+        const std::string picked = modes_env ? std::string(",") + modes_env + "," : "";
         for (int k = 0; k < reps; k++) {
             const uint64_t seed = 10 + (uint64_t)k;
             for (mode_times& mt : modes) {
                 const std::string name = mt.name;
                 if ((name == "guided" && !guided_rows) || (name.rfind("multiact-tts", 0) == 0 && !tts)) continue;
+                if (!picked.empty() && picked.find("," + name + ",") == std::string::npos) continue;
                 const bool rss = reset_peak_rss();
                 const double t0 = now_ms();
                 multiact_status st;
@@ -156,6 +161,7 @@ int main() {
     const std::string only = only_env ? std::string(",") + only_env + "," : "";
     auto wanted = [&](const char* what) { return only.empty() || only.find(std::string(",") + what + ",") != std::string::npos; };
     const std::string mdir = models ? models : "models";
+    const char* threads_env = std::getenv("MULTIACT_BENCH_THREADS");
     multiact_error err{};
     // The evaluator scores any motion features; without models/ the TTS rows are skipped.
     multiact_evaluator* ev = multiact_evaluator_load((mdir + "/eval.mact").c_str(), nullptr, &err);
@@ -168,7 +174,8 @@ int main() {
         std::string path = std::string(bm ? bm : "") + "/full_" + typ + ".mact";
         if (!bm || access(path.c_str(), R_OK) != 0)
             path = std::string(dir ? dir : "build/fixtures") + "/mdm/full_" + typ + ".mact";
-        if (run_model(path, typ, nullptr, ev, true, {1, 2}, reps)) return 1;
+        if (run_model(path, typ, nullptr, ev, true, threads_env ? std::vector<int>{std::atoi(threads_env)} : std::vector<int>{1, 2}, reps))
+            return 1;
     }
     if (ev && wanted("demo")) {
         multiact_model_params mp = multiact_model_default_params();

@@ -275,6 +275,28 @@ def generic_md(ours, theirs):
                     out)
 
 
+def gemm_md(ours, theirs, peaks, only_m=None):
+    """bench_gemm's rows with their GMAC/s and share of the probe's peak for the
+    type's compute at the row's thread count (q8_0: int8 VNNI, f16/bf16: the
+    bf16 dot only in compute mode bf16, else f32 FMA); only_m keeps one M."""
+    rows = []
+    for r in ours:
+        if only_m is not None and r.get("M") != only_m:
+            continue
+        t = fastest([x for x in theirs if key(x) == key(r)])
+        tm = t["ms"] if t else None
+        gmacs = r.get("gflops", 0.0) / 2.0
+        comp = "bf16" if r.get("compute") == "bf16" else COMPUTE_OF.get(r.get("type", "f32"), "f32")
+        if comp == "bf16" and r.get("compute") != "bf16":
+            comp = "f32"  # the f16/bf16 files' default linear widens to f32 (kernels.md)
+        pk = peaks.get((comp, r.get("threads")))
+        rows.append([r.get("M"), r.get("K"), r.get("N"), r.get("threads"), r.get("type", "f32"), r.get("note", ""),
+                     "%.3f" % r["ms"], "%.0f" % gmacs, fmt(pk and 100.0 * gmacs / pk, "%.0f %%"),
+                     fmt(tm, "%.3f"), torch_label(t) if t else "-", fmt(tm and r["ms"] > 0 and tm / r["ms"], "%.2fx")])
+    return md_table(["M", "K", "N", "threads", "type", "note", "multiact ms", "GMAC/s", "% of peak", "torch ms",
+                     "torch config", "speed-up"], rows)
+
+
 # ---------------------------------------------------------------- running
 
 def run(cmd, env):
@@ -368,6 +390,8 @@ def main():
             text = head + "\n\n" + generation_md(gen)
             text += "\n\nPyTorch configurations (max abs error of the 50-step sample vs the f32 sequential run, same seed)\n\n"
             text += torch_generation_md(torch_generation_table(theirs, peaks, hp))
+        elif name == "gemm":
+            text = gemm_md(ours, theirs, peaks)
         else:
             text = generic_md(ours, theirs)
         pairs = mode_ratios(ours + theirs)
@@ -376,6 +400,8 @@ def main():
         print(text, flush=True)
         if name in ("peak", "generate", "guided"):
             md.append("### %s\n\n%s\n" % (name, text))
+        if name == "gemm" and ours:
+            md.append("### gemm, M = 240 (both CFG branches of 120 frames)\n\n%s\n" % gemm_md(ours, theirs, peaks, 240))
         write_outputs(args, all_rows, md)  # after every bench: an interrupted run keeps what it measured
     print("\nbench: %d programs in %.0f s" % (len(names), time.time() - t_start))
     print("rows written to %s, README tables to %s" % write_outputs(args, all_rows, md))
