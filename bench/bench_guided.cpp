@@ -38,15 +38,23 @@ struct mode_times {
     const char* name;
     std::vector<double> ms;
     double peak_mb = 0;
+    uint64_t fnv = 0;  // FNV-1a of the last repetition's features: the same bits across builds and threads
 };
 
+uint64_t fnv1a(const std::vector<float>& v) {
+    uint64_t h = 1469598103934665603ull;
+    const unsigned char* b = reinterpret_cast<const unsigned char*>(v.data());
+    for (size_t i = 0; i < v.size() * sizeof(float); i++) h = (h ^ b[i]) * 1099511628211ull;
+    return h;
+}
+
 void print_row(const char* mode, int threads, const char* typ, const char* model, std::vector<double>& ms, double peak_mb,
-               const std::string& note) {
+               uint64_t fnv, const std::string& note) {
     std::sort(ms.begin(), ms.end());
     std::printf("{\"bench\":\"guided\",\"impl\":\"multiact\",\"mode\":\"%s\",\"frames\":120,\"threads\":%d,\"type\":\"%s\",%s"
-                "\"ms\":%.1f,\"ms_max\":%.1f,\"peak_rss_mb\":%.1f,\"note\":\"%s\"}\n",
+                "\"ms\":%.1f,\"ms_max\":%.1f,\"peak_rss_mb\":%.1f,\"fnv\":\"%016llx\",\"note\":\"%s\"}\n",
                 mode, threads, typ, model ? (std::string("\"model\":\"") + model + "\",").c_str() : "", ms.front(), ms.back(),
-                peak_mb, note.c_str());
+                peak_mb, (unsigned long long)fnv, note.c_str());
     std::fflush(stdout);
 }
 
@@ -130,6 +138,7 @@ int run_model(const std::string& path, const char* typ, const char* model_key, m
                 }
                 if (st != MULTIACT_OK) return fail_with(err);
                 mt.ms.push_back(now_ms() - t0);
+                mt.fnv = fnv1a(feats);
                 if (rss) mt.peak_mb = std::max(mt.peak_mb, peak_rss_mb());
             }
         }
@@ -140,7 +149,7 @@ int run_model(const std::string& path, const char* typ, const char* model_key, m
                       rep.guide_peak / 1048576.0);
         for (mode_times& mt : modes)
             if (!mt.ms.empty())
-                print_row(mt.name, threads, typ, model_key, mt.ms, mt.peak_mb,
+                print_row(mt.name, threads, typ, model_key, mt.ms, mt.peak_mb, mt.fnv,
                           std::string(mt.name).rfind("multiact-tts", 0) == 0 ? "4 candidates, theta fixed at layer 5, t 46" : note);
         multiact_session_free(s);
     }

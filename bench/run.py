@@ -25,7 +25,7 @@ import sys
 import time
 
 MEASURED = {"impl", "type", "cfg", "ms", "gflops", "peak_rss_mb", "note", "blas", "ms_min", "ms_max",
-            "text_tokens", "max_err", "wrong", "gmacs", "cpu_share", "compute"}
+            "text_tokens", "max_err", "wrong", "gmacs", "cpu_share", "compute", "fnv"}
 # The compute type whose peak bounds a weight storage type (bench_peak's "compute").
 COMPUTE_OF = {"f32": "f32", "f16": "bf16", "bf16": "bf16", "q8_0": "int8", "int8": "int8"}
 # The PyTorch arithmetic closest to a multiact storage type ("same precision").

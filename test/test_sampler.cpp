@@ -4,8 +4,10 @@
 // real denoiser against the PyTorch reference (gen_mdm.py, injected noise).
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <vector>
 
 #include "core/arena.h"
@@ -216,6 +218,74 @@ TEST_CASE("sampler: loop order, hook before the model, posterior step by hand, n
     CHECK(multiact::sample_ddpm(s, fns, 5, x.data(), x0.data(), nz.data(), &err) == MULTIACT_ERR_CANCELLED);
     CHECK(d.denoise_t.size() == 10);
     CHECK(std::string(err.message).find("step 10") != std::string::npos);
+}
+
+namespace {
+
+// Records x_t at step `at` (full run) or writes it there (resumed run).
+struct resume_toy {
+    toy base;
+    int32_t at = 46;
+    bool write = false;
+    std::vector<float> saved;
+};
+multiact_status resume_toy_pre(void* u, int32_t t, float* x_t, multiact_error* e) {
+    resume_toy& c = *static_cast<resume_toy*>(u);
+    if (t == c.at) {
+        if (c.write) std::memcpy(x_t, c.saved.data(), sizeof(float) * c.saved.size());
+        else c.saved.assign(x_t, x_t + c.base.n);
+    }
+    return toy_pre(&c.base, t, x_t, e);
+}
+multiact_status resume_toy_denoise(void* u, int32_t t, const float* x_t, float* x0, multiact_error* e) {
+    return toy_denoise(&static_cast<resume_toy*>(u)->base, t, x_t, x0, e);
+}
+multiact_status resume_toy_noise(void* u, int32_t draw, float* out, multiact_error* e) {
+    return toy_noise(&static_cast<resume_toy*>(u)->base, draw, out, e);
+}
+int resume_toy_progress(int32_t step, int32_t n_steps, void* u) {
+    return toy_progress(step, n_steps, &static_cast<resume_toy*>(u)->base);
+}
+
+}  // namespace
+
+TEST_CASE("sampler: a loop resumed at t_start continues the trajectory bit for bit, skipping the steps before") {
+    multiact::schedule s;
+    multiact_error err{};
+    REQUIRE(multiact::schedule_cosine(50, &s, &err) == MULTIACT_OK);
+    multiact::sampler_fns fns;
+    fns.denoise = resume_toy_denoise;
+    fns.noise = resume_toy_noise;
+    fns.pre_step = resume_toy_pre;
+    fns.progress = resume_toy_progress;
+    std::vector<float> full(5), resumed(5), x0(5), nz(5);
+    resume_toy a;
+    fns.user = fns.progress_user = &a;
+    REQUIRE(multiact::sample_ddpm(s, fns, 5, full.data(), x0.data(), nz.data(), &err) == MULTIACT_OK);
+    REQUIRE(a.saved.size() == 5);
+
+    resume_toy b;
+    b.write = true;
+    b.saved = a.saved;
+    fns.user = fns.progress_user = &b;
+    fns.t_start = 46;
+    std::fill(resumed.begin(), resumed.end(), std::nanf(""));  // nothing of x may be read before t_start
+    REQUIRE(multiact::sample_ddpm(s, fns, 5, resumed.data(), x0.data(), nz.data(), &err) == MULTIACT_OK);
+    CHECK(std::memcmp(full.data(), resumed.data(), sizeof(float) * 5) == 0);
+    REQUIRE(b.base.denoise_t.size() == 47);  // t = 46 … 0
+    CHECK(b.base.denoise_t.front() == 46);
+    CHECK(b.base.pre_t.front() == 46);
+    REQUIRE(b.base.draws.size() == 47);  // no x_T draw; the draws of steps k = 3 … 49
+    CHECK(b.base.draws.front() == 4);
+    REQUIRE(b.base.progress.size() == 50);  // every step is reported, skipped ones too
+    CHECK(b.base.progress.back() == 50);
+
+    fns.t_start = 50;
+    CHECK(multiact::sample_ddpm(s, fns, 5, resumed.data(), x0.data(), nz.data(), &err) == MULTIACT_ERR_INVALID_ARG);
+    CHECK(std::string(err.message).find("start step 50") != std::string::npos);
+    fns.t_start = 10;
+    fns.pre_step = nullptr;
+    CHECK(multiact::sample_ddpm(s, fns, 5, resumed.data(), x0.data(), nz.data(), &err) == MULTIACT_ERR_INVALID_ARG);
 }
 
 namespace {

@@ -450,6 +450,7 @@ multiact_status generate_run(multiact_session* s, const char* const* prompts, co
     fns.user = &c;
     fns.progress = params->progress;
     fns.progress_user = params->progress_user;
+    fns.t_start = hook ? hook->t_start : -1;
     if ((st = sample_ddpm(m->sched, fns, (int64_t)values, x, x0, noise, err)) != MULTIACT_OK) return st;
 
     // Un-normalize (x * std + mean, float32 as PyTorch does with float32 Mean/Std).

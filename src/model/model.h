@@ -94,6 +94,7 @@ struct generate_state {
 struct generate_hook {
     multiact_status (*pre_step)(void* user, const generate_state& g, int32_t t, float* x_t, multiact_error* err) = nullptr;
     void* user = nullptr;
+    int32_t t_start = -1;  // >= 0: resume at this step, pre_step supplying x_t there (sampler.h)
 };
 
 // multiact_generate with an optional hook (null = plain CFG backbone). The

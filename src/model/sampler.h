@@ -7,6 +7,8 @@
 //       progress(k + 1, steps)        once per step, after it; non-zero before
 //                                     the last step: MULTIACT_ERR_CANCELLED
 // with fixed small, clipped posterior variance, no clamp of x0, no noise at t = 0.
+// t_start >= 0 resumes a trajectory: no x_T draw, the steps t > t_start are not
+// run (only reported to progress), and pre_step(t_start, x) must supply x_t.
 // Nothing here allocates: every buffer is the caller's.
 #pragma once
 
@@ -25,6 +27,7 @@ struct sampler_fns {
     void* user = nullptr;
     multiact_progress_fn progress = nullptr;
     void* progress_user = nullptr;
+    int32_t t_start = -1;  // -1: the whole loop from x_T; else the first step run (needs pre_step)
 };
 
 // x_{t-1} from x̂0 and x_t (posterior mean + sigma_t * noise; noise ignored at t = 0).

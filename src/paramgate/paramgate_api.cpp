@@ -213,10 +213,9 @@ multiact_status paramgate_choose(multiact_session* session, const multiact_param
 
 namespace {
 
-// Finishes the early-decision winner alone: its x_t at step t_start replaces
-// the batch-1 run's x_t there; the steps before it are run but their result is
-// discarded (noise draws depend only on the seed and the step, so the rest of
-// the trajectory is the winner's own).
+// Finishes the early-decision winner alone: the batch-1 run starts at step
+// t_start from the winner's x_t (noise draws depend only on the seed and the
+// step, so the rest of the trajectory is the winner's own).
 struct resume_ctx {
     int32_t t_start = 0;
     const float* x = nullptr;  // [T][F]
@@ -328,6 +327,7 @@ multiact_status generate_multiact(multiact_session* session, const deviation_sco
             generate_hook hook;
             hook.pre_step = resume_pre_step;
             hook.user = &rc;
+            hook.t_start = rc.t_start;
             if ((st = generate_run(session, &prompt, &seed, 1, params, &hook, gf.data(), gj.data(), err)) != MULTIACT_OK) return st;
             multiact_deviation fin{};
             if ((st = scorer.fn(scorer.user, &prompt, gf.data(), 1, T, &fin, err)) != MULTIACT_OK) return st;
