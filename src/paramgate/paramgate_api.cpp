@@ -6,6 +6,7 @@
 #include <memory>
 #include <vector>
 
+#include "core/arena.h"
 #include "guide/generate_guided.h"
 #include "paramgate/action_detail.h"
 #include "model/model.h"
@@ -227,6 +228,16 @@ multiact_status resume_pre_step(void* user, const generate_state& g, int32_t t, 
     return MULTIACT_OK;
 }
 
+// The plain runs of this mode (the backbone and the early winner's finish) work in
+// the guidance arena's tail: nothing lives there between guided runs, so the
+// session's own scratch pages are never touched by this call (docs/memory.md).
+multiact_status plain_run(multiact_session* s, const char* prompt, uint64_t seed, const multiact_generate_params* params,
+                          const generate_hook* hook, float* features, float* joints, multiact_error* err) {
+    s->guide.reset();
+    arena_borrow share(&s->scratch, &s->guide);
+    return generate_run(s, &prompt, &seed, 1, params, hook, features, joints, err);
+}
+
 }  // namespace
 
 multiact_status generate_multiact(multiact_session* session, const deviation_scorer& scorer, const multiact_paramgate* gate,
@@ -262,7 +273,7 @@ multiact_status generate_multiact(multiact_session* session, const deviation_sco
     rep.early_step = -1;
     // 1. The backbone motion and its err (→ t̂, and a candidate when kept).
     std::vector<float> bf((size_t)T * F), bj((size_t)T * J);
-    multiact_status st = generate_run(session, &prompt, &seed, 1, params, nullptr, bf.data(), bj.data(), err);
+    multiact_status st = plain_run(session, prompt, seed, params, nullptr, bf.data(), bj.data(), err);
     if (st != MULTIACT_OK) return st;
     if ((st = scorer.fn(scorer.user, &prompt, bf.data(), 1, T, &rep.backbone, err)) != MULTIACT_OK) return st;
     // 2. θ.
@@ -328,7 +339,7 @@ multiact_status generate_multiact(multiact_session* session, const deviation_sco
             hook.pre_step = resume_pre_step;
             hook.user = &rc;
             hook.t_start = rc.t_start;
-            if ((st = generate_run(session, &prompt, &seed, 1, params, &hook, gf.data(), gj.data(), err)) != MULTIACT_OK) return st;
+            if ((st = plain_run(session, prompt, seed, params, &hook, gf.data(), gj.data(), err)) != MULTIACT_OK) return st;
             multiact_deviation fin{};
             if ((st = scorer.fn(scorer.user, &prompt, gf.data(), 1, T, &fin, err)) != MULTIACT_OK) return st;
             final_err = fin.dual;

@@ -178,26 +178,29 @@ multiact_status bert_forward(const bert_model& m, pool* p, arena* scratch, const
     at.o = ctx; at.ldo = D; at.o_seq = n * D;
     at.mask = excl; at.mask_seq = n;
     at.scores = scores; at.n_slots = hp.n_heads;  // one [n][n] buffer per head, as planned
+    // Each matrix's mapped pages are handed back right after its product, so a
+    // forward holds at most one matrix of the file resident (docs/memory.md §1).
+    auto lin = [&](const weight& W, const float* b, const float* in, int64_t ldin, float* o, int64_t ldo) {
+        linear(p, W, b, in, ldin, M, o, ldo, lin_scratch);
+        if (pages) pages->release_pages(W.data, (size_t)(W.rows * row_bytes(W.typ, W.cols)));
+    };
     for (int l = 0; l < hp.n_layers; l++) {
         const bert_layer& L = m.layers[l];
-        linear(p, L.q, L.bq, x, D, M, q, D, lin_scratch);
-        linear(p, L.k, L.bk, x, D, M, k, D, lin_scratch);
-        linear(p, L.v, L.bv, x, D, M, v, D, lin_scratch);
+        lin(L.q, L.bq, x, D, q, D);
+        lin(L.k, L.bk, x, D, k, D);
+        lin(L.v, L.bv, x, D, v, D);
         // HF divides q by sqrt(head_dim) before q·kᵀ; the product by the reciprocal is the
         // same bits when head_dim is a power of 4 (64 in distilbert-base), ~1 ulp otherwise.
         scale_inplace(q, inv_sqrt_hd, M * D);
         attention(p, at);
-        linear(p, L.o, L.bo, ctx, D, M, t, D, lin_scratch);
+        lin(L.o, L.bo, ctx, D, t, D);
         add_inplace(t, x, M * D);                                   // sa + x
         layer_norm(p, t, M, D, L.sa_ln_w, L.sa_ln_b, hp.ln_eps, t);  // t = sa block output
-        linear(p, L.lin1, L.b1, t, D, M, hid, H, lin_scratch);
+        lin(L.lin1, L.b1, t, D, hid, H);
         gelu(hid, M * H);
-        linear(p, L.lin2, L.b2, hid, H, M, x, D, lin_scratch);
+        lin(L.lin2, L.b2, hid, H, x, D);
         add_inplace(x, t, M * D);                                     // ffn + sa
         layer_norm(p, x, M, D, L.out_ln_w, L.out_ln_b, hp.ln_eps, x);
-        if (pages)
-            for (const weight* w : {&L.q, &L.k, &L.v, &L.o, &L.lin1, &L.lin2})
-                pages->release_pages(w->data, (size_t)(w->rows * row_bytes(w->typ, w->cols)));
     }
     scratch->rewind(mark);
     return MULTIACT_OK;
