@@ -6,7 +6,7 @@
 #   make tsan          TSAN_TESTS='pattern,...' picks other cases of those files
 TSAN_BUILD ?= build-tsan
 TSAN_CXX   ?= clang++
-TSAN_TESTS ?= alloc hooks*,pool:*,split_range:*,threads:*,*1 and 2 threads*
+TSAN_TESTS ?= alloc hooks*,pool:*,pool_for_chunks:*,split_range:*,threads:*,*1 and 2 threads*
 TSAN_SRC   := test/main.cpp test/alloc_hooks.cpp test/test_util.cpp test/test_pool.cpp test/test_threads.cpp \
               test/test_api.cpp test/test_api_guided.cpp
 .PHONY: tsan

@@ -3,6 +3,8 @@
 // 18 iterations, a full guided generation; A&E* raises its own score.
 #include <doctest/doctest.h>
 
+#include <cstring>
+
 #include <cmath>
 #include <string>
 #include <vector>
@@ -234,7 +236,7 @@ namespace {
 // Two samples on one tape (guide_multiact_batch) against each alone: the
 // matrix products see both samples' rows, the attentions each its own frames
 // and text (sample 1's is padded), so every bit must agree; sample 1 alone is
-// the PyTorch-checked gradient of check_model. Run at 1 and 2 threads, for the
+// the PyTorch-checked gradient of check_model. Run at 1, 2 and 3 threads, for the
 // f32 backward and the q8_0 file's transposed copies.
 void check_batched(const std::string& name, bool tweights) {
     guided_model G(name);
@@ -253,8 +255,11 @@ void check_batched(const std::string& name, bool tweights) {
     gp[0].iters = gp[1].iters = 4;  // the property is per iteration; four keep the test short
     gp[1].eta = 30.0f;
     multiact::pool* p2 = multiact::pool_create(2, &err);
+    multiact::pool* p3 = multiact::pool_create(3, &err);  // more threads than cores on a 2-core machine
     REQUIRE(p2 != nullptr);
-    for (multiact::pool* p : {(multiact::pool*)nullptr, p2}) {
+    REQUIRE(p3 != nullptr);
+    std::vector<float> g_first;
+    for (multiact::pool* p : {(multiact::pool*)nullptr, p2, p3}) {
         std::vector<float> g_batch((size_t)2 * T * F), g_one((size_t)2 * T * F);
         float l_batch[2] = {0, 0}, l_one[2] = {0, 0};
         REQUIRE_MESSAGE(multiact::guide_multiact_grad_batch(G.m, p, &work2, G.text, 0, 2, G.c, x.data(), T, gp, l_batch,
@@ -268,6 +273,8 @@ void check_batched(const std::string& name, bool tweights) {
         CHECK(l_batch[0] != l_batch[1]);
         CHECK(multiact_test::max_abs_diff(g_batch.data(), g_one.data(), g_batch.size()) == 0.0);
         CHECK(multiact_test::max_abs(g_batch.data(), g_batch.size()) > 0.0);
+        if (g_first.empty()) g_first = g_batch;
+        CHECK(std::memcmp(g_first.data(), g_batch.data(), g_batch.size() * sizeof(float)) == 0);  // any thread count
         // Four iterations of both, each with its own step size.
         std::vector<float> xb = x, x0(x.begin(), x.begin() + T * F), x1(x.begin() + T * F, x.end());
         std::vector<float> losses((size_t)2 * 4);
@@ -293,6 +300,7 @@ void check_batched(const std::string& name, bool tweights) {
           MULTIACT_ERR_INVALID_ARG);
     CHECK(std::string(err.message).find("outside the batch") != std::string::npos);
     multiact::pool_free(p2);
+    multiact::pool_free(p3);
     multiact::arena_free(&work2);
 }
 

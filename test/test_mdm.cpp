@@ -147,6 +147,10 @@ TEST_CASE("mdm: thread count does not change a single bit") {
     REQUIRE(run_forward("full_q8_0", 1, &c));
     REQUIRE(run_forward("full_q8_0", 2, &d));
     CHECK(std::memcmp(c.cfg.data(), d.cfg.data(), c.cfg.size() * sizeof(float)) == 0);
+    // Three threads on two cores: which thread takes which chunk varies from run to run.
+    fwd_result e;
+    REQUIRE(run_forward("full_q8_0", 3, &e));
+    CHECK(std::memcmp(c.cfg.data(), e.cfg.data(), c.cfg.size() * sizeof(float)) == 0);
 }
 
 TEST_CASE("mdm: the per-step constants made at load equal the ones a pass computes, bit for bit") {

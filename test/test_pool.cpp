@@ -1,4 +1,5 @@
-// test_pool.cpp — the thread pool runs every share exactly once; split_range tiles [0, n).
+// test_pool.cpp — the thread pool runs every share exactly once; split_range tiles
+// [0, n); pool_for_chunks hands out every chunk once, and a stalled thread only its own.
 #include <doctest/doctest.h>
 
 #include <atomic>
@@ -135,4 +136,52 @@ TEST_CASE("split_range: contiguous, disjoint, aligned shares covering [0, n)") {
     multiact::split_range(263, 1, 2, &b, &e, 16);  // 17 units of 16: 9 then 8
     CHECK(b == 144);
     CHECK(e == 263);
+}
+
+TEST_CASE("pool_for_chunks: every chunk exactly once, whole and in bounds, for 1..5 threads") {
+    for (int n_thr = 1; n_thr <= 5; n_thr++) {
+        multiact_error err{};
+        multiact::pool* p = multiact::pool_create(n_thr, &err);
+        REQUIRE(p != nullptr);
+        for (int64_t n : {0, 1, 5, 16, 17, 263, 1000}) {
+            for (int64_t chunk : {1, 3, 16, 64, 2000}) {
+                std::vector<std::atomic<int>> hit((size_t)n + 1);
+                std::atomic<int> bad{0};
+                auto f = [&](int64_t b, int64_t e, int ith) {
+                    if (b < 0 || e > n || b >= e || b % chunk != 0 || (e != n && e - b != chunk) || ith < 0 ||
+                        ith >= n_thr)
+                        bad++;
+                    for (int64_t i = b; i < e && i < n; i++) hit[(size_t)i]++;
+                };
+                multiact::pool_for_chunks(p, n, chunk, f);
+                CHECK(bad.load() == 0);
+                int wrong = 0;
+                for (int64_t i = 0; i < n; i++) wrong += hit[(size_t)i].load() != 1;
+                CHECK(wrong == 0);
+            }
+        }
+        multiact::pool_free(p);
+    }
+}
+
+TEST_CASE("pool_for_chunks: the other threads take the chunks a stalled thread would have had") {
+    multiact_error err{};
+    multiact::pool* p = multiact::pool_create(3, &err);
+    REQUIRE(p != nullptr);
+    std::atomic<int> taken[3];
+    for (auto& t : taken) t = 0;
+    std::atomic<int> stalled{-1};
+    auto f = [&](int64_t b, int64_t, int ith) {
+        taken[ith]++;
+        if (b == 0) {  // the first chunk handed out stalls its thread, as a descheduled one would
+            stalled = ith;
+            std::this_thread::sleep_for(std::chrono::milliseconds(300));
+        }
+    };
+    multiact::pool_for_chunks(p, 64, 1, f);
+    REQUIRE(stalled.load() >= 0);
+    CHECK(taken[0] + taken[1] + taken[2] == 64);
+    CHECK(taken[stalled.load()].load() == 1);  // 63 trivial chunks take far less than 300 ms
+    // split_range would have left it 21 or 22 of them.
+    multiact::pool_free(p);
 }

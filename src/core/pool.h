@@ -1,7 +1,10 @@
-// pool.h — the session's thread pool. Work is split by output rows into
-// contiguous ranges fixed by (n, nth), so results never depend on the thread
-// count. pool_run never allocates.
+// pool.h — the session's thread pool. Work is split by output rows, either
+// into contiguous ranges fixed by (n, nth) or into chunks that threads take in
+// turn; an output row's arithmetic never depends on which thread computes it,
+// so results never depend on the thread count. pool_run never allocates.
 #pragma once
+
+#include <atomic>
 
 #include "core/common.h"
 
@@ -22,6 +25,26 @@ void pool_run(pool* p, pool_fn fn, void* ctx);
 // Calls f(ith, nth) on every thread; F is any callable, passed by reference.
 template <class F> void pool_for(pool* p, F& f) {
     pool_run(p, [](int ith, int nth, void* c) { (*static_cast<F*>(c))(ith, nth); }, &f);
+}
+
+// Calls f(b, e, ith) for the chunks [b, e) of [0, n), each `chunk` long (the
+// last may be shorter), handed to whichever thread asks next: a thread that is
+// descheduled, or shares its core with other work, takes fewer chunks instead
+// of holding the others at the end of the call.
+template <class F> void pool_for_chunks(pool* p, int64_t n, int64_t chunk, F& f) {
+    if (n <= 0) return;
+    if (chunk < 1) chunk = 1;
+    const int64_t count = (n + chunk - 1) / chunk;
+    std::atomic<int64_t> next{0};
+    auto take = [&](int ith, int) {
+        for (int64_t c = next.fetch_add(1, std::memory_order_relaxed); c < count;
+             c = next.fetch_add(1, std::memory_order_relaxed)) {
+            const int64_t b = c * chunk;
+            f(b, b + chunk < n ? b + chunk : n, ith);
+        }
+    };
+    if (count == 1) take(0, 1);
+    else pool_for(p, take);
 }
 
 // The [*b, *e) share of [0, n) for thread ith of nth, boundaries multiples of align.

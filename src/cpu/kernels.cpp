@@ -22,8 +22,12 @@ static void* align64(void* p) {
     return reinterpret_cast<void*>((reinterpret_cast<uintptr_t>(p) + 63) & ~static_cast<uintptr_t>(63));
 }
 
-// Output columns per thread are multiples of this (whole SIMD vectors).
-constexpr int64_t kColAlign = 16;
+// Threads take a matrix product's output columns in chunks of kColChunk
+// (pool_for_chunks: whole register tiles, 8 or more chunks for the model's
+// products, each reading its weight columns once for all rows), and rows in
+// chunks of kRowChunk (a multiple of the f32 tiles' 6 rows).
+constexpr int64_t kColChunk = 64;
+constexpr int64_t kRowChunk = 24;
 // Products smaller than this (multiply-adds) run on the calling thread: a
 // hand-off costs more than the work. Results are the same either way.
 constexpr double kMinParallelMacs = 1 << 20;
@@ -37,12 +41,8 @@ static pool* worth_threads(pool* p, int64_t M, int64_t N, int64_t K) {
 static void* q8_prepare_rows(pool* p, const isa::backend& kt, const float* x, int64_t ldx, int64_t K, int64_t M,
                              void* scratch) {
     void* xq = align64(scratch);
-    auto prep = [&](int ith, int nth) {
-        int64_t b, e;
-        split_range(M, ith, nth, &b, &e);
-        if (b < e) kt.q8_prepare(x, ldx, K, b, e, M, xq);
-    };
-    pool_for(p, prep);
+    auto prep = [&](int64_t b, int64_t e, int) { kt.q8_prepare(x, ldx, K, b, e, M, xq); };
+    pool_for_chunks(p, M, 16, prep);
     return xq;
 }
 
@@ -58,20 +58,12 @@ void linear(pool* p, const weight& W, const float* bias, const float* x, int64_t
             return;
         }
         void* xq = q8_prepare_rows(p, kt, x, ldx, W.cols, M, scratch);
-        auto run = [&](int ith, int nth) {
-            int64_t b, e;
-            split_range(W.rows, ith, nth, &b, &e, kColAlign);
-            if (b < e) kt.linear_q8(W, bias, xq, M, y, ldy, b, e);
-        };
-        pool_for(p, run);
+        auto run = [&](int64_t b, int64_t e, int) { kt.linear_q8(W, bias, xq, M, y, ldy, b, e); };
+        pool_for_chunks(p, W.rows, kColChunk, run);
         return;
     }
-    auto run = [&](int ith, int nth) {
-        int64_t b, e;
-        split_range(W.rows, ith, nth, &b, &e, kColAlign);
-        if (b < e) kt.linear_fp(W, bias, x, ldx, M, y, ldy, b, e);
-    };
-    pool_for(p, run);
+    auto run = [&](int64_t b, int64_t e, int) { kt.linear_fp(W, bias, x, ldx, M, y, ldy, b, e); };
+    pool_for_chunks(p, W.rows, kColChunk, run);
 }
 
 // Packed data: a 64-byte header naming the backend that packed it, then its layout.
@@ -102,12 +94,8 @@ void linear_packed(pool* p, const weight& W, const void* packed, const float* bi
     const uint8_t* pk = static_cast<const uint8_t*>(packed) + kPackHeader;
     p = worth_threads(p, M, W.rows, W.cols);
     void* xq = q8_prepare_rows(p, kt, x, ldx, W.cols, M, scratch);
-    auto run = [&](int ith, int nth) {
-        int64_t b, e;
-        split_range(W.rows, ith, nth, &b, &e, kColAlign);
-        if (b < e) kt.linear_q8_packed(W, pk, bias, xq, M, y, ldy, b, e);
-    };
-    pool_for(p, run);
+    auto run = [&](int64_t b, int64_t e, int) { kt.linear_q8_packed(W, pk, bias, xq, M, y, ldy, b, e); };
+    pool_for_chunks(p, W.rows, kColChunk, run);
 }
 
 void linear_scalar(const weight& W, const float* bias, const float* x, int64_t ldx, int64_t M, float* y,
@@ -127,21 +115,17 @@ void linear_scalar(const weight& W, const float* bias, const float* x, int64_t l
     isa::be_scalar.linear_fp(W, bias, x, ldx, M, y, ldy, 0, W.rows);
 }
 
-// Threads split the longer output side; every element's arithmetic is fixed
-// by the canonical rule, so the split never changes results.
+// Threads take chunks of the longer output side; every element's arithmetic
+// is fixed by the canonical rule, so the split never changes results.
 template <class Rect> static void split_rect(pool* p, int64_t M, int64_t N, int64_t K, Rect& rect) {
     p = worth_threads(p, M, N, K);
-    auto run = [&](int ith, int nth) {
-        int64_t b, e;
-        if (N >= M || N >= 64 * nth) {
-            split_range(N, ith, nth, &b, &e, kColAlign);
-            if (b < e) rect(0, M, b, e);
-        } else {
-            split_range(M, ith, nth, &b, &e);
-            if (b < e) rect(b, e, 0, N);
-        }
-    };
-    pool_for(p, run);
+    if (N >= M || N >= 64 * pool_threads(p)) {
+        auto cols = [&](int64_t b, int64_t e, int) { rect(0, M, b, e); };
+        pool_for_chunks(p, N, kColChunk, cols);
+    } else {
+        auto rows = [&](int64_t b, int64_t e, int) { rect(b, e, 0, N); };
+        pool_for_chunks(p, M, kRowChunk, rows);
+    }
 }
 
 void gemm_nt_f32(pool* p, int64_t M, int64_t N, int64_t K, float alpha, const float* A, int64_t lda,

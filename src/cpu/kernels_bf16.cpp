@@ -72,19 +72,12 @@ void linear_bf16(pool* p, const weight& W, const void* packed, const float* bias
     uint32_t* xb = reinterpret_cast<uint32_t*>((reinterpret_cast<uintptr_t>(scratch) + 63) & ~(uintptr_t)63);
     const int64_t xs = x_stride(K);
     if ((double)M * (double)W.rows * (double)K < (double)(1 << 20)) p = nullptr;  // a hand-off costs more
-    auto prep = [&](int ith, int nth) {
-        int64_t b, e;
-        split_range(M, ith, nth, &b, &e);
-        if (b < e) kt.bf16_prepare(x, ldx, K, b, e, xb, xs);
-    };
-    pool_for(p, prep);
+    auto prep = [&](int64_t b, int64_t e, int) { kt.bf16_prepare(x, ldx, K, b, e, xb, xs); };
+    pool_for_chunks(p, M, 16, prep);
     const uint32_t* wp = static_cast<const uint32_t*>(packed);
-    auto run = [&](int ith, int nth) {
-        int64_t b, e;
-        split_range(W.rows, ith, nth, &b, &e, kPanel);
-        if (b < e) kt.linear_bf16(wp, pairs_of(K), bias, xb, xs, M, y, ldy, b, e);
-    };
-    pool_for(p, run);
+    // Threads take 4 panel groups at a time (pool_for_chunks).
+    auto run = [&](int64_t b, int64_t e, int) { kt.linear_bf16(wp, pairs_of(K), bias, xb, xs, M, y, ldy, b, e); };
+    pool_for_chunks(p, W.rows, 4 * kPanel, run);
 }
 
 void linear_bf16_ref(const weight& W, const float* bias, const float* x, int64_t ldx, int64_t M, float* y,

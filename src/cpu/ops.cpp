@@ -23,12 +23,10 @@ void layer_norm(pool* p, const float* x, int64_t rows, int64_t n, const float* g
                 float* y) {
     if (n <= 0 || rows <= 0) return;
     const isa::backend& be = isa::active();
-    auto body = [&](int ith, int nth) {
-        int64_t b, e;
-        split_range(rows, ith, nth, &b, &e);
+    auto body = [&](int64_t b, int64_t e, int) {
         for (int64_t r = b; r < e; r++) be.layer_norm_row(x + r * n, n, gamma, beta, eps, y + r * n);
     };
-    if (rows == 1) body(0, 1); else pool_for(p, body);
+    pool_for_chunks(p, rows, 16, body);
 }
 
 void softmax_rows_scalar(float* x, int64_t rows, int64_t n, float scale, const uint8_t* mask) {
@@ -39,12 +37,10 @@ void softmax_rows_scalar(float* x, int64_t rows, int64_t n, float scale, const u
 void softmax_rows(pool* p, float* x, int64_t rows, int64_t n, float scale, const uint8_t* mask) {
     if (n <= 0 || rows <= 0) return;
     const isa::backend& be = isa::active();
-    auto body = [&](int ith, int nth) {
-        int64_t b, e;
-        split_range(rows, ith, nth, &b, &e);
+    auto body = [&](int64_t b, int64_t e, int) {
         for (int64_t r = b; r < e; r++) be.softmax_row(x + r * n, n, scale, mask);
     };
-    if (rows == 1) body(0, 1); else pool_for(p, body);
+    pool_for_chunks(p, rows, 16, body);
 }
 
 // ---------------------------------------------------------------- elementwise

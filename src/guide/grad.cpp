@@ -19,15 +19,11 @@ namespace multiact {
 
 namespace {
 
-// fn(r0, r1) over row ranges split across the pool's threads; every row's
-// arithmetic is the same whichever thread runs it.
+// fn(r0, r1) over chunks of rows taken in turn by the pool's threads; every
+// row's arithmetic is the same whichever thread runs it.
 template <class Fn> void for_rows(pool* p, int64_t rows, Fn fn) {
-    auto run = [&](int ith, int nth) {
-        int64_t b, e;
-        split_range(rows, ith, nth, &b, &e);
-        if (b < e) fn(b, e);
-    };
-    pool_for(p, run);
+    auto run = [&](int64_t b, int64_t e, int) { fn(b, e); };
+    pool_for_chunks(p, rows, 16, run);
 }
 
 // y[r, :n] += x[r, :n] for rows r < rows.
@@ -493,13 +489,14 @@ void tape::backward_node(gnode& n) {
             const size_t m = a_->mark();
             float* slots = a_->alloc_n<float>((size_t)(nw * per));
             if (!slots) { oom_ = true; return; }
+            std::atomic<int64_t> next{0};
             auto job = [&](int ith, int) {
                 if (ith >= nw) return;
                 float* dP = slots + ith * per;
                 float* Pt = dkv ? dP + N * S : nullptr;  // Pᵀ, then dSᵀ
-                int64_t jb, je;
-                split_range(jobs, ith, nw, &jb, &je);
-                for (int64_t blk = jb; blk < je; blk++) {  // (sequence, head) block of the probabilities
+                // (sequence, head) blocks of the probabilities, taken in turn (pool.h pool_for_chunks)
+                for (int64_t blk = next.fetch_add(1, std::memory_order_relaxed); blk < jobs;
+                     blk = next.fetch_add(1, std::memory_order_relaxed)) {
                     const int64_t sq = blk / at.n_heads;
                     const int h = (int)(blk % at.n_heads);
                     const float* P = n.saved + blk * N * S;

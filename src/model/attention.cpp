@@ -1,5 +1,7 @@
-// attention.cpp — jobs (sequence, head) in contiguous ranges over the workers.
+// attention.cpp — jobs (sequence, head), taken in turn by the workers.
 #include "model/attention.h"
+
+#include <atomic>
 
 #include "cpu/kernels.h"
 #include "cpu/ops.h"
@@ -28,13 +30,12 @@ int workers(const attention_args& a, int nth) {
 }  // namespace
 
 void attention(pool* p, const attention_args& a) {
-    const int64_t map = a.Tq * a.Tk;
+    const int64_t map = a.Tq * a.Tk, n_jobs = a.n_seq * a.heads;
+    std::atomic<int64_t> next{0};  // threads take the jobs in turn (pool.h pool_for_chunks)
     auto job = [&](int ith, int nth) {
-        const int nw = workers(a, nth);
-        if (ith >= nw) return;
-        int64_t b, e;
-        split_range(a.n_seq * a.heads, ith, nw, &b, &e);
-        for (int64_t j = b; j < e; j++) {
+        if (ith >= workers(a, nth)) return;
+        for (int64_t j = next.fetch_add(1, std::memory_order_relaxed); j < n_jobs;
+             j = next.fetch_add(1, std::memory_order_relaxed)) {
             const int64_t s = j / a.heads, h = j % a.heads;
             float* S = a.keep ? a.scores + j * map : slot(a, ith);
             probs_of(a, s, h, S);

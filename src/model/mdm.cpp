@@ -25,22 +25,15 @@ weight row_slice(const weight& W, int64_t r0, int64_t r1) {
 // Elementwise helpers split over the pool (values never depend on the split).
 // h = LN(tmp + h) row by row: the residual add and the norm in one pass over the rows.
 void add_norm(pool* p, float* tmp, float* h, int64_t rows, int64_t D, const float* w, const float* b, float eps) {
-    auto job = [&](int ith, int nth) {
-        int64_t r0, r1;
-        split_range(rows, ith, nth, &r0, &r1);
-        if (r1 <= r0) return;
+    auto job = [&](int64_t r0, int64_t r1, int) {
         add_inplace(tmp + r0 * D, h + r0 * D, (r1 - r0) * D);
         layer_norm(nullptr, tmp + r0 * D, r1 - r0, D, w, b, eps, h + r0 * D);
     };
-    pool_for(p, job);
+    pool_for_chunks(p, rows, 16, job);
 }
 void par_gelu(pool* p, float* x, int64_t n) {
-    auto job = [&](int ith, int nth) {
-        int64_t b, e;
-        split_range(n, ith, nth, &b, &e, 64);
-        if (e > b) gelu(x + b, e - b);
-    };
-    pool_for(p, job);
+    auto job = [&](int64_t b, int64_t e, int) { gelu(x + b, e - b); };
+    pool_for_chunks(p, n, 16 * 1024, job);
 }
 
 size_t linear_scratch_max(const mdm_model& m, int64_t M) {
