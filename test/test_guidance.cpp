@@ -3,13 +3,14 @@
 // 18 iterations, a full guided generation; A&E* raises its own score.
 #include <doctest/doctest.h>
 
-#include <cstring>
-
 #include <cmath>
+#include <cstring>
 #include <string>
 #include <vector>
 
+#include "cpu/kernels.h"
 #include "guide/guidance.h"
+#include "guide/tweights.h"
 #include "model/mdm.h"
 #include "model/sampler.h"
 #include "model/schedule.h"
@@ -161,6 +162,40 @@ TEST_CASE("guidance: q8_0 storage against PyTorch on the stored weights (activat
     // The reference runs f32 activations; the C++ rounds every linear input to
     // Q8_0, which moved the loss by 4.7e-5 relative on a 2-core AVX2 machine.
     check_model("full_q8_0", 2e-2, 2e-3, 2e-3, 2e-4);
+}
+
+TEST_CASE("guidance: a q8_0 file's transposed bf16 panels equal linear_bf16_pack of its dequantized transpose") {
+    guided_model G("full_q8_0");
+    G.use_tweights();
+    REQUIRE(G.tw.dot);
+    const multiact::mdm_layer& L = G.m.layers[2];
+    const multiact::weight* pairs[][2] = {{&L.sa_qkv, &G.tw.sa_qkv[2]}, {&L.lin2, &G.tw.lin2[2]}, {&G.m.layers[0].ca_out, &G.tw.ca_out[0]}};
+    for (auto& wt : pairs) {
+        const multiact::weight& W = *wt[0];
+        REQUIRE(W.typ == multiact::TYPE_Q8_0);
+        CAPTURE(W.rows);
+        CAPTURE(W.cols);
+        // Wᵀ in f32, built element by element from the dequantized rows.
+        std::vector<float> row((size_t)W.cols), t((size_t)W.rows * W.cols);
+        for (int64_t r = 0; r < W.rows; r++) {
+            multiact::dequantize_row(W.typ, static_cast<const uint8_t*>(W.data) + r * multiact::row_bytes(W.typ, W.cols),
+                                     row.data(), W.cols);
+            for (int64_t c = 0; c < W.cols; c++) t[(size_t)(c * W.rows + r)] = row[(size_t)c];
+        }
+        multiact::weight tf;
+        tf.typ = multiact::TYPE_F32;
+        tf.rows = W.cols;
+        tf.cols = W.rows;
+        tf.data = t.data();
+        const size_t bytes = multiact::linear_bf16_pack_bytes(tf);
+        REQUIRE(bytes > 0);
+        std::vector<uint32_t> want(bytes / 4 + 16);
+        uint32_t* w64 = reinterpret_cast<uint32_t*>((reinterpret_cast<uintptr_t>(want.data()) + 63) & ~(uintptr_t)63);
+        multiact::linear_bf16_pack(tf, w64);
+        CHECK(wt[1]->rows == W.cols);
+        CHECK(wt[1]->cols == W.rows);
+        CHECK(std::memcmp(wt[1]->data, w64, bytes) == 0);
+    }
 }
 
 TEST_CASE("guidance: q8_0 with the backward through transposed copies against PyTorch on the stored weights") {

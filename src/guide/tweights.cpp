@@ -31,6 +31,17 @@ uint64_t copy_bytes(const weight& W, type copy) {
     return (uint64_t)W.cols * (uint64_t)row_bytes(copy_type(W, copy), W.rows);
 }
 
+// bf16_round's bits without branches: signed zero for zeros and subnormals,
+// a quiet NaN for NaNs, else round to nearest even.
+inline uint32_t bf16_bits(float v) {
+    uint32_t u;
+    std::memcpy(&u, &v, 4);
+    const uint32_t rne = (u + 0x7fffu + ((u >> 16) & 1u)) >> 16;
+    const uint32_t r = (u & 0x7fffffffu) > 0x7f800000u ? (u >> 16) | 0x40u : rne;
+    return (u & 0x7f800000u) == 0 ? (u >> 16) & 0x8000u : r;
+}
+inline uint32_t bf16_pair(float lo, float hi) { return (bf16_bits(lo) & 0xffffu) | bf16_bits(hi) << 16; }
+
 // Wᵀ of a q8_0 W straight into the panels: word (g · pairs + p) · 16 + i holds
 // bf(W[2p][16g + i]) low and bf(W[2p + 1][16g + i]) high (kernels.h).
 bool transpose_dot(const weight& W, arena* a, weight* out) {
@@ -40,18 +51,29 @@ bool transpose_dot(const weight& W, arena* a, weight* out) {
     const size_t bytes = linear_bf16_pack_bytes(t);
     uint32_t* dst = static_cast<uint32_t*>(a->alloc(bytes, 64));
     if (!dst) return false;
-    std::memset(dst, 0, bytes);
+    const int64_t groups = (C + 15) / 16;
+    if (C % 16) std::memset(dst, 0, bytes);  // the last group's missing lanes stay zero
     const size_t mark = a->mark();
     float* tile = a->alloc_n<float>((size_t)(QK8_0 * C));
     if (!tile) return false;
     const uint8_t* src = static_cast<const uint8_t*>(W.data);
     for (int64_t r0 = 0; r0 < R; r0 += QK8_0) {
         for (int64_t r = 0; r < QK8_0; r++) dequantize_row(W.typ, src + (r0 + r) * rb_in, tile + r * C, C);
-        for (int64_t r = 0; r < QK8_0; r++) {
-            const int64_t k = r0 + r, p = k / 2;
-            const unsigned shift = (unsigned)(k % 2) * 16;
-            for (int64_t c = 0; c < C; c++)
-                dst[((c / 16) * pairs + p) * 16 + c % 16] |= (uint32_t)bf16_round(tile[r * C + c]) << shift;
+        // Each word written once, a pair of rows at a time: 16 words of a group are one line.
+        for (int64_t r = 0; r < QK8_0; r += 2) {
+            const float* lo = tile + r * C;
+            const float* hi = lo + C;
+            const int64_t p = (r0 + r) / 2;
+            for (int64_t g = 0; g < groups; g++) {
+                uint32_t* o = dst + (g * pairs + p) * 16;
+                const float* l = lo + 16 * g;
+                const float* h = hi + 16 * g;
+                if (C - 16 * g >= 16) {
+                    for (int i = 0; i < 16; i++) o[i] = bf16_pair(l[i], h[i]);  // branch-free: vectorizes
+                } else {
+                    for (int64_t i = 0; i < C - 16 * g; i++) o[i] = bf16_pair(l[i], h[i]);
+                }
+            }
         }
     }
     a->rewind(mark);
