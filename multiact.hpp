@@ -169,7 +169,9 @@ typedef struct multiact_session multiact_session;
 typedef int (*multiact_progress_fn)(int32_t step, int32_t n_steps, void* user);
 
 typedef struct multiact_session_params {
-    int32_t n_threads;   // 1 = no worker threads (default 1)
+    // 1 = no worker threads (default 1). Threads take the work in chunks, so one
+    // that the OS deschedules holds the others up less; results never depend on it.
+    int32_t n_threads;
     int32_t max_frames;  // largest n_frames this session will run (default 196)
     int32_t max_batch;   // largest number of prompts/seeds per call (default 1)
     int32_t max_tokens;  // largest token count incl. [CLS]/[SEP] (default 64)
