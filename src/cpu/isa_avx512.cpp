@@ -89,7 +89,12 @@ void q8u_prepare(const float* x, int64_t ldx, int64_t K, int64_t m0, int64_t m1,
         for (int64_t b = 0; b < L.nb; b++) {
             __m512i q0, q1;
             d[b] = f16_to_f32(f32_to_f16(quant_block(x + m * ldx + b * QK8_0, &q0, &q1)));
-            c[b] = -128 * _mm512_reduce_add_epi32(_mm512_add_epi32(q0, q1));
+            // In unsigned arithmetic: a block holding NaN or infinity (a model whose
+            // activations are not finite) converts to the integer indefinite, and its
+            // sum wraps instead of overflowing; its scale is not finite either, so
+            // the outputs it reaches are not finite whatever this word holds.
+            const uint32_t sum = (uint32_t)_mm512_reduce_add_epi32(_mm512_add_epi32(q0, q1));
+            c[b] = (int32_t)(0u - 128u * sum);
             _mm_storeu_si128(reinterpret_cast<__m128i*>(q + b * QK8_0), _mm512_cvtepi32_epi8(q0));
             _mm_storeu_si128(reinterpret_cast<__m128i*>(q + b * QK8_0 + 16), _mm512_cvtepi32_epi8(q1));
         }
