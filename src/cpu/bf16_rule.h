@@ -10,12 +10,13 @@ namespace multiact {
 
 // VCVTNEPS2BF16 per element: denormals give +-0, NaN a quiet NaN, otherwise
 // round to nearest even (a normal f32 never rounds to a bf16 denormal).
+// Selects, not branches, so that loops of it vectorize.
 inline uint16_t bf16_round(float v) {
     uint32_t u;
     std::memcpy(&u, &v, 4);
-    if ((u & 0x7f800000u) == 0) return (uint16_t)((u >> 16) & 0x8000u);
-    if ((u & 0x7fffffffu) > 0x7f800000u) return (uint16_t)((u >> 16) | 0x40u);
-    return (uint16_t)((u + 0x7fffu + ((u >> 16) & 1u)) >> 16);
+    const uint32_t rne = (u + 0x7fffu + ((u >> 16) & 1u)) >> 16;
+    const uint32_t r = (u & 0x7fffffffu) > 0x7f800000u ? (u >> 16) | 0x40u : rne;
+    return (uint16_t)((u & 0x7f800000u) == 0 ? (u >> 16) & 0x8000u : r);
 }
 
 inline float bf16_value(uint16_t h) {

@@ -31,16 +31,7 @@ uint64_t copy_bytes(const weight& W, type copy) {
     return (uint64_t)W.cols * (uint64_t)row_bytes(copy_type(W, copy), W.rows);
 }
 
-// bf16_round's bits without branches: signed zero for zeros and subnormals,
-// a quiet NaN for NaNs, else round to nearest even.
-inline uint32_t bf16_bits(float v) {
-    uint32_t u;
-    std::memcpy(&u, &v, 4);
-    const uint32_t rne = (u + 0x7fffu + ((u >> 16) & 1u)) >> 16;
-    const uint32_t r = (u & 0x7fffffffu) > 0x7f800000u ? (u >> 16) | 0x40u : rne;
-    return (u & 0x7f800000u) == 0 ? (u >> 16) & 0x8000u : r;
-}
-inline uint32_t bf16_pair(float lo, float hi) { return (bf16_bits(lo) & 0xffffu) | bf16_bits(hi) << 16; }
+inline uint32_t bf16_pair(float lo, float hi) { return (uint32_t)bf16_round(lo) | (uint32_t)bf16_round(hi) << 16; }
 
 // Wᵀ of a q8_0 W straight into the panels: word (g · pairs + p) · 16 + i holds
 // bf(W[2p][16g + i]) low and bf(W[2p + 1][16g + i]) high (kernels.h).
@@ -69,7 +60,7 @@ bool transpose_dot(const weight& W, arena* a, weight* out) {
                 const float* l = lo + 16 * g;
                 const float* h = hi + 16 * g;
                 if (C - 16 * g >= 16) {
-                    for (int i = 0; i < 16; i++) o[i] = bf16_pair(l[i], h[i]);  // branch-free: vectorizes
+                    for (int i = 0; i < 16; i++) o[i] = bf16_pair(l[i], h[i]);  // vectorizes
                 } else {
                     for (int64_t i = 0; i < C - 16 * g; i++) o[i] = bf16_pair(l[i], h[i]);
                 }
